@@ -1,0 +1,182 @@
+"""Compiled pieces shared by the closed-form IK kernels.
+
+The kernels solve in *DH angles* φ (the total θ of each revolute row, the total d of a
+prismatic row) and convert to joint values at the end, q = (φ − offset)/sign, so a
+family's solver depends only on the shape of its DH table (d, a, α), not on offsets.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from armlab.kinematics._trig import sincos
+from armlab.kinematics.fk import _CA, _OFFSET, _PRISMATIC, _SA, _SIGN, _THETA
+
+FloatArray = NDArray[np.float64]
+
+#: reach status per target
+REACHABLE, BEYOND_REACH, INSIDE_INNER, INVALID_TARGET = 0, 1, 2, 3
+
+# a target this far (m) beyond the outer or inside the inner reach is clipped onto it
+REACH_TOL = 1e-10
+# a joint value this far (rad or m) outside a limit still counts as within it
+LIMIT_TOL = 1e-12
+# |sin| below this marks a singular configuration (the free angle is taken from q_near)
+SINGULAR_TOL = 1e-10
+
+__all__ = [
+    "BEYOND_REACH", "INSIDE_INNER", "INVALID_TARGET", "REACHABLE", "REACH_TOL", "SINGULAR_TOL",
+    "chain_rotation", "chain_target", "finish_target", "planar_2r", "reach_status",
+    "rotation_angle_of", "rotz_t_times",
+]
+
+
+@nb.njit(cache=True, inline="always")
+def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray,
+                 M: FloatArray, tmp: FloatArray) -> bool:
+    """M = Binv · T[k] · Tinv: the flange pose in the frame of the first DH row (``tmp`` is
+    4×4 scratch). Returns False when T[k] holds a NaN or infinity."""
+    finite = True
+    for r in range(4):
+        for c in range(4):
+            finite &= math.isfinite(T[k, r, c])
+    for r in range(4):
+        for c in range(4):
+            tmp[r, c] = (Binv[r, 0] * T[k, 0, c] + Binv[r, 1] * T[k, 1, c]
+                         + Binv[r, 2] * T[k, 2, c] + Binv[r, 3] * T[k, 3, c])
+    for r in range(4):
+        for c in range(4):
+            M[r, c] = (tmp[r, 0] * Tinv[0, c] + tmp[r, 1] * Tinv[1, c]
+                       + tmp[r, 2] * Tinv[2, c] + tmp[r, 3] * Tinv[3, c])
+    return finite
+
+
+@nb.njit(cache=True, inline="always")
+def chain_rotation(P: FloatArray, phi: FloatArray, upto: int, R: FloatArray) -> None:
+    """R = Π_{i<upto} RotZ(φ_i)·RotX(α_i) (the rotation of frame ``upto``), revolute rows."""
+    R[:] = 0.0
+    R[0, 0] = 1.0
+    R[1, 1] = 1.0
+    R[2, 2] = 1.0
+    for i in range(upto):
+        st, ct = sincos(phi[i] if P[_PRISMATIC, i] == 0.0 else P[_THETA, i])
+        ca = P[_CA, i]
+        sa = P[_SA, i]
+        for r in range(3):
+            m0 = R[r, 0]
+            m1 = R[r, 1]
+            m2 = R[r, 2]
+            u = -m0 * st + m1 * ct
+            R[r, 0] = m0 * ct + m1 * st
+            R[r, 1] = u * ca + m2 * sa
+            R[r, 2] = -u * sa + m2 * ca
+
+
+@nb.njit(cache=True, inline="always")
+def rotz_t_times(angle: float, Q: FloatArray, E: FloatArray) -> None:
+    """E = RotZ(angle)ᵀ · Q (3×3)."""
+    s, c = sincos(angle)
+    for col in range(3):
+        E[0, col] = c * Q[0, col] + s * Q[1, col]
+        E[1, col] = -s * Q[0, col] + c * Q[1, col]
+        E[2, col] = Q[2, col]
+
+
+@nb.njit(cache=True, inline="always")
+def rotation_angle_of(E: FloatArray) -> float:
+    """Rotation angle of a 3×3 rotation matrix, atan2(|axial|, (tr − 1)/2): accurate at 0."""
+    x = E[2, 1] - E[1, 2]
+    y = E[0, 2] - E[2, 0]
+    z = E[1, 0] - E[0, 1]
+    s = 0.5 * math.sqrt(x * x + y * y + z * z)
+    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    return math.atan2(s, c)
+
+
+@nb.njit(cache=True, inline="always")
+def reach_status(finite: bool, dist: float, la: float, lb: float) -> int:
+    if not finite:
+        return INVALID_TARGET
+    if dist > la + lb + REACH_TOL:
+        return BEYOND_REACH
+    if dist < abs(la - lb) - REACH_TOL:
+        return INSIDE_INNER
+    return REACHABLE
+
+
+@nb.njit(cache=True, inline="always")
+def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
+              ) -> tuple[float, float, bool]:
+    """Two-link planar arm: angles (t1, t2) with
+    x = la cos t1 + lb cos(t1 + t2), y = la sin t1 + lb sin(t1 + t2), t2's sign =
+    ``elbow_sign``; the target must be within reach (clipped onto it if just outside).
+    Third value: True at the stretched/folded singularity."""
+    D = (x * x + y * y - la * la - lb * lb) / (2.0 * la * lb)
+    D = min(1.0, max(-1.0, D))
+    t2 = elbow_sign * math.acos(D)
+    s2 = math.sin(t2)
+    t1 = math.atan2(y, x) - math.atan2(lb * s2, la + lb * math.cos(t2))
+    return t1, t2, abs(s2) < SINGULAR_TOL
+
+
+@nb.njit(cache=True, inline="always")
+def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: FloatArray,
+                  upper: FloatArray, inv_range: FloatArray, qn: FloatArray, q_out: FloatArray,
+                  within: NDArray[np.bool_]) -> int:
+    """Convert every valid branch's DH values ``phi (K, n)`` to joint values, wrap revolute
+    joints into their limits where an equivalent angle (±2π) fits, flag the branches
+    within limits and return the one nearest ``qn`` (distance normalised by each joint's
+    range, ``inv_range`` = 1/(upper − lower)), or -1 when none is within limits."""
+    K, n = phi.shape
+    offset = P[_OFFSET]
+    sign = P[_SIGN]
+    prismatic = P[_PRISMATIC]
+    two_pi = 2.0 * math.pi
+    best = -1
+    best_dist = np.inf
+    for b in range(K):
+        if not ok[b]:
+            within[b] = False
+            for i in range(n):
+                q_out[b, i] = np.nan
+            continue
+        inside = True
+        dist = 0.0
+        for i in range(n):
+            v = (phi[b, i] - offset[i]) * sign[i]   # sign is ±1
+            lo = lower[i]
+            hi = upper[i]
+            if prismatic[i] == 0.0:
+                if v > math.pi:
+                    v -= two_pi
+                elif v <= -math.pi:
+                    v += two_pi
+                if v > math.pi or v <= -math.pi:
+                    v = _wrap_pi(v)
+                if v < lo and v + two_pi <= hi:
+                    v += two_pi
+                elif v > hi and v - two_pi >= lo:
+                    v -= two_pi
+            q_out[b, i] = v
+            inside &= (v >= lo - LIMIT_TOL) & (v <= hi + LIMIT_TOL)
+            e = (v - qn[i]) * inv_range[i]
+            dist += e * e
+        within[b] = inside
+        if inside and dist < best_dist:
+            best = b
+            best_dist = dist
+    return best
+
+
+@nb.njit(cache=True, inline="always")
+def _wrap_pi(v: float) -> float:
+    """v wrapped into (-π, π]."""
+    w = v - 2.0 * math.pi * math.floor((v + math.pi) / (2.0 * math.pi))
+    if w <= -math.pi:
+        w += 2.0 * math.pi
+    return w
+

@@ -1,0 +1,143 @@
+"""Closed-form IK of the PUMA family (6 revolute joints, spherical wrist), compiled.
+
+DH shape (d, a, α): (l1, 0, −90°), (0, l2, 0), (0, 0, 90°), (l3, 0, −90°), (0, 0, 90°),
+(l4, 0, 0). Kinematic decoupling as in the spec: the wrist centre Pm = P − l4·z6 fixes
+θ1 (two shoulder branches), then θ2, θ3 from the planar shoulder-elbow triangle (two
+elbow branches); R36 = R03ᵀ·R is RotZ(φ4)·RotY(φ5)·RotZ(φ6) (row 4's RotX(−90°) and
+row 5's RotX(90°) conjugate RotZ(φ5) into RotY(φ5)), which gives the two wrist branches.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from armlab.kinematics._ik_common import (
+    SINGULAR_TOL,
+    chain_target,
+    finish_target,
+    reach_status,
+)
+from armlab.kinematics._trig import sincos
+from armlab.kinematics.fk import _A, _D, _OFFSET, _SIGN
+
+FloatArray = NDArray[np.float64]
+
+#: branch b = 4·shoulder + 2·elbow + wrist
+BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
+                 for w in ("noflip", "flip"))
+#: (d, a, α in degrees) per row; None = any length (must be nonzero)
+TEMPLATE = ((None, 0.0, -90.0), (0.0, None, 0.0), (0.0, 0.0, 90.0), (None, 0.0, -90.0),
+            (0.0, 0.0, 90.0), (None, 0.0, 0.0))
+POINT = "wrist centre"
+
+
+def reach(P: FloatArray) -> tuple[float, float]:
+    """(inner, outer) distance of the wrist centre from the shoulder, m."""
+    l2, l3 = P[_A, 1], P[_D, 3]
+    return abs(l2 - l3), l2 + l3
+
+
+@nb.njit(cache=True)
+def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
+          lower: FloatArray, upper: FloatArray, q_near: FloatArray, q_out: FloatArray,
+          ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
+          ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
+          best: NDArray[np.int64]) -> None:
+    l1, l2, l3, l4 = P[_D, 0], P[_A, 1], P[_D, 3], P[_D, 5]
+    inv_range = 1.0 / (upper - lower)
+    M = np.empty((4, 4))
+    tmp = np.empty((4, 4))
+    phi = np.empty((8, 6))
+    for k in range(T.shape[0]):
+        qn = q_near[k if q_near.shape[0] > 1 else 0]
+        finite = chain_target(T, k, Binv, Tinv, M, tmp)
+        wx = M[0, 3] - l4 * M[0, 2]
+        wy = M[1, 3] - l4 * M[1, 2]
+        wz = M[2, 3] - l4 * M[2, 2]
+        rho = math.hypot(wx, wy)
+        h = wz - l1
+        dist[k] = math.hypot(rho, h)
+        status[k] = reach_status(finite, dist[k], l2, l3)
+        if status[k] != 0:
+            ok[k, :] = False
+            singular[k, :] = False
+            ori[k, :] = np.nan
+            best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+                                within[k])
+            continue
+        ori[k, :] = 0.0   # a 6-DOF arm honours the whole orientation
+        shoulder_singular = rho < SINGULAR_TOL
+        if shoulder_singular:
+            phi1 = P[_SIGN, 0] * qn[0] + P[_OFFSET, 0]
+            c1, s1 = math.cos(phi1), math.sin(phi1)
+        else:
+            phi1 = math.atan2(wy, wx)
+            c1, s1 = wx / rho, wy / rho
+        phi4_near = P[_SIGN, 3] * qn[3] + P[_OFFSET, 3]
+        # the shoulder-elbow triangle, in angles from the vertical (ψ2 = φ2 + 90°,
+        # ψ3 = φ3 − 90°): ρ = l2 sin ψ2 + l3 sin ψ23, h = l2 cos ψ2 + l3 cos ψ23
+        D = min(1.0, max(-1.0, (rho * rho + h * h - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
+        psi3 = math.acos(D)
+        s3 = math.sin(psi3)
+        elbow_singular = s3 < SINGULAR_TOL
+        beta = math.atan2(l3 * s3, l2 + l3 * D)
+        for s in range(2):
+            gamma = math.atan2(rho if s == 0 else -rho, h)
+            cs1 = c1 if s == 0 else -c1
+            ss1 = s1 if s == 0 else -s1
+            for e in range(2):
+                # elbow up: ψ3 > 0 on the front shoulder, ψ3 < 0 on the back one
+                sgn = 1.0 if s == e else -1.0
+                b = 4 * s + 2 * e
+                phi[b, 0] = phi1 + s * math.pi
+                phi[b, 1] = gamma - sgn * beta - 0.5 * math.pi
+                phi[b, 2] = sgn * psi3 + 0.5 * math.pi
+                phi[b + 1, :3] = phi[b, :3]
+                for w in range(2):
+                    ok[k, b + w] = True
+                    singular[k, b + w] = shoulder_singular or elbow_singular
+                # R03 = RotZ(φ1)·RotX(−90°)·RotZ(φ23)·RotX(90°); R36 = R03ᵀ·R
+                s23, c23 = sincos(phi[b, 1] + phi[b, 2])
+                u0 = cs1 * M[0, 2] + ss1 * M[1, 2]
+                r02 = c23 * u0 - s23 * M[2, 2]
+                r12 = -ss1 * M[0, 2] + cs1 * M[1, 2]
+                r22 = s23 * u0 + c23 * M[2, 2]
+                r20 = s23 * (cs1 * M[0, 0] + ss1 * M[1, 0]) + c23 * M[2, 0]
+                r21 = s23 * (cs1 * M[0, 1] + ss1 * M[1, 1]) + c23 * M[2, 1]
+                sb = math.hypot(r02, r12)
+                if sb < SINGULAR_TOL:
+                    r00 = c23 * (cs1 * M[0, 0] + ss1 * M[1, 0]) - s23 * M[2, 0]
+                    r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
+                    _wrist_singular(r00, r10, r22, phi4_near, phi[b])
+                    phi[b + 1, 3:] = phi[b, 3:]
+                    singular[k, b] = True
+                    singular[k, b + 1] = True
+                else:
+                    phi[b, 3] = math.atan2(r12, r02)
+                    phi[b, 4] = math.atan2(sb, r22)
+                    phi[b, 5] = math.atan2(r21, -r20)
+                    # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
+                    phi[b + 1, 3] = phi[b, 3] + math.pi
+                    phi[b + 1, 4] = -phi[b, 4]
+                    phi[b + 1, 5] = phi[b, 5] + math.pi
+        best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+                                within[k])
+
+
+@nb.njit(cache=True, inline="always")
+def _wrist_singular(r00: float, r10: float, r22: float, phi4: float, out: FloatArray) -> None:
+    """φ5 = 0 or π: only φ4 ± φ6 is fixed; keep φ4 at its q_near value."""
+    out[3] = phi4
+    if r22 > 0.0:
+        out[4] = 0.0
+        out[5] = math.atan2(r10, r00) - phi4
+    else:
+        out[4] = math.pi
+        out[5] = phi4 + math.atan2(r10, -r00)
+
+
+__all__ = ["BRANCHES", "POINT", "TEMPLATE", "reach", "solve"]

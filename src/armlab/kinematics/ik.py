@@ -1,0 +1,303 @@
+"""Closed-form inverse kinematics: every branch, limits, and the nearest choice.
+
+``solve_ik(model, T_world_tool, all=True)`` returns :class:`IKSolutions`;
+``solve_ik(model, T, q_near=q)`` returns the in-limits solution nearest ``q`` (default
+the ``home`` pose), distance normalised by each joint's range, or raises a typed
+:class:`~armlab.errors.IKError` that says why there is none.
+
+Families (``[robot] ik`` in the model file), each checked against the DH table's shape
+when a solver is built: ``scara`` (2 branches), ``anthropomorphic`` (4), ``puma`` (8).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+import weakref
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from armlab.errors import (
+    IKError,
+    InputError,
+    InsideInnerLimitError,
+    JointLimitError,
+    LimitViolation,
+    ModelError,
+    OutOfReachError,
+)
+from armlab.kinematics import _ik_anthropomorphic, _ik_puma, _ik_scara
+from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET
+from armlab.kinematics.fk import Packed, joint_array, packed
+from armlab.model import RobotModel
+
+__all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
+           "closed_form_solver", "solve_ik"]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+FAMILIES: dict[str, ModuleType] = {
+    "scara": _ik_scara,
+    "anthropomorphic": _ik_anthropomorphic,
+    "puma": _ik_puma,
+}
+
+#: orientation errors above this (rad) are reported as not honoured
+ORIENTATION_TOL = 1e-9
+
+
+class OrientationWarning(UserWarning):
+    """The chosen IK solution could not honour the whole requested orientation."""
+
+
+@dataclass(frozen=True, eq=False)
+class IKSolutions:
+    """All closed-form branches for one target or a batch.
+
+    One target: ``q (k, n)`` with one row per existing solution and ``branches`` its k
+    labels. A batch of N targets: ``q (N, k_max, n)`` with NaN rows where a branch does
+    not exist (``valid`` False) and ``branches`` the k_max labels of the columns.
+    ``within_limits``, ``orientation_error`` (rad the arm could not honour; 0 when exact)
+    and ``singular`` have the leading shape of ``q`` without ``n``. ``status`` (batch:
+    ``(N,)``) is 0 (reachable), 1 (beyond reach) or 2 (inside the inner limit).
+    """
+
+    robot: str
+    q: FloatArray
+    valid: BoolArray
+    within_limits: BoolArray
+    orientation_error: FloatArray
+    singular: BoolArray
+    branches: tuple[str, ...]
+    status: NDArray[np.int64]
+    distance: FloatArray
+
+    @property
+    def batched(self) -> bool:
+        return self.q.ndim == 3
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    def nearest(self, q_near: ArrayLike, lower: FloatArray, upper: FloatArray
+                ) -> int | None:
+        """Row index of the in-limits solution nearest ``q_near`` (one target), or None."""
+        if self.batched:
+            raise InputError("nearest() is for one target; index the batch first")
+        if not np.any(self.within_limits):
+            return None
+        d = np.sum(((self.q - np.asarray(q_near)) / (upper - lower)) ** 2, axis=-1)
+        d[~self.within_limits] = np.inf
+        return int(np.argmin(d))
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedFormSolver:
+    """A family's compiled solver bound to one model."""
+
+    model: RobotModel
+    family: str
+    kernel: ModuleType
+    packed: Packed
+    lower: FloatArray
+    upper: FloatArray
+    inner_reach: float
+    outer_reach: float
+    home_row: FloatArray    # (1, n), the default q_near
+
+    @property
+    def branches(self) -> tuple[str, ...]:
+        return tuple(self.kernel.BRANCHES)
+
+    def run(self, T: FloatArray, q_near: FloatArray) -> tuple[FloatArray, ...]:
+        """Raw kernel call: T ``(N, 4, 4)`` C-contiguous, q_near ``(1 or N, n)``."""
+        N, K, n = T.shape[0], len(self.kernel.BRANCHES), self.model.n
+        q = np.empty((N, K, n))
+        ok = np.empty((N, K), dtype=np.bool_)
+        within = np.empty((N, K), dtype=np.bool_)
+        singular = np.empty((N, K), dtype=np.bool_)
+        ori = np.empty((N, K))
+        status = np.empty(N, dtype=np.int64)
+        dist = np.empty(N)
+        best = np.empty(N, dtype=np.int64)
+        p = self.packed
+        self.kernel.solve(T, p.params, p.base_inv, p.tool_inv, self.lower, self.upper, q_near,
+                          q, ok, within, singular, ori, status, dist, best)
+        return q, ok, within, singular, ori, status, dist, best
+
+
+_SOLVERS: weakref.WeakKeyDictionary[RobotModel, ClosedFormSolver] = (
+    weakref.WeakKeyDictionary())
+
+
+def closed_form_solver(model: RobotModel) -> ClosedFormSolver:
+    """The model's closed-form solver (checked against its DH shape, cached)."""
+    found = _SOLVERS.get(model)
+    if found is not None:
+        return found
+    if model.ik_family is None:
+        raise InputError(f"{model.name} has no closed-form IK (its file says ik = "
+                         f"\"numeric\"); use the numeric solver")
+    module = FAMILIES[model.ik_family]
+    check_structure(model, model.ik_family, module)
+    p = packed(model)
+    inner, outer = module.reach(p.params)
+    found = ClosedFormSolver(model, model.ik_family, module, p,
+                             np.ascontiguousarray(model.lower),
+                             np.ascontiguousarray(model.upper), inner, outer,
+                             np.ascontiguousarray(model.home.reshape(1, -1)))
+    _SOLVERS[model] = found
+    return found
+
+
+def check_structure(model: RobotModel, family: str, module: ModuleType) -> None:
+    """Raise ModelError unless the DH table has the shape the family's solver assumes."""
+    template = module.TEMPLATE
+    prismatic = getattr(module, "PRISMATIC", (False,) * len(template))
+
+    def fail(field: str, value: object, why: str) -> ModelError:
+        return ModelError(model.source, field, value,
+                          f"{why}; the closed-form {family!r} solver needs the DH shape of "
+                          f"the shipped {family} model (or set [robot] ik = \"numeric\")")
+
+    if model.n != len(template):
+        raise fail("joints", model.n, f"{model.n} joints, expected {len(template)}")
+    for i, (joint, (d, a, alpha), pris) in enumerate(
+            zip(model.joints, template, prismatic, strict=True)):
+        if joint.prismatic != pris:
+            raise fail(f"joints[{i}].type", joint.kind.value,
+                       f"expected {'prismatic' if pris else 'revolute'}")
+        for key, want, got in (("d", d, joint.dh.d), ("a", a, joint.dh.a)):
+            if key == "d" and pris:
+                continue
+            if want is None and abs(got) < 1e-12:
+                raise fail(f"joints[{i}].dh.{key}", got, "must be nonzero")
+            if want is not None and abs(got - want) > 1e-12:
+                raise fail(f"joints[{i}].dh.{key}", got, f"must be {want}")
+        if abs(math.degrees(joint.dh.alpha) - alpha) > 1e-9:
+            raise fail(f"joints[{i}].dh.alpha", math.degrees(joint.dh.alpha),
+                       f"must be {alpha}°")
+
+
+def _targets(model: RobotModel, T: ArrayLike) -> tuple[FloatArray, bool]:
+    arr = np.asarray(T, dtype=np.float64)
+    single = arr.shape == (4, 4)
+    if not single and (arr.ndim != 3 or arr.shape[1:] != (4, 4)):
+        raise InputError(f"{model.name}: target must be a 4×4 transform or a batch "
+                         f"(N, 4, 4); got shape {arr.shape}")
+    flat = arr.reshape(-1, 4, 4)
+    if not flat.flags.c_contiguous:
+        flat = np.ascontiguousarray(flat)
+    return flat, single
+
+
+def _near(model: RobotModel, q_near: ArrayLike | None, N: int) -> FloatArray:
+    if q_near is None:
+        return _home_row(model)
+    arr = joint_array(model, q_near, "q_near")
+    arr = arr.reshape(-1, model.n)
+    if arr.shape[0] not in (1, N):
+        raise InputError(f"{model.name}: q_near must be (n,) or (N, n) with N = {N} "
+                         f"targets; got {arr.shape}")
+    return arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+
+
+def _home_row(model: RobotModel) -> FloatArray:
+    return closed_form_solver(model).home_row
+
+
+def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool = False,
+             q_near: ArrayLike | None = None) -> IKSolutions | FloatArray:
+    """Closed-form IK of ``T_world_tool`` ``(4, 4)`` or ``(N, 4, 4)`` (m).
+
+    ``all=True``: every branch as :class:`IKSolutions` (one unreachable target raises).
+    Otherwise the in-limits solution nearest ``q_near`` ``(n,)`` (or ``(N, n)``), shape
+    ``(n,)`` (or ``(N, n)``); raises :class:`~armlab.errors.IKError` subclasses when there
+    is none, naming the target index for a batch. When the arm cannot honour the whole
+    orientation, the solution takes the nearest pose it can and an
+    :class:`OrientationWarning` says how much was not honoured.
+    """
+    solver = closed_form_solver(model)
+    T, single = _targets(model, T_world_tool)
+    qn = _near(model, q_near, T.shape[0])
+    q, ok, within, singular, ori, status, dist, best = solver.run(T, qn)
+    if all:
+        bad = np.flatnonzero(status == INVALID_TARGET)
+        if bad.size:
+            raise _no_solution(solver, q[0], ok[0], INVALID_TARGET, 0.0, int(bad[0]))
+        if single:
+            if status[0] != 0:
+                raise _no_solution(solver, q[0], ok[0], int(status[0]), float(dist[0]), None)
+            rows = ok[0]
+            return IKSolutions(model.name, q[0, rows], rows[rows], within[0, rows],
+                               ori[0, rows], singular[0, rows],
+                               tuple(b for b, r in zip(solver.branches, rows, strict=True)
+                                     if r),
+                               status[:1], dist[:1])
+        return IKSolutions(model.name, q, ok, within, ori, singular, solver.branches,
+                           status, dist)
+    if single:
+        b = int(best[0])
+        if b < 0:
+            raise _no_solution(solver, q[0], ok[0], int(status[0]), float(dist[0]), None)
+        _warn_orientation(model, float(ori[0, b]))
+        return q[0, b]
+    failed = np.flatnonzero(best < 0)
+    if failed.size:
+        k = int(failed[0])
+        raise _no_solution(solver, q[k], ok[k], int(status[k]), float(dist[k]), k)
+    rows = np.arange(len(best))
+    _warn_orientation(model, float(ori[rows, best].max()))
+    return q[rows, best]
+
+
+def _warn_orientation(model: RobotModel, worst: float) -> None:
+    if worst > ORIENTATION_TOL:
+        warnings.warn(f"{model.name}: the arm cannot take the requested orientation; the "
+                      f"nearest pose it can take leaves {math.degrees(worst):.3f}° of "
+                      f"rotation not honoured (position exact)", OrientationWarning,
+                      stacklevel=3)
+
+
+def _no_solution(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray, status: int,
+                 distance: float, index: int | None) -> IKError:
+    if status == INVALID_TARGET:
+        where = "" if index is None else f"target {index}: "
+        return InputError(f"{solver.model.name}: {where}target contains NaN or infinite "
+                          f"values")
+    if status != 0:
+        return _reach_error(solver, status, distance, index)
+    return _limit_error(solver, q, ok, index)
+
+
+def _reach_error(solver: ClosedFormSolver, status: int, distance: float,
+                 index: int | None) -> OutOfReachError | InsideInnerLimitError:
+    name = solver.model.name
+    point = solver.kernel.POINT
+    if status == BEYOND_REACH:
+        return OutOfReachError(robot=name, distance=distance, reach=solver.outer_reach,
+                               point=point, target_index=index)
+    assert status == INSIDE_INNER
+    return InsideInnerLimitError(robot=name, distance=distance, reach=solver.inner_reach,
+                                 point=point, target_index=index)
+
+
+def _limit_error(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray,
+                 index: int | None) -> JointLimitError:
+    """For every existing branch, its joint farthest outside its limits."""
+    model = solver.model
+    lower, upper = solver.lower, solver.upper
+    violations = []
+    for b, label in enumerate(solver.branches):
+        if not ok[b]:
+            continue
+        excess = np.maximum(lower - q[b], q[b] - upper) / (upper - lower)
+        j = int(np.argmax(excess))
+        joint = model.joints[j]
+        violations.append(LimitViolation(label, joint.name, float(q[b, j]), joint.lower,
+                                         joint.upper, joint.prismatic))
+    return JointLimitError(robot=model.name, violations=violations, target_index=index)

@@ -1,0 +1,267 @@
+"""Load a robot description (TOML) into a validated, immutable :class:`RobotModel`.
+
+File layout (see the shipped ``data/*.toml``)::
+
+    format = 1
+    [robot]       name, title, ik, supply_voltage, placeholders
+    [units]       length = "mm"|"m"|"cm", angle = "deg"|"rad", mass = "g"|"kg"
+    [parameters]  named lengths that DH entries may cite ("l1" or "-l1")
+    [[joints]]    name, type, dh = {d, theta, a, alpha}, sign, offset, limits,
+                  limit_source, servo = {model, id, reversed, zero} | actuator = "board",
+                  link = {mass, com, inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]}
+    [base]        xyz + rpy, or dh = {...}   (T_world_0)
+    [tool]        xyz + rpy                  (T_n_tool)
+    [poses]       home = [...], rest = [...] (joint units: angle, length for prismatic)
+    [gripper]     servo, max_aperture, pulse_range, calibration = {angle, aperture}
+
+Every malformed entry raises :class:`~armlab.errors.ModelError` naming the file, the
+field and the bad value; nothing is half-loaded.
+"""
+
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from armlab import spatial, units
+from armlab.errors import InputError, ModelError
+from armlab.model._fields import Fields, read_toml
+from armlab.model.robot import (
+    DHRow,
+    Gripper,
+    Joint,
+    JointKind,
+    Link,
+    RobotModel,
+    ServoBinding,
+    frozen_array,
+)
+from armlab.model.servos import ServoModel, servo_catalog
+
+__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path"]
+
+SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
+IK_FAMILIES = ("scara", "anthropomorphic", "puma", "numeric")
+_DH_KEYS = ("d", "theta", "a", "alpha")
+
+
+class _Units:
+    def __init__(self, f: Fields):
+        self.length = units.LENGTH_UNITS[f.string("length", choices=list(units.LENGTH_UNITS))]
+        self.angle = units.ANGLE_UNITS[f.string("angle", choices=list(units.ANGLE_UNITS))]
+        self.mass = units.MASS_UNITS[f.string("mass", choices=list(units.MASS_UNITS))]
+
+
+def model_path(name_or_path: str | Path) -> Path:
+    """The file for a shipped robot name, or the given path."""
+    if isinstance(name_or_path, str) and name_or_path in SHIPPED_ROBOTS:
+        with resources.as_file(resources.files("armlab.model") / "data"
+                               / f"{name_or_path}.toml") as p:
+            return Path(p)
+    path = Path(name_or_path)
+    if not path.exists():
+        raise InputError(f"no robot {str(name_or_path)!r}: not a shipped robot "
+                         f"({', '.join(SHIPPED_ROBOTS)}) and no such file")
+    return path
+
+
+def load_model(name_or_path: str | Path) -> RobotModel:
+    """Load a shipped robot by name (``"scara"``, ``"anthropomorphic"``, ``"puma"``) or a
+    user's model file by path."""
+    path = model_path(name_or_path)
+    root = Fields(read_toml(path), path)
+    root.reject_unknown(["format", "robot", "units", "parameters", "joints", "base", "tool",
+                         "poses", "gripper"])
+    root.integer("format", lo=1, hi=1)
+    u = _Units(root.table("units"))
+    robot = root.table("robot")
+    robot.reject_unknown(["name", "title", "ik", "supply_voltage", "placeholders"])
+    params = _parameters(root.table("parameters", required=False), u)
+    placeholders = tuple(robot.strings("placeholders"))
+    for p in placeholders:
+        if p not in params:
+            raise robot.error("placeholders", p, "names no entry of [parameters]")
+    catalog = servo_catalog()
+    joints = tuple(_joint(f, u, params, catalog) for f in root.tables("joints"))
+    _check_unique(root, joints)
+    model = RobotModel(
+        name=robot.string("name"),
+        title=robot.string("title", default=""),
+        joints=joints,
+        base=_transform(root.table("base", required=False), u, params),
+        tool=_transform(root.table("tool", required=False), u, params),
+        poses=_poses(root.table("poses"), joints, u),
+        gripper=_gripper(root.table("gripper"), u, catalog) if root.has("gripper") else None,
+        ik_family=_ik_family(robot),
+        supply_voltage=robot.number("supply_voltage", positive=True),
+        parameters=MappingProxyType(params),
+        placeholders=placeholders,
+        source=path,
+    )
+    return model
+
+
+def _ik_family(robot: Fields) -> str | None:
+    family = robot.string("ik", default="numeric", choices=IK_FAMILIES)
+    return None if family == "numeric" else family
+
+
+def _parameters(f: Fields, u: _Units) -> dict[str, float]:
+    return {key: f.number(key) * u.length for key in f.data}
+
+
+def _length(f: Fields, key: str, value: object, u: _Units, params: dict[str, float]) -> float:
+    """A length entry: a number in the file's unit, or a parameter name, optionally '-name'."""
+    if isinstance(value, str):
+        sign, name = (-1.0, value[1:]) if value.startswith("-") else (1.0, value)
+        if name not in params:
+            raise f.error(key, value, "names no entry of [parameters]")
+        return sign * params[name]
+    return f.check_number(key, value) * u.length
+
+
+def _dh(f: Fields, u: _Units, params: dict[str, float]) -> DHRow:
+    f.reject_unknown(_DH_KEYS)
+    values = {}
+    for key in _DH_KEYS:
+        if not f.has(key):
+            raise f.error(key, None, "required field is missing")
+        raw = f.data[key]
+        if key in ("d", "a"):
+            values[key] = _length(f, key, raw, u, params)
+        else:
+            values[key] = f.check_number(key, raw) * u.angle
+    return DHRow(**values)
+
+
+def _joint(f: Fields, u: _Units, params: dict[str, float],
+           catalog: dict[str, ServoModel]) -> Joint:
+    f.reject_unknown(["name", "type", "dh", "sign", "offset", "limits", "limit_source",
+                      "servo", "actuator", "link"])
+    kind = JointKind(f.string("type", choices=[k.value for k in JointKind]))
+    scale = u.length if kind is JointKind.PRISMATIC else u.angle
+    sign = f.number("sign", default=1.0)
+    if sign not in (1.0, -1.0):
+        raise f.error("sign", f.data["sign"], "expected 1 or -1")
+    limits = f.numbers("limits", length=2)
+    if not limits[0] < limits[1]:
+        raise f.error("limits", limits, "expected [lower, upper] with lower < upper")
+    name = f.string("name")
+    servo, actuator = _servo(f, catalog)
+    return Joint(
+        name=name,
+        kind=kind,
+        dh=_dh(f.table("dh"), u, params),
+        sign=sign,
+        offset=f.number("offset", default=0.0) * scale,
+        lower=limits[0] * scale,
+        upper=limits[1] * scale,
+        limit_source=f.string("limit_source", default=""),
+        link=_link(f.table("link"), u),
+        servo=servo,
+        actuator=actuator,
+    )
+
+
+def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | None, str]:
+    if f.has("servo"):
+        s = f.table("servo")
+        s.reject_unknown(["model", "id", "reversed", "zero"])
+        model = s.string("model")
+        if model not in catalog:
+            raise s.error("model", model,
+                          f"not in the servo catalog ({', '.join(sorted(catalog))})")
+        spec = catalog[model]
+        zero = s.integer("zero", lo=0, hi=spec.position_max) if s.has("zero") else None
+        binding = ServoBinding(spec, s.integer("id", lo=0, hi=253),
+                               s.boolean("reversed", False), zero)
+        return binding, "servo"
+    actuator = f.string("actuator", default="servo", choices=["servo", "board"])
+    if actuator != "board":
+        raise f.error("servo", None, "required unless actuator = \"board\"")
+    return None, actuator
+
+
+def _link(f: Fields, u: _Units) -> Link:
+    f.reject_unknown(["mass", "com", "inertia"])
+    mass = f.number("mass", nonnegative=True) * u.mass
+    com = frozen_array(np.array(f.numbers("com", length=3)) * u.length)
+    inertia = None
+    if f.has("inertia"):
+        ixx, iyy, izz, ixy, ixz, iyz = (v * u.mass * u.length**2
+                                        for v in f.numbers("inertia", length=6))
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        eig = np.linalg.eigvalsh(tensor)
+        if eig[0] < -1e-12 * max(1.0, abs(eig[-1])):
+            raise f.error("inertia", f.data["inertia"], "not positive semi-definite")
+        inertia = frozen_array(tensor)
+    return Link(mass, com, inertia)
+
+
+def _transform(f: Fields, u: _Units, params: dict[str, float]) -> np.ndarray:
+    f.reject_unknown(["xyz", "rpy", "dh"])
+    if f.has("dh"):
+        if f.has("xyz") or f.has("rpy"):
+            raise f.error("dh", f.data["dh"], "give either dh or xyz/rpy, not both")
+        row = _dh(f.table("dh"), u, params)
+        T = spatial.dh_transform(row.d, row.theta, row.a, row.alpha)
+    else:
+        xyz = np.array(f.numbers("xyz", length=3, default=[0.0, 0.0, 0.0])) * u.length
+        rpy = np.array(f.numbers("rpy", length=3, default=[0.0, 0.0, 0.0])) * u.angle
+        T = spatial.transform_from_pose(xyz, rpy)
+    # exact zeros and ones where the rotation is a right-angle one
+    T[np.abs(T) < 1e-15] = 0.0
+    return frozen_array(T)
+
+
+def _poses(f: Fields, joints: tuple[Joint, ...], u: _Units) -> MappingProxyType[str, np.ndarray]:
+    if not f.has("home"):
+        raise f.error("home", None, "required pose is missing")
+    scales = np.array([u.length if j.prismatic else u.angle for j in joints])
+    poses = {}
+    for name in f.data:
+        q = np.array(f.numbers(name, length=len(joints))) * scales
+        for j, value, scale in zip(joints, q, scales, strict=True):
+            if not j.lower - 1e-12 <= value <= j.upper + 1e-12:
+                raise f.error(name, f.data[name],
+                              f"joint {j.name} = {value / scale:g} is outside its limits "
+                              f"[{j.lower / scale:g}, {j.upper / scale:g}]")
+        poses[name] = frozen_array(q)
+    return MappingProxyType(poses)
+
+
+def _gripper(f: Fields, u: _Units, catalog: dict[str, ServoModel]) -> Gripper:
+    f.reject_unknown(["servo", "max_aperture", "pulse_range", "calibration"])
+    model = f.string("servo")
+    if model not in catalog:
+        raise f.error("servo", model, "not in the servo catalog")
+    max_aperture = f.number("max_aperture", positive=True) * u.length
+    pulses = f.numbers("pulse_range", length=2)
+    cal = f.table("calibration")
+    angle = np.array(cal.numbers("angle")) * u.angle
+    aperture = np.array(cal.numbers("aperture")) * u.length
+    if len(angle) != len(aperture) or len(angle) < 2:
+        raise cal.error("aperture", cal.data["aperture"],
+                        "expected as many apertures as angles, at least two")
+    if np.any(np.diff(aperture) <= 0):
+        raise cal.error("aperture", cal.data["aperture"], "must increase strictly")
+    if aperture[0] > 1e-12 or not math.isclose(aperture[-1], max_aperture):
+        raise cal.error("aperture", cal.data["aperture"],
+                        "must run from 0 (closed) to max_aperture")
+    return Gripper(catalog[model], max_aperture, (pulses[0], pulses[1]),
+                   frozen_array(angle), frozen_array(aperture))
+
+
+def _check_unique(root: Fields, joints: tuple[Joint, ...]) -> None:
+    names = [j.name for j in joints]
+    ids = [j.servo.bus_id for j in joints if j.servo is not None]
+    for i, name in enumerate(names):
+        if names.index(name) != i:
+            raise ModelError(root.path, f"joints[{i}].name", name, "duplicate joint name")
+    for bus_id in ids:
+        if ids.count(bus_id) > 1:
+            raise ModelError(root.path, "joints.servo.id", bus_id, "duplicate servo bus ID")

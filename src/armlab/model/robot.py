@@ -1,0 +1,219 @@
+"""Robot descriptions as immutable data (SI units throughout).
+
+A :class:`RobotModel` is what a model file says, validated: joints with their DH rows,
+limits, servos and links, the base and tool transforms, named poses and the gripper.
+Algorithms are functions of it (``armlab.kinematics``); per-call scratch never lives here.
+
+DH convention (spec robots.md): row i is ``TransZ(d)·RotZ(θ)·TransX(a)·RotX(α)`` and
+produces frame i, carried by link i. The joint variable ``q`` enters θ (revolute) or d
+(prismatic) as ``sign·q + offset``.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armlab.errors import InputError
+from armlab.model.servos import ServoModel
+
+__all__ = ["DHRow", "DHTable", "Gripper", "Joint", "JointKind", "Link", "RobotModel",
+           "ServoBinding"]
+
+FloatArray = NDArray[np.float64]
+
+
+def frozen_array(values: object, shape: tuple[int, ...] | None = None) -> FloatArray:
+    """A read-only float copy (so a frozen dataclass stays frozen)."""
+    arr = np.array(values, dtype=float)
+    if shape is not None and arr.shape != shape:
+        raise InputError(f"expected shape {shape}, got {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+class JointKind(enum.Enum):
+    REVOLUTE = "revolute"
+    PRISMATIC = "prismatic"
+
+
+@dataclass(frozen=True)
+class DHRow:
+    """Constant part of a DH row, SI (m, rad). The variable's own field holds 0."""
+
+    d: float
+    theta: float
+    a: float
+    alpha: float
+
+
+@dataclass(frozen=True, eq=False)
+class Link:
+    """Mass (kg), centre of mass in the link's own DH frame (m), optional inertia (kg·m²)
+    about the COM, axes of that frame. ``None`` inertia = a point mass, as the document."""
+
+    mass: float
+    com: FloatArray
+    inertia: FloatArray | None = None
+
+
+@dataclass(frozen=True)
+class ServoBinding:
+    """Which servo drives a joint and how its raw scale maps onto the joint angle."""
+
+    model: ServoModel
+    bus_id: int
+    reversed: bool = False
+    zero: int | None = None     # raw position at joint zero; None = the model's centre
+
+    @property
+    def zero_position(self) -> int:
+        return self.model.position_centre if self.zero is None else self.zero
+
+
+@dataclass(frozen=True, eq=False)
+class Joint:
+    name: str
+    kind: JointKind
+    dh: DHRow
+    sign: float
+    offset: float
+    lower: float
+    upper: float
+    limit_source: str
+    link: Link
+    servo: ServoBinding | None   # None: driven by the controller board (actuator = "board")
+    actuator: str = "servo"
+
+    @property
+    def prismatic(self) -> bool:
+        return self.kind is JointKind.PRISMATIC
+
+    @property
+    def range(self) -> float:
+        return self.upper - self.lower
+
+
+@dataclass(frozen=True, eq=False)
+class Gripper:
+    servo: ServoModel
+    max_aperture: float                       # m
+    pulse_range: tuple[float, float]          # µs at 0° and at the servo's full angle
+    calibration_angle: FloatArray             # rad, increasing
+    calibration_aperture: FloatArray          # m
+
+    def angle_for_aperture(self, aperture: float) -> float:
+        """Servo angle (rad) that gives ``aperture`` (m), from the calibration table."""
+        if not 0.0 <= aperture <= self.max_aperture:
+            raise InputError(f"gripper aperture {aperture * 1e3:.1f} mm is outside "
+                             f"0..{self.max_aperture * 1e3:.1f} mm")
+        return float(np.interp(aperture, self.calibration_aperture, self.calibration_angle))
+
+
+@dataclass(frozen=True, eq=False)
+class DHTable:
+    """The DH data as arrays, the form the kernels take. Shapes ``(n,)``."""
+
+    d: FloatArray
+    theta: FloatArray
+    a: FloatArray
+    alpha: FloatArray
+    cos_alpha: FloatArray
+    sin_alpha: FloatArray
+    prismatic: NDArray[np.bool_]
+    sign: FloatArray
+    offset: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    name: str
+    title: str
+    joints: tuple[Joint, ...]
+    base: FloatArray                 # (4, 4) T_world_0
+    tool: FloatArray                 # (4, 4) T_n_tool
+    poses: Mapping[str, FloatArray]  # name -> (n,)
+    gripper: Gripper | None
+    ik_family: str | None            # closed-form solver, None = numeric only
+    supply_voltage: float            # V
+    parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    placeholders: tuple[str, ...] = ()
+    source: Path | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+    @cached_property
+    def dh_table(self) -> DHTable:
+        def col(values: list[float]) -> FloatArray:
+            return frozen_array(values)
+        alpha = [j.dh.alpha for j in self.joints]
+        cos_alpha = np.cos(alpha)
+        sin_alpha = np.sin(alpha)
+        # exact zeros and ones for the right angles the tables use
+        cos_alpha[np.abs(cos_alpha) < 1e-15] = 0.0
+        sin_alpha[np.abs(sin_alpha) < 1e-15] = 0.0
+        prismatic = np.array([j.prismatic for j in self.joints])
+        prismatic.setflags(write=False)
+        return DHTable(
+            d=col([j.dh.d for j in self.joints]),
+            theta=col([j.dh.theta for j in self.joints]),
+            a=col([j.dh.a for j in self.joints]),
+            alpha=col(alpha),
+            cos_alpha=frozen_array(cos_alpha),
+            sin_alpha=frozen_array(sin_alpha),
+            prismatic=prismatic,
+            sign=col([j.sign for j in self.joints]),
+            offset=col([j.offset for j in self.joints]),
+        )
+
+    @cached_property
+    def lower(self) -> FloatArray:
+        """Lower joint limits ``(n,)``, SI."""
+        return frozen_array([j.lower for j in self.joints])
+
+    @cached_property
+    def upper(self) -> FloatArray:
+        """Upper joint limits ``(n,)``, SI."""
+        return frozen_array([j.upper for j in self.joints])
+
+    @cached_property
+    def prismatic(self) -> tuple[bool, ...]:
+        return tuple(j.prismatic for j in self.joints)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def home(self) -> FloatArray:
+        return self.poses["home"]
+
+    def joint(self, name: str) -> Joint:
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise InputError(f"{self.name} has no joint {name!r}; joints: "
+                         f"{', '.join(self.joint_names)}")
+
+    def pose(self, name: str) -> FloatArray:
+        """A named joint configuration ``(n,)``, SI."""
+        try:
+            return self.poses[name]
+        except KeyError:
+            raise InputError(f"{self.name} has no pose {name!r}; poses: "
+                             f"{', '.join(self.poses)}") from None
+
+    def within_limits(self, q: NDArray[np.float64], tol: float = 1e-9) -> NDArray[np.bool_]:
+        """``(...,)`` mask: every joint of ``q (..., n)`` inside its limits (± ``tol``)."""
+        q = np.asarray(q, dtype=float)
+        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
