@@ -1,1 +1,66 @@
-"""armlab"""
+"""armlab: design, analyse and drive small servo-built arms.
+
+Layers (each imports only those before it)::
+
+    model → kinematics → robot (facade) → app (CLI)
+
+Everything a user needs is importable from here; the subpackages are the layers.
+"""
+
+from armlab import errors, spatial, units
+from armlab.errors import (
+    ArmlabError,
+    IKError,
+    InputError,
+    InsideInnerLimitError,
+    JointLimitError,
+    KinematicsError,
+    ModelError,
+    NumericIKError,
+    OutOfReachError,
+    SingularTargetError,
+)
+from armlab.kinematics import (
+    IKSolutions,
+    NumericIKResult,
+    OrientationWarning,
+    SingularityReport,
+)
+from armlab.model import RobotModel, ServoModel, get_servo, servo_catalog
+from armlab.model.loader import SHIPPED_ROBOTS
+from armlab.robot import Robot, load_robot
+from armlab.spatial import matrix_from_rpy, pose_from_transform, rpy_from_matrix, transform_from_pose
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "SHIPPED_ROBOTS",
+    "ArmlabError",
+    "IKError",
+    "IKSolutions",
+    "InputError",
+    "InsideInnerLimitError",
+    "JointLimitError",
+    "KinematicsError",
+    "ModelError",
+    "NumericIKError",
+    "NumericIKResult",
+    "OrientationWarning",
+    "OutOfReachError",
+    "Robot",
+    "RobotModel",
+    "ServoModel",
+    "SingularTargetError",
+    "SingularityReport",
+    "__version__",
+    "errors",
+    "get_servo",
+    "load_robot",
+    "matrix_from_rpy",
+    "pose_from_transform",
+    "rpy_from_matrix",
+    "servo_catalog",
+    "spatial",
+    "transform_from_pose",
+    "units",
+]

@@ -125,7 +125,7 @@ class LimitViolation:
 
     def describe(self) -> str:
         if self.prismatic:
-            scale, unit, fmt = 1e3, "mm", ".3f"
+            scale, unit, fmt = 1e3, " mm", ".3f"
         else:
             scale, unit, fmt = math.degrees(1.0), "°", ".3f"
         return (f"{self.branch}: {self.joint} = {self.value * scale:{fmt}}{unit} is "

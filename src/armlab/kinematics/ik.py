@@ -35,7 +35,7 @@ from armlab.kinematics.fk import Packed, joint_array, packed
 from armlab.model import RobotModel
 
 __all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
-           "closed_form_solver", "solve_ik"]
+           "closed_form_solver", "limit_error", "solve_ik"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -271,7 +271,7 @@ def _no_solution(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray, status:
                           f"values")
     if status != 0:
         return _reach_error(solver, status, distance, index)
-    return _limit_error(solver, q, ok, index)
+    return limit_error(solver, q, ok, index)
 
 
 def _reach_error(solver: ClosedFormSolver, status: int, distance: float,
@@ -286,7 +286,7 @@ def _reach_error(solver: ClosedFormSolver, status: int, distance: float,
                                  point=point, target_index=index)
 
 
-def _limit_error(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray,
+def limit_error(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray,
                  index: int | None) -> JointLimitError:
     """For every existing branch, its joint farthest outside its limits."""
     model = solver.model

@@ -1,0 +1,107 @@
+"""Singularity report: where an arm loses a direction of motion, and which one.
+
+:func:`singularity_report` gives the Jacobian's singular values, rank and condition and,
+for the closed-form families, the named conditions the solvers branch on (shoulder:
+wrist point on the first axis; elbow: arm stretched or folded; wrist: the PUMA's θ5 = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from armlab.errors import InputError
+from armlab.kinematics.fk import packed
+from armlab.kinematics.jacobian import jacobian_from_frames
+from armlab.model import RobotModel
+from armlab.spatial import invert_transform
+
+__all__ = ["SingularityCondition", "SingularityReport", "singularity_report"]
+
+FloatArray = NDArray[np.float64]
+
+#: a named condition whose measure is below this counts as singular
+NAMED_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class SingularityCondition:
+    name: str
+    measure: float        # distance from the singularity (|sin| or metres, see unit)
+    unit: str
+    singular: bool
+    meaning: str
+
+
+@dataclass(frozen=True)
+class SingularityReport:
+    singular_values: tuple[float, ...]
+    rank: int
+    condition_number: float
+    manipulability: float           # translation part, m
+    conditions: tuple[SingularityCondition, ...]
+    full_rank: int                  # the rank the arm has away from singularities
+
+    @property
+    def singular(self) -> bool:
+        return self.rank < self.full_rank or any(c.singular for c in self.conditions)
+
+    def __str__(self) -> str:
+        lines = [f"rank {self.rank} of {self.full_rank}, condition number "
+                 f"{self.condition_number:.3g}, translational manipulability "
+                 f"{self.manipulability:.4g}"]
+        for c in self.conditions:
+            state = "SINGULAR" if c.singular else "ok"
+            lines.append(f"  {c.name}: {state} ({c.measure:.3g} {c.unit}; {c.meaning})")
+        return "\n".join(lines)
+
+
+def singularity_report(model: RobotModel, q: ArrayLike, tol: float = 1e-9
+                       ) -> SingularityReport:
+    """Report for one configuration ``q (n,)`` (SI)."""
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (model.n,):
+        raise InputError(f"{model.name}: singularity_report takes one configuration of "
+                         f"shape ({model.n},), got {arr.shape}")
+    frames = packed(model).fk(arr, frames=True)
+    J = jacobian_from_frames(model, frames)
+    sv = np.linalg.svd(J, compute_uv=False)
+    rank = int(np.sum(sv > tol * max(1.0, sv[0])))
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    manip = float(np.prod(np.linalg.svd(J[:3], compute_uv=False)))
+    # the full rank: at a generic configuration (the middle of the limits, nudged)
+    mid = 0.5 * (model.lower + model.upper) + 0.1234 * (model.upper - model.lower)
+    J_mid = jacobian_from_frames(model, packed(model).fk(mid, frames=True))
+    sv_mid = np.linalg.svd(J_mid, compute_uv=False)
+    full_rank = int(np.sum(sv_mid > tol * max(1.0, sv_mid[0])))
+    return SingularityReport(tuple(float(s) for s in sv), rank, cond, manip,
+                             _named(model, arr, frames), full_rank)
+
+
+def _named(model: RobotModel, q: FloatArray, frames: FloatArray
+           ) -> tuple[SingularityCondition, ...]:
+    dh = model.dh_table
+    phi = dh.sign * q + dh.offset
+    in_base = invert_transform(model.base) @ frames   # frames in frame 0
+    out = []
+
+    def add(name: str, measure: float, unit: str, meaning: str) -> None:
+        out.append(SingularityCondition(name, measure, unit, measure < NAMED_TOL, meaning))
+
+    family = model.ik_family
+    if family == "scara":
+        add("elbow", abs(math.sin(phi[1])), "|sin θ2|",
+            "links 1 and 2 aligned: no radial motion")
+    elif family in ("anthropomorphic", "puma"):
+        wrist = in_base[4, :3, 3] if family == "puma" else in_base[3, :3, 3]
+        add("shoulder", float(math.hypot(wrist[0], wrist[1])), "m",
+            "wrist point on the first joint's axis: θ1 is free")
+        elbow = -math.cos(phi[2]) if family == "puma" else math.sin(phi[2])
+        add("elbow", abs(elbow), "|sin|", "arm stretched or folded: no motion along it")
+        if family == "puma":
+            add("wrist", abs(math.sin(phi[4])), "|sin θ5|",
+                "axes 4 and 6 aligned: only θ4 + θ6 matters")
+    return tuple(out)

@@ -1,0 +1,135 @@
+"""The :class:`Robot` facade: a model with the algorithm layers bound as methods.
+
+``armlab.load_robot("puma")`` returns one. It holds the immutable model
+(``robot.model``) and calls the kinematics functions (later layers add dynamics the same
+way); it computes nothing itself. It sits above kinematics and below everything that
+moves an arm (trajectory, bus, app), which take a Robot.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal, overload
+
+from numpy.typing import ArrayLike, NDArray
+import numpy as np
+
+from armlab.errors import ModelError
+from armlab.kinematics import fk as _fk
+from armlab.kinematics import ik as _ik
+from armlab.kinematics import jacobian as _jac
+from armlab.kinematics import numeric_ik as _num
+from armlab.kinematics import singularity as _sing
+from armlab.kinematics import targets as _targets
+from armlab.model import Joint, RobotModel, load_model
+
+__all__ = ["Robot", "load_robot"]
+
+FloatArray = NDArray[np.float64]
+
+
+def load_robot(name_or_path: str | Path) -> Robot:
+    """A shipped arm by name (``"scara"``, ``"anthropomorphic"``, ``"puma"``) or a user's
+    model file by path; see :mod:`armlab.model.loader` for the file format."""
+    return Robot(load_model(name_or_path))
+
+
+class Robot:
+    """One arm: its model and the operations on it (SI units, batch-first)."""
+
+    def __init__(self, model: RobotModel):
+        self.model = model
+        self._kin = _fk.packed(model)
+        if model.ik_family is not None:
+            try:
+                _ik.closed_form_solver(model)
+            except ModelError as exc:
+                raise ModelError(model.source, f"robot.ik = {model.ik_family!r}; "
+                                 f"{exc.field}", exc.value, exc.problem) from exc
+
+    def __repr__(self) -> str:
+        return f"Robot({self.model.name!r}, n={self.n})"
+
+    # -- description -------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    @property
+    def n(self) -> int:
+        return self.model.n
+
+    @property
+    def joints(self) -> tuple[Joint, ...]:
+        return self.model.joints
+
+    @property
+    def lower(self) -> FloatArray:
+        return self.model.lower
+
+    @property
+    def upper(self) -> FloatArray:
+        return self.model.upper
+
+    @property
+    def home(self) -> FloatArray:
+        return self.model.home
+
+    def pose(self, name: str) -> FloatArray:
+        """A named configuration (``"home"``, ``"rest"``), ``(n,)``."""
+        return self.model.pose(name)
+
+    # -- kinematics --------------------------------------------------------------------
+    def fk(self, q: ArrayLike, frames: bool = False, out: FloatArray | None = None
+           ) -> FloatArray:
+        """``T_world_tool (..., 4, 4)``; ``frames=True``: ``(..., n + 2, 4, 4)`` = base
+        frame, link frames 1..n, tool. See :func:`armlab.kinematics.forward_kinematics`."""
+        return self._kin.fk(q, frames, out)
+
+    def jacobian(self, q: ArrayLike, frame: Literal["base", "tool"] = "base") -> FloatArray:
+        """Geometric Jacobian ``(..., 6, n)``, rows (v, ω)."""
+        return _jac.jacobian(self.model, q, frame)
+
+    def manipulability(self, q: ArrayLike,
+                       part: Literal["full", "translation", "rotation"] = "translation"
+                       ) -> FloatArray:
+        return _jac.manipulability(self.model, q, part)
+
+    def singularities(self, q: ArrayLike) -> _sing.SingularityReport:
+        return _sing.singularity_report(self.model, q)
+
+    def target(self, xyz: ArrayLike, rpy: ArrayLike | None = None) -> FloatArray:
+        """``T_world_tool`` from a position (m) and roll-pitch-yaw (rad); without rpy, the
+        arm's automatic orientation."""
+        return _targets.target_pose(self.model, xyz, rpy)
+
+    @overload
+    def ik(self, T_world_tool: ArrayLike, *, all: Literal[True],
+           q_near: ArrayLike | None = None, method: str = "closed-form") -> _ik.IKSolutions:
+        ...
+
+    @overload
+    def ik(self, T_world_tool: ArrayLike, *, all: Literal[False] = False,
+           q_near: ArrayLike | None = None, method: str = "closed-form") -> FloatArray:
+        ...
+
+    def ik(self, T_world_tool: ArrayLike, *, all: bool = False,
+           q_near: ArrayLike | None = None, method: str = "closed-form"
+           ) -> _ik.IKSolutions | FloatArray:
+        """Inverse kinematics. ``method="closed-form"`` (default where the model has a
+        family): see :func:`armlab.kinematics.solve_ik`. ``method="numeric"``: one target,
+        ``q_near`` as the first start; returns ``(n,)`` or raises NumericIKError."""
+        if method == "numeric" or (method == "closed-form" and self.model.ik_family is None
+                                   and not all):
+            return _num.solve_numeric_or_raise(self.model, T_world_tool, q_near)
+        if method != "closed-form":
+            raise ValueError(f"method must be 'closed-form' or 'numeric', got {method!r}")
+        return _ik.solve_ik(self.model, T_world_tool, all=all, q_near=q_near)
+
+    def ik_numeric(self, T_world_tool: ArrayLike, q0: ArrayLike | None = None,
+                   **options: object) -> _num.NumericIKResult:
+        """The numeric solver's full result (success flag and the errors it reached)."""
+        return _num.solve_numeric(self.model, T_world_tool, q0, **options)  # type: ignore[arg-type]
+
+    def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
+        return self.model.within_limits(np.asarray(q, dtype=float))
