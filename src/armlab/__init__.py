@@ -29,7 +29,12 @@ from armlab.kinematics import (
 from armlab.model import RobotModel, ServoModel, get_servo, servo_catalog
 from armlab.model.loader import SHIPPED_ROBOTS
 from armlab.robot import Robot, load_robot
-from armlab.spatial import matrix_from_rpy, pose_from_transform, rpy_from_matrix, transform_from_pose
+from armlab.spatial import (
+    matrix_from_rpy,
+    pose_from_transform,
+    rpy_from_matrix,
+    transform_from_pose,
+)
 
 __version__ = "0.1.0"
 

@@ -10,7 +10,7 @@
         │   ├── OutOfReachError            beyond the outer reach, by how many mm
         │   ├── InsideInnerLimitError      closer than the inner reach, by how many mm
         │   ├── JointLimitError            every branch violates a named joint's limit
-        │   └── SingularTargetError        the target sits on a singularity the solver cannot resolve
+        │   └── SingularTargetError        on a singularity the solver cannot resolve
         └── NumericIKError                 the numeric solver did not converge (errors reached)
 
 Every error carries the data that explains it as attributes, and its text names the

@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal, overload
 
-from numpy.typing import ArrayLike, NDArray
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import ModelError
 from armlab.kinematics import fk as _fk
@@ -111,6 +111,12 @@ class Robot:
     @overload
     def ik(self, T_world_tool: ArrayLike, *, all: Literal[False] = False,
            q_near: ArrayLike | None = None, method: str = "closed-form") -> FloatArray:
+        ...
+
+    @overload
+    def ik(self, T_world_tool: ArrayLike, *, all: bool,
+           q_near: ArrayLike | None = None, method: str = "closed-form"
+           ) -> _ik.IKSolutions | FloatArray:
         ...
 
     def ik(self, T_world_tool: ArrayLike, *, all: bool = False,

@@ -23,9 +23,9 @@ from numpy.typing import ArrayLike, NDArray
 from armlab.errors import InputError
 from armlab.kinematics._trig import SINCOS_MAX_ARG, sincos
 from armlab.model import RobotModel
-from armlab.spatial import dh_transform
+from armlab.spatial import dh_transform, invert_transform
 
-__all__ = ["forward_kinematics", "forward_kinematics_reference", "packed", "joint_array"]
+__all__ = ["forward_kinematics", "forward_kinematics_reference", "joint_array", "packed"]
 
 FloatArray = NDArray[np.float64]
 
@@ -93,7 +93,7 @@ def packed(model: RobotModel) -> Packed:
             dh.prismatic.astype(float)]))
         base = np.ascontiguousarray(model.base)
         tool = np.ascontiguousarray(model.tool)
-        found = Packed(params, base, tool, np.linalg.inv(base), np.linalg.inv(tool),
+        found = Packed(params, base, tool, invert_transform(base), invert_transform(tool),
                        not np.array_equal(tool, np.eye(4)), model.n, model.name)
         _PACKED[model] = found
     return found

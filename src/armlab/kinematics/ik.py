@@ -16,6 +16,7 @@ import warnings
 import weakref
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Literal, NamedTuple, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -95,6 +96,17 @@ class IKSolutions:
         return int(np.argmin(d))
 
 
+class KernelOutput(NamedTuple):
+    q: FloatArray                   # (N, K, n)
+    ok: BoolArray                   # (N, K) the branch exists
+    within: BoolArray               # (N, K)
+    singular: BoolArray             # (N, K)
+    ori: FloatArray                 # (N, K) orientation not honoured, rad
+    status: NDArray[np.int64]       # (N,) reach status
+    dist: FloatArray                # (N,) wrist point distance from the shoulder, m
+    best: NDArray[np.int64]         # (N,) nearest in-limits branch, -1 if none
+
+
 @dataclass(frozen=True, eq=False)
 class ClosedFormSolver:
     """A family's compiled solver bound to one model."""
@@ -113,7 +125,7 @@ class ClosedFormSolver:
     def branches(self) -> tuple[str, ...]:
         return tuple(self.kernel.BRANCHES)
 
-    def run(self, T: FloatArray, q_near: FloatArray) -> tuple[FloatArray, ...]:
+    def run(self, T: FloatArray, q_near: FloatArray) -> KernelOutput:
         """Raw kernel call: T ``(N, 4, 4)`` C-contiguous, q_near ``(1 or N, n)``."""
         N, K, n = T.shape[0], len(self.kernel.BRANCHES), self.model.n
         q = np.empty((N, K, n))
@@ -127,7 +139,7 @@ class ClosedFormSolver:
         p = self.packed
         self.kernel.solve(T, p.params, p.base_inv, p.tool_inv, self.lower, self.upper, q_near,
                           q, ok, within, singular, ori, status, dist, best)
-        return q, ok, within, singular, ori, status, dist, best
+        return KernelOutput(q, ok, within, singular, ori, status, dist, best)
 
 
 _SOLVERS: weakref.WeakKeyDictionary[RobotModel, ClosedFormSolver] = (
@@ -210,6 +222,21 @@ def _home_row(model: RobotModel) -> FloatArray:
     return closed_form_solver(model).home_row
 
 
+@overload
+def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: Literal[True],
+             q_near: ArrayLike | None = None) -> IKSolutions: ...
+
+
+@overload
+def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: Literal[False] = False,
+             q_near: ArrayLike | None = None) -> FloatArray: ...
+
+
+@overload
+def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool,
+             q_near: ArrayLike | None = None) -> IKSolutions | FloatArray: ...
+
+
 def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool = False,
              q_near: ArrayLike | None = None) -> IKSolutions | FloatArray:
     """Closed-form IK of ``T_world_tool`` ``(4, 4)`` or ``(N, 4, 4)`` (m).
@@ -245,14 +272,16 @@ def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool = False,
         if b < 0:
             raise _no_solution(solver, q[0], ok[0], int(status[0]), float(dist[0]), None)
         _warn_orientation(model, float(ori[0, b]))
-        return q[0, b]
+        chosen: FloatArray = q[0, b]
+        return chosen
     failed = np.flatnonzero(best < 0)
     if failed.size:
         k = int(failed[0])
         raise _no_solution(solver, q[k], ok[k], int(status[k]), float(dist[k]), k)
     rows = np.arange(len(best))
     _warn_orientation(model, float(ori[rows, best].max()))
-    return q[rows, best]
+    chosen_rows: FloatArray = q[rows, best]
+    return chosen_rows
 
 
 def _warn_orientation(model: RobotModel, worst: float) -> None:
@@ -264,7 +293,7 @@ def _warn_orientation(model: RobotModel, worst: float) -> None:
 
 
 def _no_solution(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray, status: int,
-                 distance: float, index: int | None) -> IKError:
+                 distance: float, index: int | None) -> IKError | InputError:
     if status == INVALID_TARGET:
         where = "" if index is None else f"target {index}: "
         return InputError(f"{solver.model.name}: {where}target contains NaN or infinite "

@@ -216,4 +216,6 @@ class RobotModel:
     def within_limits(self, q: NDArray[np.float64], tol: float = 1e-9) -> NDArray[np.bool_]:
         """``(...,)`` mask: every joint of ``q (..., n)`` inside its limits (± ``tol``)."""
         q = np.asarray(q, dtype=float)
-        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+        inside: NDArray[np.bool_] = np.all((q >= self.lower - tol) & (q <= self.upper + tol),
+                                           axis=-1)
+        return inside

@@ -6,6 +6,7 @@ values. Torques are N·m, speeds rad/s, masses kg, inertias kg·m² after loadin
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from functools import cache
@@ -73,7 +74,7 @@ class ServoModel:
             k = voltage / near.voltage
             return Rating(voltage, near.stall_torque * k, near.no_load_speed * k,
                           f"{near.source}, scaled from {near.voltage:g} V", extrapolated=True)
-        for lo, hi in zip(rs, rs[1:], strict=False):
+        for lo, hi in itertools.pairwise(rs):
             if lo.voltage <= voltage <= hi.voltage:
                 w = (voltage - lo.voltage) / (hi.voltage - lo.voltage)
                 return Rating(voltage,
