@@ -24,10 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import anchors  # noqa: E402
-
-import armlab  # noqa: E402
-from armlab.kinematics.targets import solve_automatic  # noqa: E402
+import anchors
+import armlab
+from armlab.kinematics.targets import solve_automatic
 
 
 def _rows(robot: armlab.Robot) -> list[anchors.DHRow]:
