@@ -18,8 +18,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from armlab.errors import InputError, NumericIKError
+from armlab.kinematics._lm import descend
 from armlab.kinematics.fk import joint_array, packed
-from armlab.kinematics.jacobian import jacobian_from_frames
 from armlab.model import RobotModel
 
 __all__ = ["NumericIKResult", "solve_numeric", "solve_numeric_or_raise"]
@@ -37,16 +37,14 @@ class NumericIKResult:
     restarts: int                 # starts after the first
 
 
-def _pose_error(T: FloatArray, T_target: FloatArray, orientation: bool
-                ) -> tuple[FloatArray, float, float]:
-    e = np.zeros(6)
-    e[:3] = T_target[:3, 3] - T[:3, 3]
-    ori = 0.0
-    if orientation:
-        rotvec = Rotation.from_matrix(T_target[:3, :3] @ T[:3, :3].T).as_rotvec()
-        e[3:] = rotvec
-        ori = float(np.linalg.norm(rotvec))
-    return e, float(np.linalg.norm(e[:3])), ori
+def _measured_errors(model: RobotModel, q: FloatArray, T_target: FloatArray,
+                     orientation: bool) -> tuple[float, float]:
+    """Position and rotation error at ``q``, measured afresh (scipy's rotation angle)."""
+    T = packed(model).fk(q)
+    pos = float(np.linalg.norm(T[:3, 3] - T_target[:3, 3]))
+    ori = float(Rotation.from_matrix(T[:3, :3].T @ T_target[:3, :3]).magnitude()) \
+        if orientation else 0.0
+    return pos, ori
 
 
 def solve_numeric(model: RobotModel, T_world_tool: ArrayLike, q0: ArrayLike | None = None,
@@ -57,64 +55,35 @@ def solve_numeric(model: RobotModel, T_world_tool: ArrayLike, q0: ArrayLike | No
     """Solve one target ``(4, 4)``; see the module doc. ``orientation=False`` solves for
     the position alone. ``length_scale`` (m) weighs rotation against position in the
     step (not in the success test)."""
-    T_target = np.asarray(T_world_tool, dtype=float)
+    T_target = np.ascontiguousarray(T_world_tool, dtype=float)
     if T_target.shape != (4, 4) or not np.all(np.isfinite(T_target)):
         raise InputError(f"{model.name}: the numeric IK takes one finite 4×4 target, got "
                          f"shape {T_target.shape}")
-    lower, upper = model.lower, model.upper
+    kin = packed(model)
+    lower = np.ascontiguousarray(model.lower)
+    upper = np.ascontiguousarray(model.upper)
     start = model.home if q0 is None else joint_array(model, q0, "q0")
     rng = np.random.default_rng(seed)
-    W = np.diag([1.0, 1.0, 1.0] + [length_scale**2 if orientation else 0.0] * 3)
-    best: tuple[float, FloatArray, float, float] | None = None
+    w = np.array([1.0, 1.0, 1.0] + [length_scale**2 if orientation else 0.0] * 3)
+    best: tuple[float, FloatArray] | None = None
     total = 0
+    q = np.empty(model.n)
     for attempt in range(restarts + 1):
-        q = np.clip(start, lower, upper) if attempt == 0 else rng.uniform(lower, upper)
-        q, pos, ori, iters = _descend(model, q, T_target, W, orientation,
-                                      tol_position, tol_orientation, max_iterations)
+        q_start = np.array(start, dtype=float) if attempt == 0 else rng.uniform(lower, upper)
+        pos, ori, iters = descend(q_start, T_target, kin.params, kin.base, kin.tool, lower,
+                                  upper, w, orientation, tol_position, tol_orientation,
+                                  max_iterations, q)
         total += iters
         score = pos + length_scale * ori
         if best is None or score < best[0]:
-            best = (score, q, pos, ori)
+            best = (score, q.copy())
         if pos < tol_position and ori < tol_orientation:
-            return NumericIKResult(q, True, pos, ori, total, attempt)
+            break
     assert best is not None
-    return NumericIKResult(best[1], False, best[2], best[3], total, restarts)
-
-
-def _descend(model: RobotModel, q: FloatArray, T_target: FloatArray,
-             W: FloatArray, orientation: bool, tol_p: float, tol_o: float,
-             max_iterations: int) -> tuple[FloatArray, float, float, int]:
-    kin = packed(model)
-    lower, upper = model.lower, model.upper
-    frames = kin.fk(q, frames=True)
-    e, pos, ori = _pose_error(frames[-1], T_target, orientation)
-    cost = float(e @ W @ e)
-    lam = 1e-3
-    eye = np.eye(model.n)
-    for it in range(1, max_iterations + 1):
-        if pos < tol_p and ori < tol_o:
-            return q, pos, ori, it - 1
-        J = jacobian_from_frames(model, frames)
-        JtW = J.T @ W
-        A = JtW @ J
-        g = JtW @ e
-        improved = False
-        for _ in range(8):
-            dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), g)
-            q_new = np.clip(q + dq, lower, upper)
-            frames_new = kin.fk(q_new, frames=True)
-            e_new, pos_new, ori_new = _pose_error(frames_new[-1], T_target, orientation)
-            cost_new = float(e_new @ W @ e_new)
-            if cost_new < cost:
-                q, frames, e, pos, ori, cost = q_new, frames_new, e_new, pos_new, ori_new, \
-                    cost_new
-                lam = max(lam / 10.0, 1e-12)
-                improved = True
-                break
-            lam *= 10.0
-        if not improved:
-            return q, pos, ori, it
-    return q, pos, ori, max_iterations
+    q_best = best[1]
+    pos, ori = _measured_errors(model, q_best, T_target, orientation)
+    success = pos < tol_position and ori < tol_orientation
+    return NumericIKResult(q_best, success, pos, ori, total, attempt)
 
 
 def solve_numeric_or_raise(model: RobotModel, T_world_tool: ArrayLike,
