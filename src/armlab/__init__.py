@@ -18,7 +18,6 @@ from armlab.errors import (
     ModelError,
     NumericIKError,
     OutOfReachError,
-    SingularTargetError,
 )
 from armlab.kinematics import (
     IKSolutions,
@@ -55,7 +54,6 @@ __all__ = [
     "Robot",
     "RobotModel",
     "ServoModel",
-    "SingularTargetError",
     "SingularityReport",
     "__version__",
     "errors",

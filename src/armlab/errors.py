@@ -9,9 +9,11 @@
         ├── IKError                        a closed-form IK target has no usable solution
         │   ├── OutOfReachError            beyond the outer reach, by how many mm
         │   ├── InsideInnerLimitError      closer than the inner reach, by how many mm
-        │   ├── JointLimitError            every branch violates a named joint's limit
-        │   └── SingularTargetError        on a singularity the solver cannot resolve
+        │   └── JointLimitError            every branch violates a named joint's limit
         └── NumericIKError                 the numeric solver did not converge (errors reached)
+
+A target on a singularity is not an error for the closed-form solvers: they take the
+free joint from ``q_near`` and flag the solution (``IKSolutions.singular``).
 
 Every error carries the data that explains it as attributes, and its text names the
 quantity, its value and the limit. Low-level errors are translated once, with
@@ -36,7 +38,6 @@ __all__ = [
     "ModelError",
     "NumericIKError",
     "OutOfReachError",
-    "SingularTargetError",
 ]
 
 
@@ -142,13 +143,6 @@ class JointLimitError(IKError):
         detail = "; ".join(v.describe() for v in self.violations)
         super().__init__(f"every branch violates a joint limit: {detail}",
                          robot=robot, target_index=target_index)
-
-
-class SingularTargetError(IKError):
-    """The target lies on a singularity the solver cannot resolve."""
-
-    def __init__(self, message: str, *, robot: str, target_index: int | None = None):
-        super().__init__(f"singular target: {message}", robot=robot, target_index=target_index)
 
 
 class NumericIKError(KinematicsError):

@@ -84,17 +84,6 @@ class IKSolutions:
     def __len__(self) -> int:
         return int(self.q.shape[0])
 
-    def nearest(self, q_near: ArrayLike, lower: FloatArray, upper: FloatArray
-                ) -> int | None:
-        """Row index of the in-limits solution nearest ``q_near`` (one target), or None."""
-        if self.batched:
-            raise InputError("nearest() is for one target; index the batch first")
-        if not np.any(self.within_limits):
-            return None
-        d = np.sum(((self.q - np.asarray(q_near)) / (upper - lower)) ** 2, axis=-1)
-        d[~self.within_limits] = np.inf
-        return int(np.argmin(d))
-
 
 class KernelOutput(NamedTuple):
     q: FloatArray                   # (N, K, n)

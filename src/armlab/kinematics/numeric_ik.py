@@ -49,7 +49,7 @@ def _measured_errors(model: RobotModel, q: FloatArray, T_target: FloatArray,
 
 def solve_numeric(model: RobotModel, T_world_tool: ArrayLike, q0: ArrayLike | None = None,
                   *, orientation: bool = True, tol_position: float = 1e-10,
-                  tol_orientation: float = 1e-9, max_iterations: int = 100,
+                  tol_orientation: float = 1e-9, max_iterations: int = 30,
                   restarts: int = 20, seed: int = 0, length_scale: float = 0.2
                   ) -> NumericIKResult:
     """Solve one target ``(4, 4)``; see the module doc. ``orientation=False`` solves for
