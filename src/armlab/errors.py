@@ -22,10 +22,11 @@ quantity, its value and the limit. Low-level errors are translated once, with
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+from armlab.units import format_angle, format_interval, format_joint, format_length
 
 __all__ = [
     "ArmlabError",
@@ -88,8 +89,8 @@ class OutOfReachError(IKError):
         self.reach = reach
         self.excess = distance - reach
         super().__init__(
-            f"target out of reach: the {point} is {distance * 1e3:.3f} mm from the shoulder, "
-            f"{self.excess * 1e3:.3f} mm beyond the maximum reach {reach * 1e3:.3f} mm",
+            f"target out of reach: the {point} is {format_length(distance)} from the shoulder, "
+            f"{format_length(self.excess)} beyond the maximum reach {format_length(reach)}",
             robot=robot, target_index=target_index)
 
 
@@ -102,9 +103,9 @@ class InsideInnerLimitError(IKError):
         self.reach = reach
         self.shortfall = reach - distance
         super().__init__(
-            f"target inside the inner limit: the {point} is {distance * 1e3:.3f} mm from the "
-            f"shoulder, {self.shortfall * 1e3:.3f} mm inside the minimum reach "
-            f"{reach * 1e3:.3f} mm",
+            f"target inside the inner limit: the {point} is {format_length(distance)} from the "
+            f"shoulder, {format_length(self.shortfall)} inside the minimum reach "
+            f"{format_length(reach)}",
             robot=robot, target_index=target_index)
 
 
@@ -125,13 +126,10 @@ class LimitViolation:
         return max(self.lower - self.value, self.value - self.upper)
 
     def describe(self) -> str:
-        if self.prismatic:
-            scale, unit, fmt = 1e3, " mm", ".3f"
-        else:
-            scale, unit, fmt = math.degrees(1.0), "°", ".3f"
-        return (f"{self.branch}: {self.joint} = {self.value * scale:{fmt}}{unit} is "
-                f"{self.excess * scale:{fmt}}{unit} outside "
-                f"[{self.lower * scale:{fmt}}, {self.upper * scale:{fmt}}]{unit}")
+        def f(v: float) -> str:
+            return format_joint(v, self.prismatic)
+        return (f"{self.branch}: {self.joint} = {f(self.value)} is {f(self.excess)} outside "
+                f"{format_interval(self.lower, self.upper, self.prismatic)}")
 
 
 class JointLimitError(IKError):
@@ -159,7 +157,6 @@ class NumericIKError(KinematicsError):
         self.restarts = restarts
         super().__init__(
             f"{robot}: numeric IK did not converge after {iterations} iterations and "
-            f"{restarts} restarts: best position error {position_error * 1e3:.6f} mm "
-            f"(tolerance {tol_position * 1e3:.1e} mm), orientation error "
-            f"{math.degrees(orientation_error):.6f}° "
-            f"(tolerance {math.degrees(tol_orientation):.1e}°)")
+            f"{restarts} restarts: best position error {format_length(position_error, 6)} "
+            f"(tolerance {format_length(tol_position, 7)}), orientation error "
+            f"{format_angle(orientation_error, 6)} (tolerance {format_angle(tol_orientation, 7)})")

@@ -14,13 +14,13 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from armlab.errors import ModelError
+from armlab.errors import InputError
 from armlab.kinematics import fk as _fk
 from armlab.kinematics import ik as _ik
-from armlab.kinematics import jacobian as _jac
 from armlab.kinematics import numeric_ik as _num
 from armlab.kinematics import singularity as _sing
 from armlab.kinematics import targets as _targets
+from armlab.kinematics.jacobian import jacobian, manipulability
 from armlab.model import Joint, RobotModel, load_model
 
 __all__ = ["Robot", "load_robot"]
@@ -41,11 +41,7 @@ class Robot:
         self.model = model
         self._kin = _fk.packed(model)
         if model.ik_family is not None:
-            try:
-                _ik.closed_form_solver(model)
-            except ModelError as exc:
-                raise ModelError(model.source, f"robot.ik = {model.ik_family!r}; "
-                                 f"{exc.field}", exc.value, exc.problem) from exc
+            _ik.closed_form_solver(model)   # checks the DH shape: ModelError naming the field
 
     def __repr__(self) -> str:
         return f"Robot({self.model.name!r}, n={self.n})"
@@ -88,12 +84,12 @@ class Robot:
 
     def jacobian(self, q: ArrayLike, frame: Literal["base", "tool"] = "base") -> FloatArray:
         """Geometric Jacobian ``(..., 6, n)``, rows (v, ω)."""
-        return _jac.jacobian(self.model, q, frame)
+        return jacobian(self.model, q, frame)
 
     def manipulability(self, q: ArrayLike,
                        part: Literal["full", "translation", "rotation"] = "translation"
                        ) -> FloatArray:
-        return _jac.manipulability(self.model, q, part)
+        return manipulability(self.model, q, part)
 
     def singularities(self, q: ArrayLike) -> _sing.SingularityReport:
         return _sing.singularity_report(self.model, q)
@@ -129,7 +125,7 @@ class Robot:
                                    and not all):
             return _num.solve_numeric_or_raise(self.model, T_world_tool, q_near)
         if method != "closed-form":
-            raise ValueError(f"method must be 'closed-form' or 'numeric', got {method!r}")
+            raise InputError(f"method must be 'closed-form' or 'numeric', got {method!r}")
         return _ik.solve_ik(self.model, T_world_tool, all=all, q_near=q_near)
 
     def ik_numeric(self, T_world_tool: ArrayLike, q0: ArrayLike | None = None,

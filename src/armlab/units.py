@@ -24,6 +24,11 @@ __all__ = [
     "USER_LENGTH",
     "angle_from_user",
     "angle_to_user",
+    "format_angle",
+    "format_interval",
+    "format_joint",
+    "format_length",
+    "from_si",
     "joints_from_user",
     "joints_to_user",
     "length_from_user",
@@ -105,3 +110,32 @@ def joints_from_user(values: ArrayLike, prismatic: Sequence[bool]) -> NDArray[np
 def joints_to_user(q: ArrayLike, prismatic: Sequence[bool]) -> NDArray[np.float64]:
     """SI joint values ``(..., n)`` to degrees (mm for prismatic joints)."""
     return np.asarray(q, dtype=float) / _joint_factors(prismatic)
+
+
+def from_si(value: float, unit: str, table: dict[str, float], quantity: str) -> float:
+    """An SI value in the named unit of one of the tables above (inverse of :func:`to_si`)."""
+    return value / to_si(1.0, unit, table, quantity)
+
+
+def format_length(value: float, digits: int = 3) -> str:
+    """A length (m) as people read it: millimetres."""
+    return f"{value / LENGTH_UNITS[USER_LENGTH]:.{digits}f} {USER_LENGTH}"
+
+
+def format_angle(value: float, digits: int = 3) -> str:
+    """An angle (rad) in degrees."""
+    return f"{value / ANGLE_UNITS[USER_ANGLE]:.{digits}f}°"
+
+
+def format_joint(value: float, prismatic: bool, digits: int = 3) -> str:
+    """A joint value: mm for a prismatic joint, degrees otherwise."""
+    return format_length(value, digits) if prismatic else format_angle(value, digits)
+
+
+def format_interval(lower: float, upper: float, prismatic: bool, digits: int = 3) -> str:
+    """Joint limits as ``[lo, hi] mm`` or ``[lo, hi]°``."""
+    if prismatic:
+        k, unit = LENGTH_UNITS[USER_LENGTH], f" {USER_LENGTH}"
+    else:
+        k, unit = ANGLE_UNITS[USER_ANGLE], "°"
+    return f"[{lower / k:.{digits}f}, {upper / k:.{digits}f}]{unit}"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -39,7 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("q", nargs="+", type=float, metavar="Q")
     p = command("ik", "inverse kinematics: target x y z (mm) to joint values")
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("xyz", nargs=3, type=float, metavar=("X", "Y", "Z"))
+    for axis in "xyz":
+        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis} in mm")
     p.add_argument("--rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
                    help="orientation in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll); "
                    "default: the arm's automatic orientation (approach axis down)")
@@ -66,7 +68,8 @@ def _fk(args: argparse.Namespace) -> tuple[Any, str]:
 
 
 def _ik(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.inverse(_robot(args.robot), args.xyz, args.rpy, args.all, args.near)
+    data = operations.inverse(_robot(args.robot), (args.x, args.y, args.z), args.rpy, args.all,
+                              args.near)
     return data, format_inverse(data)
 
 
@@ -91,10 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ArmlabError as exc:
         print(f"armlab: error: {exc}", file=sys.stderr)
         return 2
-    if args.json:
-        print(json.dumps(data, indent=2))
-    else:
-        print(text)
+    try:
+        print(json.dumps(data, indent=2) if args.json else text, flush=True)
+    except BrokenPipeError:
+        # the reader went away (armlab ... | head): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

@@ -7,7 +7,6 @@ robotics maths lives here.
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -16,7 +15,7 @@ import numpy as np
 
 from armlab import units
 from armlab.errors import InputError
-from armlab.kinematics import OrientationWarning
+from armlab.kinematics import OrientationWarning, SingularityReport
 from armlab.kinematics.targets import solve_automatic
 from armlab.robot import Robot
 from armlab.spatial import pose_from_transform, rotation_angle
@@ -42,10 +41,27 @@ def _joint_unit(prismatic: bool) -> str:
 
 
 def _pose(T: np.ndarray) -> dict[str, Any]:
+    """A pose in user units; the matrix's translation column in mm too."""
     xyz, rpy = pose_from_transform(T)
+    matrix = np.array(T, dtype=float)
+    matrix[:3, 3] = units.length_to_user(matrix[:3, 3])
     return {"xyz": [float(v) for v in units.length_to_user(xyz)],
             "rpy": [float(v) for v in units.angle_to_user(rpy)],
-            "matrix": [[float(v) for v in row] for row in T]}
+            "matrix": [[float(v) for v in row] for row in matrix]}
+
+
+def _singularity(report: SingularityReport) -> dict[str, Any]:
+    conditions = []
+    for c in report.conditions:
+        metres = c.unit == "m"
+        conditions.append({
+            "name": c.name, "singular": c.singular, "meaning": c.meaning,
+            "measure": float(units.length_to_user(c.measure)) if metres else c.measure,
+            "unit": units.USER_LENGTH if metres else c.unit})
+    return {"singular": report.singular, "rank": report.rank, "full_rank": report.full_rank,
+            "condition_number": report.condition_number,
+            "translational_manipulability": report.manipulability,
+            "conditions": conditions}
 
 
 def describe(robot: Robot) -> dict[str, Any]:
@@ -68,7 +84,7 @@ def describe(robot: Robot) -> dict[str, Any]:
             "actuator": (f"{j.servo.model.model} (bus ID {j.servo.bus_id}"
                          f"{', reversed' if j.servo.reversed else ''})"
                          if j.servo else "controller board"),
-            "link_mass_g": j.link.mass * 1e3,
+            "link_mass_g": units.from_si(j.link.mass, "g", units.MASS_UNITS, "mass"),
         })
     poses = {name: joints_to_user(robot, q) for name, q in m.poses.items()}
     return {"name": m.name, "title": m.title, "dof": m.n, "ik": m.ik_family or "numeric",
@@ -87,7 +103,7 @@ def forward(robot: Robot, values: Sequence[float]) -> dict[str, Any]:
                if not j.lower - 1e-12 <= v <= j.upper + 1e-12]
     return {"robot": robot.name, "q": joints_to_user(robot, q), "tool": _pose(T),
             "outside_limits": outside, "singular": report.singular,
-            "singularity": str(report)}
+            "singularity": _singularity(report)}
 
 
 def inverse(robot: Robot, xyz_user: Sequence[float], rpy_user: Sequence[float] | None = None,
@@ -113,14 +129,14 @@ def inverse(robot: Robot, xyz_user: Sequence[float], rpy_user: Sequence[float] |
     reached = robot.fk(q)
     out["q"] = joints_to_user(robot, q)
     out["reached"] = _pose(reached)
-    out["orientation_error_deg"] = (0.0 if rpy_user is None else
-                                    math.degrees(float(rotation_angle(T[:3, :3],
-                                                                      reached[:3, :3]))))
+    out["orientation_error_deg"] = (0.0 if rpy_user is None else float(
+        units.angle_to_user(rotation_angle(T[:3, :3], reached[:3, :3]))))
     if all_branches:
         solutions = robot.ik(T, all=True)
         out["solutions"] = [
             {"branch": label, "q": joints_to_user(robot, row), "within_limits": bool(ok),
-             "orientation_error_deg": math.degrees(float(err)), "singular": bool(sing)}
+             "orientation_error_deg": float(units.angle_to_user(err)),
+             "singular": bool(sing)}
             for label, row, ok, err, sing in zip(
                 solutions.branches, solutions.q, solutions.within_limits,
                 solutions.orientation_error, solutions.singular, strict=True)]

@@ -49,7 +49,14 @@ def format_forward(d: dict[str, Any]) -> str:
     lines += ["  " + " ".join(_num(v, 10, 6) for v in row) for row in d["tool"]["matrix"]]
     if d["outside_limits"]:
         lines.append(f"  warning: outside limits: {', '.join(d['outside_limits'])}")
-    lines.append("  " + d["singularity"].replace("\n", "\n  "))
+    s = d["singularity"]
+    lines.append(f"  Jacobian rank {s['rank']} of {s['full_rank']}, condition number "
+                 f"{s['condition_number']:.3g}, translational manipulability "
+                 f"{s['translational_manipulability']:.4g}")
+    for c in s["conditions"]:
+        state = "SINGULAR" if c["singular"] else "ok"
+        lines.append(f"    {c['name']}: {state} ({c['measure']:.3g} {c['unit']}; "
+                     f"{c['meaning']})")
     return "\n".join(lines)
 
 

@@ -27,13 +27,15 @@ from armlab.kinematics._ik_common import (
     rotation_angle_of,
     rotz_t_times,
 )
+from armlab.kinematics._trig import sincos
 from armlab.kinematics.fk import _A, _D, _OFFSET, _SIGN
 
 FloatArray = NDArray[np.float64]
+HALF_PI = 0.5 * math.pi
 
 #: branch b = 2·shoulder + elbow; "front" is the document's θ1 = atan2(−Pm_y, −Pm_x)
 BRANCHES = ("front/up", "front/down", "back/up", "back/down")
-TEMPLATE = ((None, 0.0, 90.0), (0.0, None, 0.0), (0.0, None, 0.0), (0.0, 0.0, 90.0),
+TEMPLATE = ((None, 0.0, HALF_PI), (0.0, None, 0.0), (0.0, None, 0.0), (0.0, 0.0, HALF_PI),
             (None, 0.0, 0.0))
 POINT = "wrist point"
 
@@ -61,7 +63,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
         qn = q_near[k if q_near.shape[0] > 1 else 0]
         finite = chain_target(T, k, Binv, Tinv, M, tmp)
         phi1_near = P[_SIGN, 0] * qn[0] + P[_OFFSET, 0]
-        ax, ay, az, plane_singular = _project_approach(M, phi1_near)
+        azimuth, ax, ay, az, plane_singular = _project_approach(M, phi1_near)
         wx = M[0, 3] - l4 * ax
         wy = M[1, 3] - l4 * ay
         wz = M[2, 3] - l4 * az
@@ -77,15 +79,15 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
                                 within[k])
             continue
         shoulder_singular = rho < SINGULAR_TOL
-        if shoulder_singular:
-            # wrist on the base axis: keep the plane of the projected approach axis
-            phi1 = math.atan2(-ay, -ax) if math.hypot(ax, ay) > SINGULAR_TOL else phi1_near
-        else:
-            phi1 = math.atan2(-wy, -wx)
+        # The document's θ1 = atan2(−Pm_y, −Pm_x) ("front": the arm reaches towards −x1).
+        # The wrist point lies in the vertical plane through the target, so θ1 is that
+        # plane's azimuth, or its opposite when the wrist is on the target's side: taken
+        # from the azimuth it stays exact when the wrist is near the base axis.
+        sa, ca = sincos(azimuth)
+        phi1 = azimuth + math.pi if wx * ca + wy * sa >= 0.0 else azimuth
         for s in range(2):
             p1 = phi1 + s * math.pi
-            c1 = math.cos(p1)
-            s1 = math.sin(p1)
+            s1, c1 = sincos(p1)
             r = c1 * wx + s1 * wy
             phi234 = math.atan2(c1 * ax + s1 * ay, -az)
             for e in range(2):
@@ -113,10 +115,12 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
 
 
 @nb.njit(cache=True, inline="always")
-def _project_approach(M: FloatArray, phi1_near: float) -> tuple[float, float, float, bool]:
+def _project_approach(M: FloatArray, phi1_near: float
+                      ) -> tuple[float, float, float, float, bool]:
     """The requested approach axis projected onto the vertical plane through the target
     point (through the approach axis itself when the point is on the base axis). An axis
-    normal to that plane has no projection: the automatic one (down) is used and flagged."""
+    normal to that plane has no projection: the automatic one (down) is used and flagged.
+    Returns (plane azimuth, a'x, a'y, a'z, flagged)."""
     px, py = M[0, 3], M[1, 3]
     ax, ay, az = M[0, 2], M[1, 2], M[2, 2]
     if math.hypot(px, py) > SINGULAR_TOL:
@@ -124,7 +128,7 @@ def _project_approach(M: FloatArray, phi1_near: float) -> tuple[float, float, fl
     elif math.hypot(ax, ay) > SINGULAR_TOL:
         azimuth = math.atan2(ay, ax)
     else:
-        azimuth = phi1_near
+        azimuth = phi1_near - math.pi   # keep θ1 at its q_near value
     nx = -math.sin(azimuth)
     ny = math.cos(azimuth)
     dot = ax * nx + ay * ny
@@ -132,8 +136,8 @@ def _project_approach(M: FloatArray, phi1_near: float) -> tuple[float, float, fl
     ay -= dot * ny
     norm = math.sqrt(ax * ax + ay * ay + az * az)
     if norm < 1e-9:
-        return 0.0, 0.0, -1.0, True
-    return ax / norm, ay / norm, az / norm, False
+        return azimuth, 0.0, 0.0, -1.0, True
+    return azimuth, ax / norm, ay / norm, az / norm, False
 
 
 __all__ = ["BRANCHES", "POINT", "TEMPLATE", "reach", "solve"]

@@ -23,8 +23,9 @@ REACHABLE, BEYOND_REACH, INSIDE_INNER, INVALID_TARGET = 0, 1, 2, 3
 
 # a target this far (m) beyond the outer or inside the inner reach is clipped onto it
 REACH_TOL = 1e-10
-# a joint value this far (rad or m) outside a limit still counts as within it
-LIMIT_TOL = 1e-12
+# a joint value this far (rad or m) outside a limit still counts as within it: the
+# solvers' own accuracy at a limit is ~1e-10 (as RobotModel.within_limits)
+LIMIT_TOL = 1e-9
 # |sin| below this marks a singular configuration (the free angle is taken from q_near)
 SINGULAR_TOL = 1e-10
 

@@ -25,13 +25,14 @@ from armlab.kinematics._trig import sincos
 from armlab.kinematics.fk import _A, _D, _OFFSET, _SIGN
 
 FloatArray = NDArray[np.float64]
+HALF_PI = 0.5 * math.pi
 
 #: branch b = 4·shoulder + 2·elbow + wrist
 BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
                  for w in ("noflip", "flip"))
-#: (d, a, α in degrees) per row; None = any length (must be nonzero)
-TEMPLATE = ((None, 0.0, -90.0), (0.0, None, 0.0), (0.0, 0.0, 90.0), (None, 0.0, -90.0),
-            (0.0, 0.0, 90.0), (None, 0.0, 0.0))
+#: (d, a, α) per row, m and rad; None = any length (must be nonzero)
+TEMPLATE = ((None, 0.0, -HALF_PI), (0.0, None, 0.0), (0.0, 0.0, HALF_PI), (None, 0.0, -HALF_PI),
+            (0.0, 0.0, HALF_PI), (None, 0.0, 0.0))
 POINT = "wrist centre"
 
 
@@ -102,42 +103,48 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
                     singular[k, b + w] = shoulder_singular or elbow_singular
                 # R03 = RotZ(φ1)·RotX(−90°)·RotZ(φ23)·RotX(90°); R36 = R03ᵀ·R
                 s23, c23 = sincos(phi[b, 1] + phi[b, 2])
-                u0 = cs1 * M[0, 2] + ss1 * M[1, 2]
-                r02 = c23 * u0 - s23 * M[2, 2]
+                u0 = cs1 * M[0, 0] + ss1 * M[1, 0]
+                u1 = cs1 * M[0, 1] + ss1 * M[1, 1]
+                u2 = cs1 * M[0, 2] + ss1 * M[1, 2]
+                r00 = c23 * u0 - s23 * M[2, 0]
+                r01 = c23 * u1 - s23 * M[2, 1]
+                r02 = c23 * u2 - s23 * M[2, 2]
+                r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
+                r11 = -ss1 * M[0, 1] + cs1 * M[1, 1]
                 r12 = -ss1 * M[0, 2] + cs1 * M[1, 2]
-                r22 = s23 * u0 + c23 * M[2, 2]
-                r20 = s23 * (cs1 * M[0, 0] + ss1 * M[1, 0]) + c23 * M[2, 0]
-                r21 = s23 * (cs1 * M[0, 1] + ss1 * M[1, 1]) + c23 * M[2, 1]
-                sb = math.hypot(r02, r12)
-                if sb < SINGULAR_TOL:
-                    r00 = c23 * (cs1 * M[0, 0] + ss1 * M[1, 0]) - s23 * M[2, 0]
-                    r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
-                    _wrist_singular(r00, r10, r22, phi4_near, phi[b])
-                    phi[b + 1, 3:] = phi[b, 3:]
+                r22 = s23 * u2 + c23 * M[2, 2]
+                wrist_singular = _wrist(r00, r01, r02, r10, r11, r12, r22, phi4_near, phi[b])
+                # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
+                phi[b + 1, 3] = phi[b, 3] + math.pi
+                phi[b + 1, 4] = -phi[b, 4]
+                phi[b + 1, 5] = phi[b, 5] + math.pi
+                if wrist_singular:
                     singular[k, b] = True
                     singular[k, b + 1] = True
-                else:
-                    phi[b, 3] = math.atan2(r12, r02)
-                    phi[b, 4] = math.atan2(sb, r22)
-                    phi[b, 5] = math.atan2(r21, -r20)
-                    # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
-                    phi[b + 1, 3] = phi[b, 3] + math.pi
-                    phi[b + 1, 4] = -phi[b, 4]
-                    phi[b + 1, 5] = phi[b, 5] + math.pi
         best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
                                 within[k])
 
 
 @nb.njit(cache=True, inline="always")
-def _wrist_singular(r00: float, r10: float, r22: float, phi4: float, out: FloatArray) -> None:
-    """φ5 = 0 or π: only φ4 ± φ6 is fixed; keep φ4 at its q_near value."""
-    out[3] = phi4
-    if r22 > 0.0:
-        out[4] = 0.0
-        out[5] = math.atan2(r10, r00) - phi4
+def _wrist(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
+           r22: float, phi4_near: float, out: FloatArray) -> bool:
+    """(φ4, φ5, φ6) of R36 = RotZ(φ4)·RotY(φ5)·RotZ(φ6) with φ5 ≥ 0 into out[3:6].
+
+    φ4 = atan2(r12, r02) is ill-conditioned as sin φ5 → 0, but only its product with
+    sin φ5 matters there; φ6 comes from the well-conditioned sum φ4 + φ6 =
+    atan2(r10 − r01, r00 + r11) (or the difference, near φ5 = π), so the rotation stays
+    exact. At the singularity φ4 keeps its q_near value. Returns True when singular.
+    """
+    sb = math.hypot(r02, r12)
+    singular = sb < SINGULAR_TOL
+    a = phi4_near if singular else math.atan2(r12, r02)
+    out[3] = a
+    out[4] = math.atan2(sb, r22)
+    if r22 >= 0.0:
+        out[5] = math.atan2(r10 - r01, r00 + r11) - a
     else:
-        out[4] = math.pi
-        out[5] = phi4 + math.atan2(r10, -r00)
+        out[5] = a - math.atan2(-(r10 + r01), r11 - r00)
+    return singular
 
 
 __all__ = ["BRANCHES", "POINT", "TEMPLATE", "reach", "solve"]

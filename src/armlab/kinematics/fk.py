@@ -65,11 +65,11 @@ class Packed:
         if out is None:
             out = np.empty(shape)
         else:
-            if out.dtype != np.float64 or not out.flags.c_contiguous or out.size != 16 * (
-                    count * (n + 2 if frames else 1)):
-                raise InputError(f"out must be a C-contiguous float64 array of shape "
-                                 f"{(*lead, *shape[1:])}")
-            out = out.reshape(shape)
+            want = (*lead, *shape[1:])
+            if out.dtype != np.float64 or not out.flags.c_contiguous or out.shape != want:
+                raise InputError(f"out must be a C-contiguous float64 array of shape {want}; "
+                                 f"got {out.dtype} {out.shape}")
+            out = out.reshape(shape)   # a view: the kernel writes into the caller's array
         if frames:
             finite = _fk_frames(flat, self.params, self.base, self.tool, out)
         else:
@@ -233,11 +233,11 @@ def _fk_blocked(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray
     dv = np.empty(_BLOCK)
     for k0 in range(0, N, _BLOCK):
         m = min(_BLOCK, N - k0)
-        largest = 0.0
+        covered = True
         for k in range(m):
             for i in range(n):
-                largest = max(largest, abs(q[k0 + k, i]))
-        if not largest <= SINCOS_MAX_ARG:   # also true for NaN
+                covered &= abs(q[k0 + k, i]) <= SINCOS_MAX_ARG   # False for NaN too
+        if not covered:
             finite &= _fk_scalar(q[k0:k0 + m], P, base, tool, has_tool, out[k0:k0 + m])
             continue
         for j in range(12):

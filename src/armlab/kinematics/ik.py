@@ -11,7 +11,6 @@ when a solver is built: ``scara`` (2 branches), ``anthropomorphic`` (4), ``puma`
 
 from __future__ import annotations
 
-import math
 import warnings
 import weakref
 from dataclasses import dataclass
@@ -34,6 +33,7 @@ from armlab.kinematics import _ik_anthropomorphic, _ik_puma, _ik_scara
 from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET
 from armlab.kinematics.fk import Packed, joint_array, packed
 from armlab.model import RobotModel
+from armlab.units import angle_to_user, format_angle
 
 __all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
            "closed_form_solver", "limit_error", "solve_ik"]
@@ -179,9 +179,9 @@ def check_structure(model: RobotModel, family: str, module: ModuleType) -> None:
                 raise fail(f"joints[{i}].dh.{key}", got, "must be nonzero")
             if want is not None and abs(got - want) > 1e-12:
                 raise fail(f"joints[{i}].dh.{key}", got, f"must be {want}")
-        if abs(math.degrees(joint.dh.alpha) - alpha) > 1e-9:
-            raise fail(f"joints[{i}].dh.alpha", math.degrees(joint.dh.alpha),
-                       f"must be {alpha}°")
+        if abs(joint.dh.alpha - alpha) > 1e-12:
+            raise fail(f"joints[{i}].dh.alpha", float(angle_to_user(joint.dh.alpha)),
+                       f"must be {format_angle(alpha, 1)}")
 
 
 def _targets(model: RobotModel, T: ArrayLike) -> tuple[FloatArray, bool]:
@@ -244,7 +244,8 @@ def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool = False,
     if all:
         bad = np.flatnonzero(status == INVALID_TARGET)
         if bad.size:
-            raise _no_solution(solver, q[0], ok[0], INVALID_TARGET, 0.0, int(bad[0]))
+            raise _no_solution(solver, q[0], ok[0], INVALID_TARGET, 0.0,
+                               None if single else int(bad[0]))
         if single:
             if status[0] != 0:
                 raise _no_solution(solver, q[0], ok[0], int(status[0]), float(dist[0]), None)
@@ -276,7 +277,7 @@ def solve_ik(model: RobotModel, T_world_tool: ArrayLike, *, all: bool = False,
 def _warn_orientation(model: RobotModel, worst: float) -> None:
     if worst > ORIENTATION_TOL:
         warnings.warn(f"{model.name}: the arm cannot take the requested orientation; the "
-                      f"nearest pose it can take leaves {math.degrees(worst):.3f}° of "
+                      f"nearest pose it can take leaves {format_angle(worst)} of "
                       f"rotation not honoured (position exact)", OrientationWarning,
                       stacklevel=3)
 

@@ -52,7 +52,8 @@ def jacobian_from_frames(model: RobotModel, frames: FloatArray,
 
 
 def manipulability(model: RobotModel, q: ArrayLike,
-                   part: Literal["full", "translation", "rotation"] = "full") -> FloatArray:
+                   part: Literal["full", "translation", "rotation"] = "translation"
+                   ) -> FloatArray:
     """Yoshikawa's measure, the product of the singular values of the Jacobian's rows
     ``part`` (= sqrt(det(J·Jᵀ)) when J has no more rows than columns), shape ``(...,)``.
     ``translation`` (m per unit) is the one to compare across arms; ``full`` mixes m and

@@ -51,6 +51,7 @@ _DH_KEYS = ("d", "theta", "a", "alpha")
 
 class _Units:
     def __init__(self, f: Fields):
+        f.reject_unknown(["length", "angle", "mass"])
         self.length = units.LENGTH_UNITS[f.string("length", choices=list(units.LENGTH_UNITS))]
         self.angle = units.ANGLE_UNITS[f.string("angle", choices=list(units.ANGLE_UNITS))]
         self.mass = units.MASS_UNITS[f.string("mass", choices=list(units.MASS_UNITS))]
@@ -168,6 +169,9 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
 
 
 def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | None, str]:
+    if f.has("servo") and f.has("actuator") and f.data["actuator"] != "servo":
+        raise f.error("actuator", f.data["actuator"], "contradicts the servo given for this "
+                      "joint; give either servo = {...} or actuator = \"board\"")
     if f.has("servo"):
         s = f.table("servo")
         s.reject_unknown(["model", "id", "reversed", "zero"])
@@ -241,27 +245,43 @@ def _gripper(f: Fields, u: _Units, catalog: dict[str, ServoModel]) -> Gripper:
         raise f.error("servo", model, "not in the servo catalog")
     max_aperture = f.number("max_aperture", positive=True) * u.length
     pulses = f.numbers("pulse_range", length=2)
+    if not 0 < pulses[0] < pulses[1]:
+        raise f.error("pulse_range", f.data["pulse_range"],
+                      "expected [pulse at 0°, pulse at full angle] in µs, 0 < first < second")
+    servo = catalog[model]
     cal = f.table("calibration")
+    cal.reject_unknown(["angle", "aperture"])
     angle = np.array(cal.numbers("angle")) * u.angle
     aperture = np.array(cal.numbers("aperture")) * u.length
     if len(angle) != len(aperture) or len(angle) < 2:
         raise cal.error("aperture", cal.data["aperture"],
                         "expected as many apertures as angles, at least two")
+    if np.any(np.diff(angle) <= 0):
+        raise cal.error("angle", cal.data["angle"], "must increase strictly")
+    if angle[0] < -1e-12 or angle[-1] > servo.position_range + 1e-12:
+        raise cal.error("angle", cal.data["angle"],
+                        f"must lie within the {model}'s range, 0 to "
+                        f"{units.format_angle(servo.position_range, 0)}")
     if np.any(np.diff(aperture) <= 0):
         raise cal.error("aperture", cal.data["aperture"], "must increase strictly")
     if aperture[0] > 1e-12 or not math.isclose(aperture[-1], max_aperture):
         raise cal.error("aperture", cal.data["aperture"],
                         "must run from 0 (closed) to max_aperture")
-    return Gripper(catalog[model], max_aperture, (pulses[0], pulses[1]),
+    return Gripper(servo, max_aperture, (pulses[0], pulses[1]),
                    frozen_array(angle), frozen_array(aperture))
 
 
 def _check_unique(root: Fields, joints: tuple[Joint, ...]) -> None:
-    names = [j.name for j in joints]
-    ids = [j.servo.bus_id for j in joints if j.servo is not None]
-    for i, name in enumerate(names):
-        if names.index(name) != i:
-            raise ModelError(root.path, f"joints[{i}].name", name, "duplicate joint name")
-    for bus_id in ids:
-        if ids.count(bus_id) > 1:
-            raise ModelError(root.path, "joints.servo.id", bus_id, "duplicate servo bus ID")
+    names: dict[str, int] = {}
+    ids: dict[int, int] = {}
+    for i, j in enumerate(joints):
+        if j.name in names:
+            raise ModelError(root.path, f"joints[{i}].name", j.name,
+                             f"duplicate joint name (also joints[{names[j.name]}])")
+        names[j.name] = i
+        if j.servo is None:
+            continue
+        if j.servo.bus_id in ids:
+            raise ModelError(root.path, f"joints[{i}].servo.id", j.servo.bus_id,
+                             f"duplicate servo bus ID (also joints[{ids[j.servo.bus_id]}])")
+        ids[j.servo.bus_id] = i

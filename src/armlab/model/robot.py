@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from armlab.errors import InputError
 from armlab.model.servos import ServoModel
+from armlab.units import format_length
 
 __all__ = ["DHRow", "DHTable", "Gripper", "Joint", "JointKind", "Link", "RobotModel",
            "ServoBinding"]
@@ -112,8 +113,8 @@ class Gripper:
     def angle_for_aperture(self, aperture: float) -> float:
         """Servo angle (rad) that gives ``aperture`` (m), from the calibration table."""
         if not 0.0 <= aperture <= self.max_aperture:
-            raise InputError(f"gripper aperture {aperture * 1e3:.1f} mm is outside "
-                             f"0..{self.max_aperture * 1e3:.1f} mm")
+            raise InputError(f"gripper aperture {format_length(aperture, 1)} is outside "
+                             f"0..{format_length(self.max_aperture, 1)}")
         return float(np.interp(aperture, self.calibration_aperture, self.calibration_angle))
 
 

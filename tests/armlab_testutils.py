@@ -1,0 +1,128 @@
+"""Small independent helpers shared by the kinematics tests (imported as a module).
+
+The helpers here are written from the spec (robots.md), not from armlab's sources, so
+that the tests check the package against an independent statement of the geometry.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import armlab
+
+ARMS = ("scara", "anthropomorphic", "puma")
+
+#: branch count of each arm's closed-form solver (spec: 2 elbow / 2x2 / 2x2x2)
+BRANCH_COUNT = {"scara": 2, "anthropomorphic": 4, "puma": 8}
+
+_ROBOTS: dict[str, armlab.Robot] = {}
+
+
+def get_robot(name: str) -> armlab.Robot:
+    """One Robot per shipped arm for the whole session (kernels compile once)."""
+    if name not in _ROBOTS:
+        _ROBOTS[name] = armlab.load_robot(name)
+    return _ROBOTS[name]
+
+
+def random_q(robot: armlab.Robot, rng: np.random.Generator, size: int | tuple[int, ...]
+             ) -> np.ndarray:
+    """Uniform random joint vectors within the limits, shape (*size, n)."""
+    size = (size,) if isinstance(size, int) else tuple(size)
+    return rng.uniform(robot.lower, robot.upper, size=(*size, robot.n))
+
+
+def revolute_mask(robot: armlab.Robot) -> np.ndarray:
+    return np.array([not j.prismatic for j in robot.joints])
+
+
+def joint_distance(robot: armlab.Robot, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+    """Largest per-joint difference, revolute joints compared modulo 2*pi, (...,)."""
+    d = np.asarray(qa, dtype=float) - np.asarray(qb, dtype=float)
+    rev = revolute_mask(robot)
+    d = np.where(rev, np.abs(np.angle(np.exp(1j * d))), np.abs(d))
+    return np.max(d, axis=-1)
+
+
+def rotation_error(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Geodesic angle (rad) between rotations (..., 3, 3), via scipy (not arccos)."""
+    Ra = np.asarray(Ra, dtype=float)
+    Rb = np.asarray(Rb, dtype=float)
+    E = np.swapaxes(Ra, -1, -2) @ Rb
+    flat = Rotation.from_matrix(E.reshape(-1, 3, 3)).magnitude()
+    return flat.reshape(E.shape[:-2])
+
+
+def position_error(Ta: np.ndarray, Tb: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.asarray(Ta)[..., :3, 3] - np.asarray(Tb)[..., :3, 3], axis=-1)
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: np.ndarray | float) -> np.ndarray:
+    """RotZ(a), (..., 3, 3) for an array of angles."""
+    a = np.asarray(a, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((*a.shape, 3, 3))
+    R[..., 0, 0] = c
+    R[..., 0, 1] = -s
+    R[..., 1, 0] = s
+    R[..., 1, 1] = c
+    R[..., 2, 2] = 1.0
+    return R
+
+
+# ------------------------------------------------------------- a user model on disk
+
+#: the user PUMA's base: translation in mm, roll-pitch-yaw in degrees
+USER_BASE_XYZ_MM = (100.0, -50.0, 20.0)
+USER_BASE_RPY_DEG = (30.0, -20.0, 90.0)
+USER_TOOL_XYZ_MM = (0.0, 0.0, 50.0)
+
+
+def shipped_model_text(name: str) -> str:
+    return (resources.files("armlab.model") / "data" / f"{name}.toml").read_text(
+        encoding="utf-8")
+
+
+def write_user_puma(directory: Path) -> Path:
+    """The shipped puma.toml with a rotated, shifted base and a 50 mm tool along z6."""
+    text = shipped_model_text("puma")
+    old_base = "[base]\nxyz = [0, 0, 0]\nrpy = [0, 0, 0]\n"
+    old_tool = "[tool]\nxyz = [0, 0, 0]\nrpy = [0, 0, 0]\n"
+    assert old_base in text and old_tool in text, "shipped puma.toml changed layout"
+    bx = ", ".join(f"{v:g}" for v in USER_BASE_XYZ_MM)
+    br = ", ".join(f"{v:g}" for v in USER_BASE_RPY_DEG)
+    tx = ", ".join(f"{v:g}" for v in USER_TOOL_XYZ_MM)
+    text = text.replace(old_base, f"[base]\nxyz = [{bx}]\nrpy = [{br}]\n")
+    text = text.replace(old_tool, f"[tool]\nxyz = [{tx}]\nrpy = [0, 0, 0]\n")
+    path = directory / "puma_with_tool.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def user_base_matrix() -> np.ndarray:
+    """T_world_0 of the user PUMA, built by hand: R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    roll, pitch, yaw = np.radians(USER_BASE_RPY_DEG)
+    T = np.eye(4)
+    T[:3, :3] = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+    T[:3, 3] = np.array(USER_BASE_XYZ_MM) * 1e-3
+    return T
+
+
+def user_tool_matrix() -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = np.array(USER_TOOL_XYZ_MM) * 1e-3
+    return T

@@ -1,0 +1,398 @@
+"""The package as a whole: its facades, its layering, its units discipline, its quality
+gates (ruff, mypy) and its runnable examples."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import importlib.metadata
+import importlib.util
+import io
+import re
+import shutil
+import subprocess
+import sys
+import tokenize
+import types
+from pathlib import Path
+
+import pytest
+
+import armlab
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+PKG = SRC / "armlab"
+EXAMPLES = ROOT / "examples"
+
+
+# --------------------------------------------------------------------------------------
+# __all__ matches what the facades really export
+# --------------------------------------------------------------------------------------
+
+FACADES = ["armlab", "armlab.model", "armlab.kinematics"]
+
+
+def _public_attributes(module: types.ModuleType) -> set[str]:
+    """Public, non-module attributes that armlab defines (data has no ``__module__``)."""
+    names = set()
+    for name, value in vars(module).items():
+        if name.startswith("_") or isinstance(value, types.ModuleType):
+            continue
+        origin = getattr(value, "__module__", None)
+        if origin is None or origin == "armlab" or origin.startswith("armlab."):
+            names.add(name)
+    return names
+
+
+@pytest.mark.parametrize("name", FACADES)
+def test_all_names_exist(name: str) -> None:
+    module = importlib.import_module(name)
+    assert len(module.__all__) == len(set(module.__all__)), "duplicates in __all__"
+    missing = [n for n in module.__all__ if not hasattr(module, n)]
+    assert missing == []
+
+
+@pytest.mark.parametrize("name", FACADES)
+def test_every_public_attribute_is_in_all(name: str) -> None:
+    module = importlib.import_module(name)
+    # import the rest of the package first, so that submodules imported elsewhere cannot
+    # hide a name (they are modules, and modules are not counted)
+    for sub in _all_module_names():
+        if not sub.endswith("__main__"):      # running it would start the CLI
+            importlib.import_module(sub)
+    assert sorted(_public_attributes(module) - set(module.__all__)) == []
+
+
+@pytest.mark.parametrize("name", FACADES)
+def test_star_import_gives_exactly_all(name: str) -> None:
+    namespace: dict[str, object] = {}
+    exec(f"from {name} import *", namespace)
+    namespace.pop("__builtins__")
+    assert set(namespace) == set(importlib.import_module(name).__all__)
+
+
+def test_facade_reexports_are_the_same_objects() -> None:
+    assert armlab.load_robot is armlab.robot.load_robot
+    assert armlab.ModelError is armlab.errors.ModelError
+    assert armlab.RobotModel is armlab.model.RobotModel
+    assert armlab.IKSolutions is armlab.kinematics.IKSolutions
+    assert armlab.__version__ == importlib.metadata.version("armlab")
+
+
+def test_public_attribute_scan_sees_what_it_should() -> None:
+    fake = types.ModuleType("armlab.fake")
+
+    def exported() -> None: ...
+
+    def forgotten() -> None: ...
+
+    forgotten.__module__ = exported.__module__ = "armlab.fake"
+    fake.exported, fake.forgotten, fake._private = exported, forgotten, forgotten
+    fake.CONSTANT = (1, 2)                     # data: counts as armlab's
+    fake.sub = types.ModuleType("armlab.fake.sub")   # a module: not counted
+    fake.Path = Path                           # defined elsewhere: not counted
+    assert _public_attributes(fake) == {"exported", "forgotten", "CONSTANT"}
+
+
+# --------------------------------------------------------------------------------------
+# Layering: imports point down the layer order only
+# --------------------------------------------------------------------------------------
+
+# Lowest first. A module may import modules of its own layer and of the layers before
+# it, never of a later one. Insert later layers where they belong, e.g.
+#   ("dynamics", ("armlab.dynamics",)) after kinematics (robot binds it as methods),
+#   ("trajectory", ...), ("bus", ...) after robot (they take a Robot).
+# "armlab" (the package's __init__, the user facade) matches that module only.
+LAYERS: list[tuple[str, tuple[str, ...]]] = [
+    ("foundation", ("armlab.errors", "armlab.units", "armlab.spatial")),
+    ("model", ("armlab.model",)),
+    ("kinematics", ("armlab.kinematics",)),
+    ("robot", ("armlab.robot",)),
+    ("facade", ("armlab",)),
+    ("app", ("armlab.app", "armlab.__main__")),
+]
+# foundation modules that import nothing from armlab at all (errors imports units, to
+# format quantities in its messages)
+LEAVES = {"armlab.units"}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(SRC).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _module_files() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PKG.rglob("*.py"))}
+
+
+def _all_module_names() -> list[str]:
+    return sorted(_module_files())
+
+
+def layer_of(module: str) -> int:
+    """Index into LAYERS; KeyError for a module no layer claims."""
+    best, best_len = None, -1
+    for index, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if prefix == "armlab":
+                hit = module == "armlab"
+            else:
+                hit = module == prefix or module.startswith(prefix + ".")
+            if hit and len(prefix) > best_len:
+                best, best_len = index, len(prefix)
+    if best is None:
+        raise KeyError(module)
+    return best
+
+
+def imported_modules(source: str, module: str, is_package: bool,
+                     known: set[str]) -> list[tuple[int, str]]:
+    """(line, armlab module) for every import in ``source``, wherever it sits (functions,
+    ``if TYPE_CHECKING`` blocks included). ``from pkg import name`` counts as importing
+    ``pkg.name`` when that is a module in ``known``, else as importing ``pkg``."""
+    tree = ast.parse(source)
+    package = module if is_package else module.rpartition(".")[0]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base_parts = package.split(".")
+                base_parts = base_parts[:len(base_parts) - (node.level - 1)]
+                base = ".".join(base_parts + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            for alias in node.names:
+                full = f"{base}.{alias.name}"
+                found.append((node.lineno, full if full in known else base))
+    return [(line, name) for line, name in found
+            if name == "armlab" or name.startswith("armlab.")]
+
+
+def layering_violations(files: dict[str, str], known: set[str],
+                        packages: set[str]) -> list[str]:
+    problems = []
+    for module, source in sorted(files.items()):
+        try:
+            own = layer_of(module)
+        except KeyError:
+            problems.append(f"{module}: no layer in LAYERS claims it")
+            continue
+        for line, target in imported_modules(source, module, module in packages, known):
+            if target == module:
+                continue
+            if module in LEAVES:
+                problems.append(f"{module}:{line} imports {target}; {module} may import "
+                                f"nothing from armlab")
+                continue
+            try:
+                theirs = layer_of(target)
+            except KeyError:
+                problems.append(f"{module}:{line} imports {target}, which no layer claims")
+                continue
+            if theirs > own:
+                problems.append(f"{module}:{line} ({LAYERS[own][0]}) imports {target} "
+                                f"({LAYERS[theirs][0]}), a later layer")
+    return problems
+
+
+def test_every_module_has_a_layer() -> None:
+    unclaimed = []
+    for module in _module_files():
+        try:
+            layer_of(module)
+        except KeyError:
+            unclaimed.append(module)
+    assert unclaimed == []
+
+
+def test_imports_point_down_the_layers() -> None:
+    files = _module_files()
+    sources = {m: p.read_text(encoding="utf-8") for m, p in files.items()}
+    packages = {m for m, p in files.items() if p.name == "__init__.py"}
+    assert len(sources) > 20       # the scan really sees the package
+    assert layering_violations(sources, set(files), packages) == []
+
+
+def test_layering_check_catches_violations() -> None:
+    known = {"armlab", "armlab.errors", "armlab.units", "armlab.spatial", "armlab.model",
+             "armlab.model.loader", "armlab.kinematics", "armlab.kinematics.fk",
+             "armlab.robot", "armlab.app", "armlab.app.cli"}
+    packages = {"armlab", "armlab.model", "armlab.kinematics", "armlab.app"}
+    cases = {
+        "armlab.units": "from armlab import errors\n",                     # leaf imports
+        "armlab.spatial": "import armlab.model\n",                         # upward
+        "armlab.model.loader": "from ..kinematics import fk\n",            # relative, upward
+        "armlab.kinematics.fk": "def f():\n    from armlab.robot import Robot\n",  # lazy
+        "armlab.robot": "from armlab import load_robot\n",                 # the facade
+    }
+    for module, source in cases.items():
+        assert len(layering_violations({module: source}, known, packages)) == 1, module
+    fine = {
+        "armlab.spatial": "from armlab.errors import InputError\n",
+        "armlab.kinematics.fk": "from armlab.model import RobotModel\nfrom . import ik\n",
+        "armlab.app.cli": "import armlab\nfrom armlab.robot import Robot\n",
+        "armlab": "from armlab.robot import Robot\n",
+    }
+    assert layering_violations(fine, known, packages) == []
+
+
+# --------------------------------------------------------------------------------------
+# Units are converted in one place (armlab.units), not in kinematics or the Robot facade
+# --------------------------------------------------------------------------------------
+# The scan looks at code only: comments, docstrings and plain string literals are
+# blanked first; f-strings are kept as their {expressions} (ast.unparse of each).
+# Numbers are compared by value, so 1e3, 1000., 1_000 and 1E+3 all count, while 1e-30
+# or 0.0010001 do not.
+
+UNIT_FILES = [*sorted((PKG / "kinematics").glob("*.py")), PKG / "robot.py"]
+NUMBER = re.compile(r"(?<![\w.])(?:\d[\d_]*\.?[\d_]*|\.\d[\d_]*)(?:[eE][+-]?\d+)?(?![\w.])")
+CONVERSION_CALL = re.compile(r"\b(?:np|numpy|math)\s*\.\s*(?:degrees|radians|deg2rad|rad2deg)"
+                             r"\b|\bimport\b[^\n]*\b(?:degrees|radians|deg2rad|rad2deg)\b")
+# literals that are not unit conversions: the Levenberg-Marquardt damping factor
+ALLOWED_LINES = [re.compile(r"^\s*lam\s*=\s*1e-3\s*$")]
+
+
+def _is_unit_factor(token: str) -> bool:
+    value = float(token.replace("_", ""))
+    return (value in (1000.0, 1e-3, 180.0) or 57.29 <= value < 57.30
+            or 0.017453 <= value < 0.017454)
+
+
+def code_text(source: str) -> tuple[list[str], list[tuple[int, str]]]:
+    """Source lines with comments, docstrings and strings blanked, plus the (line, code)
+    of every f-string expression."""
+    lines = source.splitlines(keepends=True)
+    blank: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    # Python ≥ 3.12 tokenizes f-strings into parts: blank each whole f-string (its
+    # expressions are taken from the AST below, as on 3.11)
+    fstring_start = getattr(tokenize, "FSTRING_START", None)
+    fstring_end = getattr(tokenize, "FSTRING_END", None)
+    depth, opened = 0, (0, 0)
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if fstring_start is not None and tok.type == fstring_start:
+            if depth == 0:
+                opened = tok.start
+            depth += 1
+        elif fstring_end is not None and tok.type == fstring_end:
+            depth -= 1
+            if depth == 0:
+                blank.append((opened, tok.end))
+        elif depth == 0 and tok.type in (tokenize.COMMENT, tokenize.STRING):
+            blank.append((tok.start, tok.end))
+    for (r0, c0), (r1, c1) in reversed(blank):   # later spans first keeps offsets valid
+        if r0 == r1:
+            line = lines[r0 - 1]
+            lines[r0 - 1] = line[:c0] + " " * (c1 - c0) + line[c1:]
+        else:
+            lines[r0 - 1] = lines[r0 - 1][:c0] + "\n"
+            for r in range(r0, r1 - 1):
+                lines[r] = "\n"
+            lines[r1 - 1] = " " * c1 + lines[r1 - 1][c1:]
+    expressions = [(node.lineno, ast.unparse(node.value)) for node in ast.walk(ast.parse(source))
+                   if isinstance(node, ast.FormattedValue)]
+    return lines, expressions
+
+
+def unit_conversions(source: str) -> list[tuple[int, str]]:
+    lines, expressions = code_text(source)
+    original = source.splitlines()
+    hits = []
+    for lineno, text in [*enumerate(lines, start=1), *expressions]:
+        found = [m.group() for m in NUMBER.finditer(text) if _is_unit_factor(m.group())]
+        found += [m.group() for m in CONVERSION_CALL.finditer(text)]
+        if found and not any(p.match(original[lineno - 1]) for p in ALLOWED_LINES):
+            hits += [(lineno, f) for f in found]
+    return hits
+
+
+def test_unit_scan_covers_the_files() -> None:
+    names = {p.name for p in UNIT_FILES}
+    assert {"fk.py", "ik.py", "jacobian.py", "targets.py", "robot.py"} <= names
+
+
+def test_unit_scan_catches_conversions_and_ignores_the_rest() -> None:
+    source = '''"""Docstring: 1000 mm = 1 m, 180° = pi, np.degrees(x)."""
+import math
+import numpy as np
+from math import degrees
+x = 1                 # comment: * 1e3, 180 / pi
+y = x * 1e3
+z = x / 1_000.0
+w = math.radians(x) + np.degrees (x)
+v = f"{x * 1E-3:.3f} and {np.rad2deg(x)} but 1000 here is text"
+u = "plain 180 string"
+t = 1e-30 + 0.0010001 + 11800 + 1.8e2 + 57.29577951308232 + np.float64(x)
+lam = 1e-3
+def f():
+    """180 again."""
+    return x * 0.017453292519943295
+'''
+    found = sorted(f for _, f in unit_conversions(source))
+    assert found == sorted(["import degrees", "1e3", "1_000.0", "math.radians",
+                            "np.degrees", "0.001", "np.rad2deg", "1.8e2",
+                            "57.29577951308232", "0.017453292519943295"])
+
+
+def _unit_params() -> list[object]:
+    params = []
+    for path in UNIT_FILES:
+        rel = path.relative_to(PKG).as_posix()
+        params.append(pytest.param(path, id=rel))
+    return params
+
+
+@pytest.mark.parametrize("path", _unit_params())
+def test_no_unit_conversion_outside_units(path: Path) -> None:
+    hits = unit_conversions(path.read_text(encoding="utf-8"))
+    assert [f"{path.name}:{line}: {what}" for line, what in hits] == []
+
+
+# --------------------------------------------------------------------------------------
+# Quality gates
+# --------------------------------------------------------------------------------------
+
+def _tool(module: str, *argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", module, *argv], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600, check=False)
+
+
+def _require(module: str) -> None:
+    assert importlib.util.find_spec(module) is not None or shutil.which(module), (
+        f"{module} is not installed (pip install -e '.[test]')")
+
+
+def test_ruff_clean() -> None:
+    _require("ruff")
+    proc = _tool("ruff", "check", "src", "tests", "examples")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_mypy_clean() -> None:
+    _require("mypy")
+    proc = _tool("mypy")           # [tool.mypy] in pyproject.toml: strict, files = src/armlab
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+# --------------------------------------------------------------------------------------
+# Examples run
+# --------------------------------------------------------------------------------------
+
+EXAMPLE_FILES = sorted(EXAMPLES.glob("*.py"))
+
+
+def test_there_are_examples() -> None:
+    assert EXAMPLES / "quickstart.py" in EXAMPLE_FILES
+
+
+@pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.name)
+def test_example_runs(path: Path, tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.strip(), "an example should show what it does"
+    assert "Traceback" not in proc.stderr
