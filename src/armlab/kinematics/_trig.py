@@ -4,7 +4,8 @@
 llvmlite), which caps batched FK near 7 M configurations/s. This version reduces the
 argument by a three-part Cody-Waite split of π/2 and evaluates Taylor polynomials on
 [-π/4, π/4]; the quadrant is chosen with selects, not branches, so the batch loop
-vectorises. Accuracy: within 1 ulp of ``math.sin``/``math.cos`` for |x| ≤ 1e5 (tested);
+vectorises. Accuracy (tested): within 1 ulp of ``math.sin``/``math.cos`` for |x| ≤ 10
+(joint angles), within 2 ulp for |x| ≤ 1e5;
 callers fall back to the library for larger arguments (:data:`SINCOS_MAX_ARG`).
 """
 

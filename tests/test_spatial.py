@@ -1,0 +1,98 @@
+"""The foundation's transforms and the fast sine/cosine, against hand-built values."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+import pytest
+
+from armlab import spatial
+from armlab.kinematics._trig import SINCOS_MAX_ARG, sincos
+
+
+def rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def test_rpy_convention_is_fixed_axes_x_then_y_then_z() -> None:
+    rng = np.random.default_rng(3)
+    for roll, pitch, yaw in rng.uniform(-3, 3, (200, 3)):
+        want = rz(yaw) @ ry(pitch) @ rx(roll)
+        got = spatial.matrix_from_rpy([roll, pitch, yaw])
+        np.testing.assert_allclose(got, want, atol=1e-14)
+
+
+def test_single_axis_rpy() -> None:
+    np.testing.assert_allclose(spatial.matrix_from_rpy([0, 0, math.pi / 2]),
+                               [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
+    np.testing.assert_allclose(spatial.matrix_from_rpy([math.pi / 2, 0, 0]),
+                               [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-15)
+
+
+def test_batched_rpy_shapes_and_round_trip() -> None:
+    rpy = np.random.default_rng(4).uniform([-3, -1.5, -3], [3, 1.5, 3], (5, 7, 3))
+    R = spatial.matrix_from_rpy(rpy)
+    assert R.shape == (5, 7, 3, 3)
+    np.testing.assert_allclose(spatial.rpy_from_matrix(R), rpy, atol=1e-12)
+
+
+def test_invert_transform_and_pose_round_trip() -> None:
+    rng = np.random.default_rng(5)
+    T = spatial.transform_from_pose(rng.normal(size=(50, 3)), rng.uniform(-1, 1, (50, 3)))
+    np.testing.assert_allclose(spatial.invert_transform(T) @ T,
+                               np.broadcast_to(np.eye(4), T.shape), atol=1e-14)
+    xyz, rpy = spatial.pose_from_transform(T)
+    np.testing.assert_allclose(spatial.transform_from_pose(xyz, rpy), T, atol=1e-14)
+
+
+def test_dh_transform_matches_the_factor_product() -> None:
+    d, theta, a, alpha = 0.2, 0.7, 0.3, -1.1
+    T = np.eye(4)
+    T[2, 3] = d
+    Rz = np.eye(4)
+    Rz[:3, :3] = rz(theta)
+    Tx = np.eye(4)
+    Tx[0, 3] = a
+    Rx = np.eye(4)
+    Rx[:3, :3] = rx(alpha)
+    np.testing.assert_allclose(spatial.dh_transform(d, theta, a, alpha), T @ Rz @ Tx @ Rx,
+                               atol=1e-15)
+
+
+def test_rotation_angle_is_the_geodesic_distance() -> None:
+    for angle in (0.0, 1e-9, 0.5, 3.0):
+        assert spatial.rotation_angle(np.eye(3), rz(angle)) == pytest.approx(angle, abs=1e-15)
+
+
+@nb.njit
+def _sincos_many(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    s = np.empty_like(x)
+    c = np.empty_like(x)
+    for i in range(x.size):
+        s[i], c[i] = sincos(x[i])
+    return s, c
+
+
+@pytest.mark.parametrize(("scale", "ulps"), [(1.0, 1), (10.0, 1), (1e3, 2),
+                                             (SINCOS_MAX_ARG, 2)])
+def test_fast_sincos_within_one_or_two_ulp_of_libm(scale: float, ulps: int) -> None:
+    x = np.random.default_rng(6).uniform(-scale, scale, 200_000)
+    x[:8] = [0.0, -0.0, math.pi / 4, math.pi / 2, math.pi, -math.pi / 2, 1e-300, 5e-324]
+    s, c = _sincos_many(x)
+    # ulps of the result, and never worse than that many 1.1e-16 near the zeros
+    for got, want in ((s, np.sin(x)), (c, np.cos(x))):
+        bound = ulps * np.maximum(np.spacing(np.abs(want)), 1.12e-16)
+        assert np.all(np.abs(got - want) <= bound)
