@@ -68,7 +68,8 @@ def run(fk_batch: int, ik_batch: int) -> list[tuple[str, str, str, str, str]]:
         return f"{t * 1e6:.2f} µs"
 
     def rate(n: int, t: float) -> str:
-        return f"{n / t / 1e6:.2f} M/s"
+        per_second = n / t
+        return f"{per_second / 1e6:.2f} M/s" if per_second >= 1e5 else f"{per_second / 1e3:.1f} k/s"
 
     # the numbers agree before they are timed
     T_pin = anchors.pinocchio_fk(model, data, fid, q)

@@ -22,6 +22,7 @@ from armlab.kinematics._ik_common import (
     chain_rotation,
     chain_target,
     finish_target,
+    is_plain,
     planar_2r,
     reach_status,
     rotation_angle_of,
@@ -53,6 +54,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           best: NDArray[np.int64]) -> None:
     l1, l2, l3, l4 = P[_D, 0], P[_A, 1], P[_A, 2], P[_D, 4]
     inv_range = 1.0 / (upper - lower)
+    plain = is_plain(Binv, Tinv)
     M = np.empty((4, 4))
     tmp = np.empty((4, 4))
     R04 = np.empty((3, 3))
@@ -61,7 +63,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
     phi = np.empty((4, 5))
     for k in range(T.shape[0]):
         qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, M, tmp)
+        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
         phi1_near = P[_SIGN, 0] * qn[0] + P[_OFFSET, 0]
         azimuth, ax, ay, az, plane_singular = _project_approach(M, phi1_near)
         wx = M[0, 3] - l4 * ax

@@ -31,20 +31,24 @@ SINGULAR_TOL = 1e-10
 
 __all__ = [
     "BEYOND_REACH", "INSIDE_INNER", "INVALID_TARGET", "REACHABLE", "REACH_TOL", "SINGULAR_TOL",
-    "chain_rotation", "chain_target", "finish_target", "planar_2r", "reach_status",
+    "chain_rotation", "chain_target", "finish_target", "is_plain", "planar_2r", "reach_status",
     "rotation_angle_of", "rotz_t_times",
 ]
 
 
 @nb.njit(cache=True, inline="always")
-def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray,
+def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray, plain: bool,
                  M: FloatArray, tmp: FloatArray) -> bool:
     """M = Binv · T[k] · Tinv: the flange pose in the frame of the first DH row (``tmp`` is
-    4×4 scratch). Returns False when T[k] holds a NaN or infinity."""
+    4×4 scratch; ``plain``: both are the identity, see :func:`is_plain`). Returns False
+    when T[k] holds a NaN or infinity."""
     finite = True
     for r in range(4):
         for c in range(4):
             finite &= math.isfinite(T[k, r, c])
+    if plain:
+        M[:] = T[k]
+        return finite
     for r in range(4):
         for c in range(4):
             tmp[r, c] = (Binv[r, 0] * T[k, 0, c] + Binv[r, 1] * T[k, 1, c]
@@ -54,6 +58,17 @@ def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray,
             M[r, c] = (tmp[r, 0] * Tinv[0, c] + tmp[r, 1] * Tinv[1, c]
                        + tmp[r, 2] * Tinv[2, c] + tmp[r, 3] * Tinv[3, c])
     return finite
+
+
+@nb.njit(cache=True, inline="always")
+def is_plain(Binv: FloatArray, Tinv: FloatArray) -> bool:
+    """True when base and tool are both the identity (the target needs no transform)."""
+    for r in range(4):
+        for c in range(4):
+            one = 1.0 if r == c else 0.0
+            if Binv[r, c] != one or Tinv[r, c] != one:
+                return False
+    return True
 
 
 @nb.njit(cache=True, inline="always")

@@ -19,6 +19,7 @@ from armlab.kinematics._ik_common import (
     SINGULAR_TOL,
     chain_target,
     finish_target,
+    is_plain,
     reach_status,
 )
 from armlab.kinematics._trig import sincos
@@ -50,12 +51,13 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           best: NDArray[np.int64]) -> None:
     l1, l2, l3, l4 = P[_D, 0], P[_A, 1], P[_D, 3], P[_D, 5]
     inv_range = 1.0 / (upper - lower)
+    plain = is_plain(Binv, Tinv)
     M = np.empty((4, 4))
     tmp = np.empty((4, 4))
     phi = np.empty((8, 6))
     for k in range(T.shape[0]):
         qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, M, tmp)
+        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
         wx = M[0, 3] - l4 * M[0, 2]
         wy = M[1, 3] - l4 * M[1, 2]
         wz = M[2, 3] - l4 * M[2, 2]
@@ -86,8 +88,9 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
         s3 = math.sin(psi3)
         elbow_singular = s3 < SINGULAR_TOL
         beta = math.atan2(l3 * s3, l2 + l3 * D)
+        gamma_front = math.atan2(rho, h)
         for s in range(2):
-            gamma = math.atan2(rho if s == 0 else -rho, h)
+            gamma = gamma_front if s == 0 else -gamma_front   # atan2(−ρ, h)
             cs1 = c1 if s == 0 else -c1
             ss1 = s1 if s == 0 else -s1
             for e in range(2):
@@ -97,7 +100,9 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
                 phi[b, 0] = phi1 + s * math.pi
                 phi[b, 1] = gamma - sgn * beta - 0.5 * math.pi
                 phi[b, 2] = sgn * psi3 + 0.5 * math.pi
-                phi[b + 1, :3] = phi[b, :3]
+                phi[b + 1, 0] = phi[b, 0]
+                phi[b + 1, 1] = phi[b, 1]
+                phi[b + 1, 2] = phi[b, 2]
                 for w in range(2):
                     ok[k, b + w] = True
                     singular[k, b + w] = shoulder_singular or elbow_singular

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from armlab.kinematics._ik_common import (
     chain_target,
     finish_target,
+    is_plain,
     planar_2r,
     reach_status,
     rotation_angle_of,
@@ -48,6 +49,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
     l3, l4 = P[_A, 0], P[_A, 1]
     fixed_d = P[_D, 0] + P[_D, 3]
     inv_range = 1.0 / (upper - lower)
+    plain = is_plain(Binv, Tinv)
     M = np.empty((4, 4))
     tmp = np.empty((4, 4))
     R = np.empty((3, 3))
@@ -55,7 +57,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
     phi = np.empty((2, 4))
     for k in range(T.shape[0]):
         qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, M, tmp)
+        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
         x, y = M[0, 3], M[1, 3]
         dist[k] = math.hypot(x, y)
         status[k] = reach_status(finite, dist[k], l3, l4)
