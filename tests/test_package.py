@@ -108,6 +108,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("foundation", ("armlab.errors", "armlab.units", "armlab.spatial")),
     ("model", ("armlab.model",)),
     ("kinematics", ("armlab.kinematics",)),
+    ("dynamics", ("armlab.dynamics",)),
     ("robot", ("armlab.robot",)),
     ("facade", ("armlab",)),
     ("app", ("armlab.app", "armlab.__main__")),

@@ -2,7 +2,7 @@
 
 Layers (each imports only those before it)::
 
-    model → kinematics → robot (facade) → app (CLI)
+    model → kinematics → dynamics → robot (facade) → app (CLI)
 
 Everything a user needs is importable from here; the subpackages are the layers.
 """

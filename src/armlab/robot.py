@@ -1,8 +1,8 @@
 """The :class:`Robot` facade: a model with the algorithm layers bound as methods.
 
 ``armlab.load_robot("puma")`` returns one. It holds the immutable model
-(``robot.model``) and calls the kinematics functions (later layers add dynamics the same
-way); it computes nothing itself. It sits above kinematics and below everything that
+(``robot.model``) and calls the kinematics and dynamics functions; it computes nothing
+itself. It sits above dynamics and below everything that
 moves an arm (trajectory, bus, app), which take a Robot.
 """
 
@@ -14,6 +14,7 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab.dynamics import rnea as _dyn
 from armlab.errors import InputError
 from armlab.kinematics import fk as _fk
 from armlab.kinematics import ik as _ik
@@ -135,3 +136,31 @@ class Robot:
 
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
         return self.model.within_limits(np.asarray(q, dtype=float))
+
+    # -- dynamics (τ = D q̈ + H + C; SI; g along −z of the world frame) ---------------------
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
+                         gravity: float = _dyn.G, payload: float = 0.0) -> FloatArray:
+        """Joint torques ``(..., n)`` (N·m; N for prismatic joints), Newton-Euler."""
+        return _dyn.inverse_dynamics(self.model, q, qd, qdd, gravity=gravity,
+                                     payload=payload)
+
+    def mass_matrix(self, q: ArrayLike, *, payload: float = 0.0, armature: bool = False
+                    ) -> FloatArray:
+        """D(q) ``(..., n, n)``; ``armature=True`` adds the servos' rotor inertia."""
+        return _dyn.mass_matrix(self.model, q, payload=payload, armature=armature)
+
+    def gravity_torques(self, q: ArrayLike, *, gravity: float = _dyn.G,
+                        payload: float = 0.0) -> FloatArray:
+        """C(q) ``(..., n)``: the torques that hold the arm still (the document's C)."""
+        return _dyn.gravity_torques(self.model, q, gravity=gravity, payload=payload)
+
+    def coriolis_torques(self, q: ArrayLike, qd: ArrayLike, *, payload: float = 0.0
+                         ) -> FloatArray:
+        """H(q, q̇) ``(..., n)``: centrifugal and Coriolis torques (the document's H)."""
+        return _dyn.coriolis_torques(self.model, q, qd, payload=payload)
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
+                         gravity: float = _dyn.G, payload: float = 0.0) -> FloatArray:
+        """q̈ ``(..., n)`` under torques ``tau``, with the servos' armature."""
+        return _dyn.forward_dynamics(self.model, q, qd, tau, gravity=gravity,
+                                     payload=payload)

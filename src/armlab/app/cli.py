@@ -16,9 +16,23 @@ from typing import Any
 from armlab.app import operations
 from armlab.app.text import format_describe, format_forward, format_inverse
 from armlab.errors import ArmlabError, KinematicsError
-from armlab.robot import Robot, load_robot
+from armlab.robot import load_robot
 
-__all__ = ["main"]
+__all__ = ["add_command", "main"]
+
+
+#: a command's handler takes the parsed arguments and returns (JSON-able data, text)
+Handler = Callable[[argparse.Namespace], tuple[Any, str]]
+
+
+def add_command(sub: Any, name: str, help_text: str, handler: Handler
+                ) -> argparse.ArgumentParser:
+    """Register a sub-command (every command takes ``--json``); used by the command
+    modules' ``register(sub)``."""
+    p: argparse.ArgumentParser = sub.add_parser(name, help=help_text, description=help_text)
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(handler=handler)
+    return p
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -26,19 +40,20 @@ def _parser() -> argparse.ArgumentParser:
         prog="armlab", description="Design, analyse and drive small servo-built arms. "
         "ROBOT is scara, anthropomorphic, puma or the path of a model file.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in _command_modules():
+        module.register(sub)
+    return parser
 
-    def command(name: str, help_text: str) -> argparse.ArgumentParser:
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        p.add_argument("--json", action="store_true", help="print JSON instead of text")
-        return p
 
-    command("demo", "print the three arms and solve one IK for each")
-    p = command("info", "describe an arm: joints, limits, servos, poses")
+def _register_kinematics(sub: Any) -> None:
+    add_command(sub, "demo", "print the three arms and solve one IK for each", _demo)
+    p = add_command(sub, "info", "describe an arm: joints, limits, servos, poses", _info)
     p.add_argument("robot", metavar="ROBOT")
-    p = command("fk", "forward kinematics: joint values (deg; mm for prismatic) to tool pose")
+    p = add_command(sub, "fk", "forward kinematics: joint values (deg; mm for prismatic) to "
+                    "tool pose", _fk)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("q", nargs="+", type=float, metavar="Q")
-    p = command("ik", "inverse kinematics: target x y z (mm) to joint values")
+    p = add_command(sub, "ik", "inverse kinematics: target x y z (mm) to joint values", _ik)
     p.add_argument("robot", metavar="ROBOT")
     for axis in "xyz":
         p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis} in mm")
@@ -48,7 +63,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--all", action="store_true", help="list every branch")
     p.add_argument("--near", nargs="+", type=float, metavar="Q",
                    help="choose the solution nearest these joint values (default: home)")
-    return parser
 
 
 def _demo(args: argparse.Namespace) -> tuple[Any, str]:
@@ -58,28 +72,29 @@ def _demo(args: argparse.Namespace) -> tuple[Any, str]:
 
 
 def _info(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.describe(_robot(args.robot))
+    data = operations.describe(load_robot(args.robot))
     return data, format_describe(data)
 
 
 def _fk(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.forward(_robot(args.robot), args.q)
+    data = operations.forward(load_robot(args.robot), args.q)
     return data, format_forward(data)
 
 
 def _ik(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.inverse(_robot(args.robot), (args.x, args.y, args.z), args.rpy, args.all,
-                              args.near)
+    data = operations.inverse(load_robot(args.robot), (args.x, args.y, args.z), args.rpy,
+                              args.all, args.near)
     return data, format_inverse(data)
 
 
-def _robot(name: str) -> Robot:
-    return load_robot(name)
+class _Kinematics:
+    register = staticmethod(_register_kinematics)
 
 
-_COMMANDS: dict[str, Callable[[argparse.Namespace], tuple[Any, str]]] = {
-    "demo": _demo, "info": _info, "fk": _fk, "ik": _ik,
-}
+def _command_modules() -> list[Any]:
+    """Each layer's commands live in their own module with a ``register(sub)``."""
+    from armlab.app import cmd_dynamics
+    return [_Kinematics, cmd_dynamics]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -87,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:
-        data, text = _COMMANDS[args.command](args)
+        data, text = args.handler(args)
     except KinematicsError as exc:
         print(f"armlab: {exc}", file=sys.stderr)
         return 1

@@ -1,0 +1,66 @@
+"""``armlab dynamics``: inverse dynamics at one state, in the document's terms.
+
+Joint values in degrees (mm for prismatic joints), rates in deg/s and deg/s² (mm/s,
+mm/s²); torques out in N·m (N for prismatic joints): τ = D·q̈ + H + C.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from armlab.app.operations import joints_from_user
+from armlab.robot import Robot, load_robot
+
+__all__ = ["dynamics_report", "register"]
+
+
+def register(sub: Any) -> None:
+    from armlab.app.cli import add_command
+    p = add_command(sub, "dynamics", "inverse dynamics τ = D·q̈ + H + C at one state "
+                    "(deg, deg/s, deg/s²; N·m out)", _run)
+    p.add_argument("robot", metavar="ROBOT")
+    p.add_argument("--q", nargs="+", type=float, required=True, metavar="Q",
+                   help="joint values, deg (mm for prismatic joints)")
+    p.add_argument("--qd", nargs="+", type=float, metavar="QD",
+                   help="joint velocities, deg/s (mm/s); default 0")
+    p.add_argument("--qdd", nargs="+", type=float, metavar="QDD",
+                   help="joint accelerations, deg/s² (mm/s²); default 0")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="point mass at the tool, kg (default 0)")
+    p.add_argument("--gravity", type=float, default=9.81, metavar="G",
+                   help="m/s², along −z of the base (default 9.81)")
+
+
+def dynamics_report(robot: Robot, q_user: list[float], qd_user: list[float] | None,
+                    qdd_user: list[float] | None, payload: float = 0.0,
+                    gravity: float = 9.81) -> dict[str, Any]:
+    """τ and its parts at one state given in user units."""
+    q = joints_from_user(robot, q_user)
+    qd = np.zeros(robot.n) if qd_user is None else joints_from_user(robot, qd_user)
+    qdd = np.zeros(robot.n) if qdd_user is None else joints_from_user(robot, qdd_user)
+    D = robot.mass_matrix(q, payload=payload)
+    H = robot.coriolis_torques(q, qd, payload=payload)
+    C = robot.gravity_torques(q, gravity=gravity, payload=payload)
+    tau = robot.inverse_dynamics(q, qd, qdd, gravity=gravity, payload=payload)
+    units = ["N" if j.prismatic else "N·m" for j in robot.joints]
+    return {"robot": robot.name, "joints": [j.name for j in robot.joints], "units": units,
+            "payload_kg": payload, "gravity": gravity,
+            "tau": tau.tolist(), "inertial": (D @ qdd).tolist(), "H": H.tolist(),
+            "C": C.tolist(), "D": D.tolist()}
+
+
+def _run(args: argparse.Namespace) -> tuple[Any, str]:
+    data = dynamics_report(load_robot(args.robot), args.q, args.qd, args.qdd, args.payload,
+                           args.gravity)
+    lines = [f"{data['robot']}: τ = D·q̈ + H + C (payload {data['payload_kg']:g} kg, "
+             f"g = {data['gravity']:g} m/s²)",
+             f"  {'joint':<8} {'τ':>12} {'D·q̈':>12} {'H':>12} {'C':>12}"]
+    for i, name in enumerate(data["joints"]):
+        lines.append(f"  {name:<8} {data['tau'][i]:12.6f} {data['inertial'][i]:12.6f} "
+                     f"{data['H'][i]:12.6f} {data['C'][i]:12.6f}  {data['units'][i]}")
+    lines.append("  D (mass matrix):")
+    lines += ["    " + " ".join(f"{v:11.6f}" for v in row) for row in data["D"]]
+    return data, "\n".join(lines)

@@ -1,0 +1,24 @@
+"""Layer 3, dynamics: Newton-Euler (fast), Lagrange-Euler (as the document), inertia."""
+
+from armlab.dynamics.inertia import LinkInertia, armature, link_inertia, pseudo_inertia
+from armlab.dynamics.rnea import (
+    G,
+    coriolis_torques,
+    forward_dynamics,
+    gravity_torques,
+    inverse_dynamics,
+    mass_matrix,
+)
+
+__all__ = [
+    "G",
+    "LinkInertia",
+    "armature",
+    "coriolis_torques",
+    "forward_dynamics",
+    "gravity_torques",
+    "inverse_dynamics",
+    "link_inertia",
+    "mass_matrix",
+    "pseudo_inertia",
+]

@@ -1,0 +1,85 @@
+"""Inertial data of an arm as the dynamics algorithms take it.
+
+Per link i (SI, expressed in link i's own DH frame): mass ``m_i``, centre of mass
+``c_i (3,)`` and inertia about the COM ``I_i (3, 3)`` (zero for the document's point
+masses). A payload (kg) is a point mass at the tool origin, lumped into the last link
+(combined mass, COM and, by the parallel-axis theorem, inertia). The armature of each
+joint is its servo's reflected rotor inertia from the catalog (0 for a joint without a
+Dynamixel servo), added on the mass matrix's diagonal only where asked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armlab.errors import InputError
+from armlab.model import RobotModel
+
+__all__ = ["LinkInertia", "armature", "link_inertia", "pseudo_inertia"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class LinkInertia:
+    """Per-link inertial data, shapes ``(n,)``, ``(n, 3)``, ``(n, 3, 3)``; link frames."""
+
+    mass: FloatArray
+    com: FloatArray
+    inertia: FloatArray       # about the COM
+    payload: float            # kg lumped into the last link
+
+
+def link_inertia(model: RobotModel, payload: float = 0.0) -> LinkInertia:
+    """The model's links, with ``payload`` kg at the tool origin lumped into the last."""
+    if not np.isfinite(payload) or payload < 0:
+        raise InputError(f"payload must be a mass in kg ≥ 0, got {payload!r}")
+    n = model.n
+    mass = np.array([j.link.mass for j in model.joints])
+    com = np.array([j.link.com for j in model.joints])
+    inertia = np.zeros((n, 3, 3))
+    for i, j in enumerate(model.joints):
+        if j.link.inertia is not None:
+            inertia[i] = j.link.inertia
+    if payload > 0:
+        m0, c0, p = mass[-1], com[-1], model.tool[:3, 3]
+        m = m0 + payload
+        c = (m0 * c0 + payload * p) / m
+        # parallel axis: both bodies' inertia about the new COM
+        inertia[-1] = (inertia[-1] + _point_inertia(m0, c0 - c)
+                       + _point_inertia(payload, p - c))
+        mass[-1], com[-1] = m, c
+    for arr in (mass, com, inertia):
+        arr.setflags(write=False)
+    return LinkInertia(mass, com, inertia, float(payload))
+
+
+def _point_inertia(m: float, r: FloatArray) -> FloatArray:
+    """Inertia of a point mass m at r about the origin: m (|r|² 1 − r rᵀ)."""
+    return np.asarray(m * (np.dot(r, r) * np.eye(3) - np.outer(r, r)), dtype=float)
+
+
+def pseudo_inertia(links: LinkInertia) -> FloatArray:
+    """The Lagrange-Euler pseudo-inertia matrices ``J_i (n, 4, 4)`` (L-E step 5):
+    ``J = [[Σ + m c cᵀ, m c], [m cᵀ, m]]`` with the second-moment matrix about the COM
+    ``Σ = tr(I)/2 · 1 − I``; a point mass gives the document's ``m r̄ r̄ᵀ``."""
+    n = links.mass.shape[0]
+    J = np.zeros((n, 4, 4))
+    for i in range(n):
+        m, c, inertia = links.mass[i], links.com[i], links.inertia[i]
+        sigma = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+        J[i, :3, :3] = sigma + m * np.outer(c, c)
+        J[i, :3, 3] = m * c
+        J[i, 3, :3] = m * c
+        J[i, 3, 3] = m
+    return J
+
+
+def armature(model: RobotModel) -> FloatArray:
+    """Each joint's reflected rotor inertia (kg·m²; kg for a prismatic joint), ``(n,)``:
+    the catalog's estimate for its servo, 0 where no Dynamixel servo drives it."""
+    return np.array([j.servo.model.armature if j.servo is not None else 0.0
+                     for j in model.joints])
