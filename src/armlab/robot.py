@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.dynamics import rnea as _dyn
+from armlab.dynamics.urdf import to_urdf
 from armlab.errors import InputError
 from armlab.kinematics import fk as _fk
 from armlab.kinematics import ik as _ik
@@ -158,6 +159,10 @@ class Robot:
                          ) -> FloatArray:
         """H(q, q̇) ``(..., n)``: centrifugal and Coriolis torques (the document's H)."""
         return _dyn.coriolis_torques(self.model, q, qd, payload=payload)
+
+    def to_urdf(self, payload: float = 0.0) -> str:
+        """The arm as URDF text (SI), for Pinocchio, ROS and friends."""
+        return to_urdf(self.model, payload=payload)
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                          gravity: float = _dyn.G, payload: float = 0.0) -> FloatArray:

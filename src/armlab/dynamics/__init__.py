@@ -9,6 +9,7 @@ from armlab.dynamics.rnea import (
     inverse_dynamics,
     mass_matrix,
 )
+from armlab.dynamics.urdf import to_urdf
 
 __all__ = [
     "G",
@@ -21,4 +22,5 @@ __all__ = [
     "link_inertia",
     "mass_matrix",
     "pseudo_inertia",
+    "to_urdf",
 ]
