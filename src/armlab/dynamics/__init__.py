@@ -1,6 +1,7 @@
 """Layer 3, dynamics: Newton-Euler (fast), Lagrange-Euler (as the document), inertia."""
 
 from armlab.dynamics.inertia import LinkInertia, armature, link_inertia, pseudo_inertia
+from armlab.dynamics.lagrange import lagrange_euler, lagrange_terms
 from armlab.dynamics.rnea import (
     G,
     coriolis_torques,
@@ -19,6 +20,8 @@ __all__ = [
     "forward_dynamics",
     "gravity_torques",
     "inverse_dynamics",
+    "lagrange_euler",
+    "lagrange_terms",
     "link_inertia",
     "mass_matrix",
     "pseudo_inertia",

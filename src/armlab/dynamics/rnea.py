@@ -65,18 +65,21 @@ def dyn_params(model: RobotModel, payload: float = 0.0) -> _DynParams:
     return found
 
 
-def _states(model: RobotModel, *arrays: ArrayLike) -> tuple[tuple[int, ...], list[FloatArray]]:
-    """Broadcast joint arrays ``(..., n)`` to one leading shape, flattened ``(N, n)``."""
+def _states(model: RobotModel, names: tuple[str, ...], *arrays: ArrayLike
+            ) -> tuple[tuple[int, ...], list[FloatArray]]:
+    """Broadcast joint arrays ``(..., n)`` (called ``names``) to one leading shape,
+    flattened ``(N, n)``; a wrong shape or a NaN names the argument."""
     arrs = [np.asarray(a, dtype=np.float64) for a in arrays]
     n = model.n
-    if all(a.shape == (n,) for a in arrs):   # one state: the cheap path (kernels check NaN)
-        return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrs]
-    for name, a in zip(("q", "qd", "qdd/tau"), arrs, strict=False):
-        if a.ndim == 0 or a.shape[-1] != model.n:
+    for name, a in zip(names, arrs, strict=True):
+        if a.ndim == 0 or a.shape[-1] != n:
             raise InputError(f"{model.name}: {name} must have shape (n,) or (N, n) with "
-                             f"n = {model.n}; got {a.shape}")
-        if not np.all(np.isfinite(a)):
+                             f"n = {n}; got {a.shape}")
+        # the sum is a cheap screen; only a non-finite sum needs the exact test
+        if not math.isfinite(a.sum()) and not np.isfinite(a).all():
             raise InputError(f"{model.name}: {name} contains NaN or infinite values")
+    if all(a.ndim == 1 for a in arrs):   # one state: the cheap path
+        return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrs]
     try:
         lead = np.broadcast_shapes(*(a.shape[:-1] for a in arrs))
     except ValueError:
@@ -99,7 +102,7 @@ def _gravity_vector(g: float) -> FloatArray:
 def inverse_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
                      gravity: float = G, payload: float = 0.0) -> FloatArray:
     """``τ (..., n)`` (N·m; N for prismatic joints) that gives ``qdd`` at ``(q, qd)``."""
-    lead, (fq, fqd, fqdd) = _states(model, q, qd, qdd)
+    lead, (fq, fqd, fqdd) = _states(model, ("q", "qd", "qdd"), q, qd, qdd)
     out = np.empty_like(fq)
     kin = packed(model)
     d = dyn_params(model, payload)
@@ -131,7 +134,7 @@ def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
                 armature: bool = False) -> FloatArray:
     """D(q) ``(..., n, n)``, the joint-space inertia matrix; with ``armature=True`` the
     servos' reflected rotor inertias are added on the diagonal."""
-    lead, (fq,) = _states(model, q)
+    lead, (fq,) = _states(model, ("q",), q)
     n = model.n
     out = np.empty((fq.shape[0], n, n))
     kin = packed(model)
@@ -146,7 +149,7 @@ def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
 def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      gravity: float = G, payload: float = 0.0) -> FloatArray:
     """``q̈ = (D + armature)⁻¹ (τ − H − C)``, shape ``(..., n)``."""
-    lead, (fq, fqd, ftau) = _states(model, q, qd, tau)
+    lead, (fq, fqd, ftau) = _states(model, ("q", "qd", "tau"), q, qd, tau)
     bias = inverse_dynamics(model, fq, fqd, np.zeros(model.n), gravity=gravity,
                             payload=payload)
     D = mass_matrix(model, fq, payload=payload, armature=True)
