@@ -1,4 +1,5 @@
-"""Layer 3, dynamics: Newton-Euler (fast), Lagrange-Euler (as the document), inertia."""
+"""Layer 3, dynamics: Newton-Euler (fast), Lagrange-Euler (as the document), inertia,
+URDF export and actuator sizing."""
 
 from armlab.dynamics.inertia import LinkInertia, armature, link_inertia, pseudo_inertia
 from armlab.dynamics.lagrange import lagrange_euler, lagrange_terms
@@ -10,11 +11,20 @@ from armlab.dynamics.rnea import (
     inverse_dynamics,
     mass_matrix,
 )
+from armlab.dynamics.samples import (
+    SampledTrajectory,
+    read_trajectory_csv,
+    sampled_trajectory,
+    write_trajectory_csv,
+)
+from armlab.dynamics.sizing import SizingReport, size_actuators
 from armlab.dynamics.urdf import to_urdf
 
 __all__ = [
     "G",
     "LinkInertia",
+    "SampledTrajectory",
+    "SizingReport",
     "armature",
     "coriolis_torques",
     "forward_dynamics",
@@ -25,5 +35,9 @@ __all__ = [
     "link_inertia",
     "mass_matrix",
     "pseudo_inertia",
+    "read_trajectory_csv",
+    "sampled_trajectory",
+    "size_actuators",
     "to_urdf",
+    "write_trajectory_csv",
 ]

@@ -65,6 +65,9 @@ class ServoModel:
         """
         if not self.ratings:
             raise InputError(f"servo {self.model} has no torque/speed ratings")
+        if not (math.isfinite(voltage) and voltage > 0):
+            raise InputError(f"servo {self.model}: supply voltage must be a positive number "
+                             f"of volts, got {voltage!r}")
         rs = sorted(self.ratings, key=lambda r: (r.voltage, r.source != "ROBOTIS data sheet"))
         for r in rs:
             if math.isclose(r.voltage, voltage):
