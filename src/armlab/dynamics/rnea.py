@@ -452,6 +452,24 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
         e0, e1, e2 = _cross(na0, na1, na2, cx, cy, cz)
         f0, f1, f2 = _cross(nw0, nw1, nw2, cx, cy, cz)
         h0, h1, h2 = _cross(nw0, nw1, nw2, f0, f1, f2)
+        S[W, k], S[W + 1, k], S[W + 2, k] = z0, z1, z2
+        S[W + 3, k], S[W + 4, k], S[W + 5, k] = r0, r1, r2
+        S[W + 6, k], S[W + 7, k], S[W + 8, k] = r0 + cx, r1 + cy, r2 + cz
+        S[W + 9, k] = mi * (aa0 + e0 + h0)
+        S[W + 10, k] = mi * (aa1 + e1 + h1)
+        S[W + 11, k] = mi * (aa2 + e2 + h2)
+    if I00 == 0.0 and I11 == 0.0 and I22 == 0.0:   # a point mass (PSD: off-diagonals 0 too)
+        for k in range(m):
+            S[W + 12, k] = 0.0
+            S[W + 13, k] = 0.0
+            S[W + 14, k] = 0.0
+        return
+    for k in range(m):   # the link's own moment N = I α + ω × (I ω), in its axes
+        R00, R01, R02 = S[_R, k], S[_R + 1, k], S[_R + 2, k]
+        R10, R11, R12 = S[_R + 4, k], S[_R + 5, k], S[_R + 6, k]
+        R20, R21, R22 = S[_R + 8, k], S[_R + 9, k], S[_R + 10, k]
+        nw0, nw1, nw2 = S[_W, k], S[_W + 1, k], S[_W + 2, k]
+        na0, na1, na2 = S[_AL, k], S[_AL + 1, k], S[_AL + 2, k]
         lw0 = R00 * nw0 + R10 * nw1 + R20 * nw2
         lw1 = R01 * nw0 + R11 * nw1 + R21 * nw2
         lw2 = R02 * nw0 + R12 * nw1 + R22 * nw2
@@ -465,12 +483,6 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
         ln0 = I00 * la0 + I01 * la1 + I02 * la2 + g0
         ln1 = I10 * la0 + I11 * la1 + I12 * la2 + g1
         ln2 = I20 * la0 + I21 * la1 + I22 * la2 + g2
-        S[W, k], S[W + 1, k], S[W + 2, k] = z0, z1, z2
-        S[W + 3, k], S[W + 4, k], S[W + 5, k] = r0, r1, r2
-        S[W + 6, k], S[W + 7, k], S[W + 8, k] = r0 + cx, r1 + cy, r2 + cz
-        S[W + 9, k] = mi * (aa0 + e0 + h0)
-        S[W + 10, k] = mi * (aa1 + e1 + h1)
-        S[W + 11, k] = mi * (aa2 + e2 + h2)
         S[W + 12, k] = R00 * ln0 + R01 * ln1 + R02 * ln2
         S[W + 13, k] = R10 * ln0 + R11 * ln1 + R12 * ln2
         S[W + 14, k] = R20 * ln0 + R21 * ln1 + R22 * ln2
