@@ -68,16 +68,14 @@ def dyn_params(model: RobotModel, payload: float = 0.0) -> _DynParams:
 def _states(model: RobotModel, names: tuple[str, ...], *arrays: ArrayLike
             ) -> tuple[tuple[int, ...], list[FloatArray]]:
     """Broadcast joint arrays ``(..., n)`` (called ``names``) to one leading shape,
-    flattened ``(N, n)``; a wrong shape or a NaN names the argument."""
+    flattened ``(N, n)``; a wrong shape names the argument. The kernels report NaN and
+    infinity (:func:`_not_finite` then names the argument)."""
     arrs = [np.asarray(a, dtype=np.float64) for a in arrays]
     n = model.n
     for name, a in zip(names, arrs, strict=True):
         if a.ndim == 0 or a.shape[-1] != n:
             raise InputError(f"{model.name}: {name} must have shape (n,) or (N, n) with "
                              f"n = {n}; got {a.shape}")
-        # the sum is a cheap screen; only a non-finite sum needs the exact test
-        if not math.isfinite(a.sum()) and not np.isfinite(a).all():
-            raise InputError(f"{model.name}: {name} contains NaN or infinite values")
     if all(a.ndim == 1 for a in arrs):   # one state: the cheap path
         return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrs]
     try:
@@ -88,6 +86,14 @@ def _states(model: RobotModel, names: tuple[str, ...], *arrays: ArrayLike
     flat = [np.ascontiguousarray(np.broadcast_to(a, (*lead, model.n)).reshape(-1, model.n))
             for a in arrs]
     return lead, flat
+
+
+def _not_finite(model: RobotModel, names: tuple[str, ...], *arrays: FloatArray
+                ) -> InputError:
+    for name, a in zip(names, arrays, strict=True):
+        if not np.isfinite(a).all():
+            return InputError(f"{model.name}: {name} contains NaN or infinite values")
+    return InputError(f"{model.name}: joint values contain NaN or infinite values")
 
 
 @functools.lru_cache(maxsize=16)
@@ -106,14 +112,10 @@ def inverse_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayL
     out = np.empty_like(fq)
     kin = packed(model)
     d = dyn_params(model, payload)
-    if fq.shape[0] < _SMALL_BATCH:
-        finite = _rnea(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia,
-                       _gravity_vector(gravity), out)
-        if not finite:
-            raise InputError(f"{model.name}: joint values contain NaN or infinite values")
-    else:
-        _rnea_blocked(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia,
-                      _gravity_vector(gravity), out)
+    kernel = _rnea if fq.shape[0] < _SMALL_BATCH else _rnea_blocked
+    if not kernel(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia,
+                  _gravity_vector(gravity), out):
+        raise _not_finite(model, ("q", "qd", "qdd"), fq, fqd, fqdd)
     return out.reshape(*lead, model.n)
 
 
@@ -140,7 +142,7 @@ def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
     kin = packed(model)
     d = dyn_params(model, payload)
     if not _mass_matrix(fq, kin.params, kin.base, d.mass, d.com, d.inertia, out):
-        raise InputError(f"{model.name}: joint values contain NaN or infinite values")
+        raise _not_finite(model, ("q",), fq)
     if armature:
         out[:, np.arange(n), np.arange(n)] += d.armature
     return out.reshape(*lead, n, n)
@@ -150,6 +152,8 @@ def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayL
                      gravity: float = G, payload: float = 0.0) -> FloatArray:
     """``q̈ = (D + armature)⁻¹ (τ − H − C)``, shape ``(..., n)``."""
     lead, (fq, fqd, ftau) = _states(model, ("q", "qd", "tau"), q, qd, tau)
+    if not np.isfinite(ftau).all():
+        raise _not_finite(model, ("tau",), ftau)
     bias = inverse_dynamics(model, fq, fqd, np.zeros(model.n), gravity=gravity,
                             payload=payload)
     D = mass_matrix(model, fq, payload=payload, armature=True)
@@ -362,13 +366,14 @@ _WORK_ROWS = 15
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
 def _rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
                   base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
-                  g: FloatArray, out: FloatArray) -> None:
+                  g: FloatArray, out: FloatArray) -> bool:
     """The same recursion as :func:`_rnea_one` over blocks of states in structure-of-arrays
     form: every inner loop runs over the block with no branch (a revolute/prismatic flag
-    blends the two cases exactly), so LLVM vectorises it."""
+    blends the two cases exactly), so LLVM vectorises it. Returns False on NaN/inf input."""
     N, n = q.shape
     B = _BLOCK
     S = np.empty((_WORK + _WORK_ROWS * n, B))
+    finite = True
     for k0 in range(0, N, B):
         m = min(B, N - k0)
         for j in range(12):
@@ -383,15 +388,16 @@ def _rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
                 S[_FO + j, k] = 0.0
                 S[_NO + j, k] = 0.0
         for i in range(n):
-            _forward_link(S, q, qd, qdd, k0, m, i, P, mass[i], com[i], inertia[i])
+            finite &= _forward_link(S, q, qd, qdd, k0, m, i, P, mass[i], com[i], inertia[i])
         for i in range(n - 1, -1, -1):
             _backward_link(S, m, i, P, out[k0:k0 + m, i])
+    return finite
 
 
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
 def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray, k0: int,
                   m: int, i: int, P: FloatArray, mi: float, com: FloatArray,
-                  inertia: FloatArray) -> None:
+                  inertia: FloatArray) -> bool:
     rv = 1.0 - P[_PRISMATIC, i]
     pr = P[_PRISMATIC, i]
     s = P[_SIGN, i]
@@ -402,10 +408,13 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
     I10, I11, I12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
     I20, I21, I22 = inertia[2, 0], inertia[2, 1], inertia[2, 2]
     W = _WORK + _WORK_ROWS * i
+    finite = True
     for k in range(m):   # gather this joint's state into rows (q is (N, n), strided)
         S[_QV, k] = s * q[k0 + k, i] + off
         S[_V, k] = s * qd[k0 + k, i]
         S[_QA, k] = s * qdd[k0 + k, i]
+        finite &= (abs(q[k0 + k, i]) < np.inf) & (abs(qd[k0 + k, i]) < np.inf) & (
+            abs(qdd[k0 + k, i]) < np.inf)   # False for NaN too
     for k in range(m):
         z0, z1, z2 = S[_R + 2, k], S[_R + 6, k], S[_R + 10, k]
         p0, p1, p2 = S[_R + 3, k], S[_R + 7, k], S[_R + 11, k]
@@ -463,7 +472,7 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
             S[W + 12, k] = 0.0
             S[W + 13, k] = 0.0
             S[W + 14, k] = 0.0
-        return
+        return finite
     for k in range(m):   # the link's own moment N = I α + ω × (I ω), in its axes
         R00, R01, R02 = S[_R, k], S[_R + 1, k], S[_R + 2, k]
         R10, R11, R12 = S[_R + 4, k], S[_R + 5, k], S[_R + 6, k]
@@ -486,6 +495,7 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
         S[W + 12, k] = R00 * ln0 + R01 * ln1 + R02 * ln2
         S[W + 13, k] = R10 * ln0 + R11 * ln1 + R12 * ln2
         S[W + 14, k] = R20 * ln0 + R21 * ln1 + R22 * ln2
+    return finite
 
 
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
