@@ -1,0 +1,71 @@
+"""``armlab equations``: the arm's dynamics τ = D·q̈ + H + C as formulas.
+
+``armlab equations ROBOT [--format markdown|latex|python] [--payload KG] [-o FILE]
+[--no-cache]`` derives D, H and C symbolically (:mod:`armlab.dynamics.symbolic`, g kept
+as a symbol) and prints them as Markdown, as a LaTeX document or as generated numpy code;
+``-o FILE`` writes the text to FILE and prints its path. A progress bar goes to stderr. A
+repeat loads the derivation from the cache (``$ARMLAB_CACHE_DIR`` or ``~/.cache/armlab``)
+unless ``--no-cache``. With ``--json``: ``{"robot", "format", "text", "seconds", ...}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from armlab.dynamics.symbolic import FORMATS, TextProgress, load_or_derive, render
+from armlab.errors import InputError
+from armlab.robot import Robot, load_robot
+
+__all__ = ["FORMATS", "equations_report", "register"]
+
+
+def register(sub: Any) -> None:
+    from armlab.app.cli import add_command
+    p = add_command(sub, "equations", "the dynamics τ = D·q̈ + H + C as formulas (g kept as a "
+                    "symbol): Markdown, LaTeX or generated numpy code", _run)
+    p.add_argument("robot", metavar="ROBOT")
+    p.add_argument("--format", choices=FORMATS, default="markdown",
+                   help="markdown (default), latex (a standalone document) or python "
+                   "(a module defining dynamics(q, qd, g=9.81) -> (D, H, C))")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="point mass at the tool, kg, lumped into the last link (default 0)")
+    p.add_argument("-o", "--output", type=Path, default=None, metavar="FILE",
+                   help="write the text to FILE and print its path")
+    p.add_argument("--no-cache", action="store_true",
+                   help="derive from scratch, neither reading nor writing the cache")
+
+
+def equations_report(robot: Robot, fmt: str = "markdown", payload: float = 0.0,
+                     output: Path | None = None, use_cache: bool = True,
+                     progress: bool = True) -> dict[str, Any]:
+    """The formulas as text in ``fmt``, with the time taken (s) and where they came from."""
+    if fmt not in FORMATS:
+        raise InputError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
+    start = time.perf_counter()
+    bar = TextProgress(sys.stderr) if progress else None
+    result = load_or_derive(robot.model, payload=payload, progress=bar, use_cache=use_cache)
+    text = render(result, fmt)
+    data: dict[str, Any] = {
+        "robot": robot.name, "format": fmt, "text": text,
+        "seconds": time.perf_counter() - start, "payload_kg": payload,
+        "from_cache": result.from_cache, "derive_seconds": result.seconds,
+        "intermediates": len(result.assignments)}
+    if output is not None:
+        try:
+            output.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot write the equations to {str(output)!r}: "
+                             f"{exc.strerror or exc}") from exc
+        data["path"] = str(output)
+    return data
+
+
+def _run(args: argparse.Namespace) -> tuple[Any, str]:
+    data = equations_report(load_robot(args.robot), args.format, args.payload, args.output,
+                            use_cache=not args.no_cache)
+    text = data["path"] if "path" in data else data["text"].rstrip("\n")
+    return data, str(text)
