@@ -110,6 +110,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("kinematics", ("armlab.kinematics",)),
     ("dynamics", ("armlab.dynamics",)),
     ("robot", ("armlab.robot",)),
+    ("trajectory", ("armlab.trajectory",)),
     ("facade", ("armlab",)),
     ("app", ("armlab.app", "armlab.__main__")),
 ]
