@@ -30,7 +30,8 @@ EXAMPLES = ROOT / "examples"
 # __all__ matches what the facades really export
 # --------------------------------------------------------------------------------------
 
-FACADES = ["armlab", "armlab.model", "armlab.kinematics"]
+FACADES = ["armlab", "armlab.model", "armlab.kinematics", "armlab.dynamics",
+           "armlab.trajectory"]
 
 
 def _public_attributes(module: types.ModuleType) -> set[str]:

@@ -2,7 +2,7 @@
 
 Layers (each imports only those before it)::
 
-    model → kinematics → dynamics → robot (facade) → app (CLI)
+    model → kinematics → dynamics → robot (facade) → trajectory → app (CLI)
 
 Everything a user needs is importable from here; the subpackages are the layers.
 """
@@ -34,6 +34,14 @@ from armlab.spatial import (
     rpy_from_matrix,
     transform_from_pose,
 )
+from armlab.trajectory import (
+    JointRangeError,
+    PeriodTooShortError,
+    SpeedLimitError,
+    Trajectory,
+    TrajectoryError,
+    point_to_point,
+)
 
 __version__ = "0.1.0"
 
@@ -45,21 +53,27 @@ __all__ = [
     "InputError",
     "InsideInnerLimitError",
     "JointLimitError",
+    "JointRangeError",
     "KinematicsError",
     "ModelError",
     "NumericIKError",
     "NumericIKResult",
     "OrientationWarning",
     "OutOfReachError",
+    "PeriodTooShortError",
     "Robot",
     "RobotModel",
     "ServoModel",
     "SingularityReport",
+    "SpeedLimitError",
+    "Trajectory",
+    "TrajectoryError",
     "__version__",
     "errors",
     "get_servo",
     "load_robot",
     "matrix_from_rpy",
+    "point_to_point",
     "pose_from_transform",
     "rpy_from_matrix",
     "servo_catalog",

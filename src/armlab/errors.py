@@ -12,6 +12,10 @@
         │   └── JointLimitError            every branch violates a named joint's limit
         └── NumericIKError                 the numeric solver did not converge (errors reached)
 
+    Other layers add their branches next to their code, e.g. armlab.trajectory.errors:
+    TrajectoryError (also ArmlabError) → JointRangeError, SpeedLimitError →
+    PeriodTooShortError.
+
 A target on a singularity is not an error for the closed-form solvers: they take the
 free joint from ``q_near`` and flag the solution (``IKSolutions.singular``).
 

@@ -1,0 +1,166 @@
+"""Per-joint limits a trajectory must respect, and the checks on its samples.
+
+:func:`joint_limits` gathers, for every joint of a robot (SI):
+
+- position: the model's ``[lower, upper]``;
+- speed: the servo's no-load speed at the model's supply voltage
+  (``joint.servo.model.rating_at(model.supply_voltage).no_load_speed``). A joint without a
+  Dynamixel servo (``actuator = "board"``, e.g. the SCARA's prismatic axis, a micromotor
+  whose loop the controller board closes through an SRF05 sensor read at most every
+  20 ms) gets :data:`DEFAULT_PRISMATIC_SPEED` = 50 mm/s (1 mm of travel between two
+  sensor readings) or, if revolute, :data:`DEFAULT_REVOLUTE_SPEED` = π/2 rad/s (90°/s).
+  These are estimates, not data: the document gives none;
+- acceleration: the documents and data sheets give none, so the default is the joint's
+  speed limit reached in :data:`DEFAULT_ACCELERATION_TIME` = 0.1 s (AX-12A at 12 V:
+  6.18 rad/s → 61.8 rad/s²).
+
+``velocity=`` and ``acceleration=`` override them (a number for every joint or one per
+joint, SI; a joint's acceleration default follows its overridden speed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from armlab.dynamics.samples import SampledTrajectory
+from armlab.errors import InputError
+from armlab.model import RobotModel
+from armlab.model.robot import Joint, frozen_array
+from armlab.trajectory.errors import JointRangeError, Quantity, SpeedLimitError
+
+__all__ = ["DEFAULT_ACCELERATION_TIME", "DEFAULT_PRISMATIC_SPEED", "DEFAULT_REVOLUTE_SPEED",
+           "LIMIT_NAMES", "JointLimits", "check_samples", "check_waypoints", "joint_limits"]
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_PRISMATIC_SPEED = 0.05        # m/s, board-driven prismatic axis (estimate)
+DEFAULT_REVOLUTE_SPEED = math.pi / 2  # rad/s, board-driven revolute joint (estimate)
+DEFAULT_ACCELERATION_TIME = 0.1       # s to reach the speed limit at the default acceleration
+LIMIT_NAMES = ("velocity", "acceleration")
+#: relative slack on the checks, for rounding (a profile planned to touch a limit)
+TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Limits of every joint, SI, shapes ``(n,)``: ``lower``/``upper`` (rad or m),
+    ``velocity`` (rad/s or m/s), ``acceleration`` (rad/s² or m/s²); where each speed and
+    acceleration limit comes from (``velocity_source``, ``acceleration_source``)."""
+
+    robot: str
+    names: tuple[str, ...]
+    prismatic: tuple[bool, ...]
+    lower: FloatArray
+    upper: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
+    velocity_source: tuple[str, ...]
+    acceleration_source: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.names)
+
+    def source(self, quantity: str, j: int) -> str:
+        """Where joint ``j``'s ``"speed"`` or ``"acceleration"`` limit comes from."""
+        return self.velocity_source[j] if quantity == "speed" else self.acceleration_source[j]
+
+
+def _servo_speed(model: RobotModel, joint: Joint) -> tuple[float, str]:
+    if joint.servo is None:
+        if joint.prismatic:
+            return DEFAULT_PRISMATIC_SPEED, "default for a board-driven prismatic axis"
+        return DEFAULT_REVOLUTE_SPEED, "default for a board-driven joint"
+    rating = joint.servo.model.rating_at(model.supply_voltage)
+    note = ", extrapolated" if rating.extrapolated else ""
+    return (rating.no_load_speed, f"{joint.servo.model.model} no-load speed at "
+            f"{model.supply_voltage:g} V{note}")
+
+
+def _override(name: str, value: ArrayLike | None, n: int) -> FloatArray | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.shape != (n,)):
+        raise InputError(f"{name} limits must be one number or {n} (one per joint); got "
+                         f"shape {arr.shape}")
+    arr = np.broadcast_to(arr, (n,))
+    bad = ~(np.isfinite(arr) & (arr > 0))
+    if np.any(bad):
+        j = int(np.argmax(bad))
+        raise InputError(f"{name} limit of joint {j + 1} must be a positive finite number "
+                         f"(SI); got {arr[j]!r}")
+    return arr.copy()
+
+
+@lru_cache(maxsize=64)
+def _default_speeds(model: RobotModel) -> tuple[FloatArray, tuple[str, ...]]:
+    """Speed limits and their sources; a model is immutable, so this is computed once."""
+    defaults = [_servo_speed(model, j) for j in model.joints]
+    return frozen_array([d[0] for d in defaults]), tuple(d[1] for d in defaults)
+
+
+def joint_limits(model: RobotModel, velocity: ArrayLike | None = None,
+                 acceleration: ArrayLike | None = None) -> JointLimits:
+    """Every joint's limits (see the module docstring for the defaults), SI."""
+    n = model.n
+    vel = _override("velocity", velocity, n)
+    acc = _override("acceleration", acceleration, n)
+    v, v_src = _default_speeds(model) if vel is None else (vel, ("given",) * n)
+    a = v / DEFAULT_ACCELERATION_TIME if acc is None else acc
+    a_src = (tuple(f"default: the speed limit reached in {DEFAULT_ACCELERATION_TIME:g} s"
+                   for _ in range(n)) if acc is None else ("given",) * n)
+    return JointLimits(model.name, model.joint_names, model.prismatic, model.lower,
+                       model.upper, frozen_array(v), frozen_array(a), v_src, a_src)
+
+
+def check_waypoints(waypoints: FloatArray, limits: JointLimits) -> None:
+    """Raise :class:`JointRangeError` for the first waypoint ``(P + 1, n)`` (start, via
+    points, goal) with a joint outside its range."""
+    out = _outside(waypoints, limits)
+    if np.any(out):
+        k, j = np.unravel_index(int(np.argmax(out)), out.shape)
+        where = ("the start" if k == 0 else "the goal" if k == len(waypoints) - 1
+                 else f"via point {k}")
+        raise JointRangeError(robot=limits.robot, joint=limits.names[j], index=int(j),
+                              value=float(waypoints[k, j]), lower=float(limits.lower[j]),
+                              upper=float(limits.upper[j]), prismatic=limits.prismatic[j],
+                              where=where)
+
+
+def _outside(q: FloatArray, limits: JointLimits) -> NDArray[np.bool_]:
+    slack = TOLERANCE * np.maximum(limits.upper - limits.lower, 1.0)
+    out: NDArray[np.bool_] = (q < limits.lower - slack) | (q > limits.upper + slack)
+    return out
+
+
+def check_samples(samples: SampledTrajectory, limits: JointLimits) -> None:
+    """Raise :class:`JointRangeError` at the first sample (in time) that leaves a joint's
+    range, else :class:`SpeedLimitError` for the joint and sample with the largest excess
+    of speed or acceleration. ``samples.q, qd, qdd`` are ``(N, n)`` SI."""
+    out = _outside(samples.q, limits)
+    if np.any(out):
+        k, j = np.unravel_index(int(np.argmax(out)), out.shape)   # row-major: earliest first
+        raise JointRangeError(robot=limits.robot, joint=limits.names[j], index=int(j),
+                              time=float(samples.t[k]), value=float(samples.q[k, j]),
+                              lower=float(limits.lower[j]), upper=float(limits.upper[j]),
+                              prismatic=limits.prismatic[j])
+    ratio_v = np.abs(samples.qd) / limits.velocity
+    ratio_a = np.sqrt(np.abs(samples.qdd) / limits.acceleration)
+    stretch = np.maximum(ratio_v, ratio_a)
+    k, j = np.unravel_index(int(np.argmax(stretch)), stretch.shape)
+    if stretch[k, j] <= 1.0 + TOLERANCE:
+        return
+    quantity: Quantity = "speed" if ratio_v[k, j] >= ratio_a[k, j] else "acceleration"
+    needed, limit = ((samples.qd[k, j], limits.velocity[j]) if quantity == "speed"
+                     else (samples.qdd[k, j], limits.acceleration[j]))
+    raise SpeedLimitError(robot=limits.robot, joint=limits.names[j], index=int(j),
+                          quantity=quantity, needed=abs(float(needed)), limit=float(limit),
+                          limit_source=limits.source(quantity, int(j)),
+                          prismatic=limits.prismatic[j], stretch=float(stretch[k, j]),
+                          time=float(samples.t[k]))
