@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from armlab.app.output import write_output
 from armlab.dynamics.symbolic import FORMATS, TextProgress, load_or_derive, render
 from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
@@ -55,12 +56,7 @@ def equations_report(robot: Robot, fmt: str = "markdown", payload: float = 0.0,
         "from_cache": result.from_cache, "derive_seconds": result.seconds,
         "intermediates": len(result.assignments)}
     if output is not None:
-        try:
-            output.write_text(text, encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot write the equations to {str(output)!r}: "
-                             f"{exc.strerror or exc}") from exc
-        data["path"] = str(output)
+        data["path"] = write_output(output, text, "equations")
     return data
 
 

@@ -13,8 +13,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from armlab.app.output import write_output
 from armlab.dynamics.urdf import to_urdf
-from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
 
 __all__ = ["register", "urdf_report"]
@@ -39,12 +39,7 @@ def urdf_report(robot: Robot, payload: float = 0.0, output: Path | None = None
     if output is None:
         data["urdf"] = text
         return data
-    try:
-        output.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write the URDF to {str(output)!r}: "
-                         f"{exc.strerror or exc}") from exc
-    data["path"] = str(output)
+    data["path"] = write_output(output, text, "URDF")
     return data
 
 
