@@ -21,8 +21,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import sys
-import types
 import warnings
 from pathlib import Path
 from typing import Any
@@ -629,17 +627,11 @@ def test_cli_period_too_short_and_fit(run_cli: Any) -> None:
     assert "l5" in out and "300.000" in out and "100%" in out
 
 
-def test_cli_plot(run_cli: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    monkeypatch.setitem(sys.modules, "armlab.trajectory.plots", None)
-    code, _, err = run_cli(*PUMA_MOVE, "--period", "2", "--plot", str(tmp_path / "p.png"))
-    assert code == 2 and "--plot is not available yet" in err
-    calls: list[tuple[Trajectory, str]] = []
-    fake = types.ModuleType("armlab.trajectory.plots")
-    fake.plot_trajectory = lambda traj, path: calls.append((traj, path))  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "armlab.trajectory.plots", fake)
-    code, _, err = run_cli(*PUMA_MOVE, "--period", "2", "--plot", "p.png")
+def test_cli_plot(run_cli: Any, tmp_path: Path) -> None:
+    path = tmp_path / "p.png"
+    code, _, err = run_cli(*PUMA_MOVE, "--period", "2", "--plot", str(path))
     assert code == 0, err
-    assert len(calls) == 1 and calls[0][1] == "p.png" and calls[0][0].duration == 2.0
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
 
 
 def test_cli_bad_input(run_cli: Any) -> None:

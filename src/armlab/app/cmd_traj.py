@@ -12,7 +12,6 @@ layout ``armlab size --trajectory`` reads, with ``_deg``/``_mm`` columns.
 from __future__ import annotations
 
 import argparse
-import importlib
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,7 @@ import numpy as np
 from armlab import units
 from armlab.app.operations import joints_from_user
 from armlab.robot import Robot, load_robot
-from armlab.trajectory import PROFILES, Trajectory, TrajectoryError, point_to_point
+from armlab.trajectory import PROFILES, Trajectory, point_to_point
 
 __all__ = ["format_trajectory", "register", "trajectory_report"]
 
@@ -84,19 +83,9 @@ def _run(args: argparse.Namespace) -> tuple[Any, str]:
 
 
 def _plot(traj: Trajectory, path: str) -> None:
-    """The plotting module is optional here: it lives in another module of the layer."""
-    name = "armlab.trajectory.plots"
-    try:
-        plots = importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if exc.name != name:
-            raise
-        raise TrajectoryError(f"--plot is not available yet: {name} (plot_trajectory) is "
-                              f"missing from this armlab") from exc
-    plot = getattr(plots, "plot_trajectory", None)
-    if plot is None:
-        raise TrajectoryError(f"--plot is not available: {name} has no plot_trajectory")
-    plot(traj, path)
+    # matplotlib is imported only when a plot is asked for
+    from armlab.trajectory.plots import plot_trajectory
+    plot_trajectory(traj, path)
 
 
 def trajectory_report(traj: Trajectory) -> dict[str, Any]:

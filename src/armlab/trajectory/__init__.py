@@ -5,7 +5,10 @@ move (profiles ``document``, ``quintic``, ``trapezoid``, ``min-time``; via point
 ``q_goal (P, n)`` and one period per segment) and returns a frozen :class:`Trajectory`:
 evaluate it at any time, sample it at ``k·dt`` and the end, export it as the document's
 table, CSV or JSON. ``Trajectory.from_samples`` wraps samples computed elsewhere.
-Errors: :mod:`armlab.trajectory.errors`.
+``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept);
+``reach`` tests a pose exactly; ``sample_workspace`` maps the workspace (sections,
+volume, the document's radii); ``armlab.trajectory.plots`` draws both (matplotlib).
+Errors: :mod:`armlab.trajectory.errors` and ``LineError``.
 """
 
 from armlab.trajectory.errors import (
@@ -22,26 +25,49 @@ from armlab.trajectory.limits import (
     check_samples,
     joint_limits,
 )
+from armlab.trajectory.line import (
+    CartesianLine,
+    LineError,
+    PathReach,
+    ReachResult,
+    cartesian_line,
+    reach,
+    reach_poses,
+    reach_trajectory,
+)
 from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.planner import point_to_point
 from armlab.trajectory.profiles import PROFILES
 from armlab.trajectory.trajectory import JointState, Trajectory, sample_times
+from armlab.trajectory.workspace import AnalyticRadii, Workspace, analytic_radii, sample_workspace
 
 __all__ = [
     "DEFAULT_ACCELERATION_TIME",
     "DEFAULT_PRISMATIC_SPEED",
     "DEFAULT_REVOLUTE_SPEED",
     "PROFILES",
+    "AnalyticRadii",
+    "CartesianLine",
     "JointLimits",
     "JointRangeError",
     "JointState",
+    "LineError",
+    "PathReach",
     "PeriodTooShortError",
     "PiecewisePolynomial",
+    "ReachResult",
     "SpeedLimitError",
     "Trajectory",
     "TrajectoryError",
+    "Workspace",
+    "analytic_radii",
+    "cartesian_line",
     "check_samples",
     "joint_limits",
     "point_to_point",
+    "reach",
+    "reach_poses",
+    "reach_trajectory",
     "sample_times",
+    "sample_workspace",
 ]

@@ -9,6 +9,9 @@
             │                              limit (joint, time, needed, limit, time stretch)
             └── PeriodTooShortError        a requested period is too short for a joint:
                                            needed speed, the limit, the shortest period
+        └── LineError (also KinematicsError, in trajectory.line): a Cartesian line leaves
+                                           the workspace, hits a limit or a singularity at
+                                           a named sample
 
 Bad arguments (shapes, unknown profile names, a missing period) are
 :class:`armlab.errors.InputError`, as everywhere else in armlab. Every error carries its
