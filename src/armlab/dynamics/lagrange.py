@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab.dynamics._inputs import joint_states, not_finite
 from armlab.dynamics.inertia import link_inertia, pseudo_inertia
 from armlab.dynamics.rnea import G
 from armlab.errors import InputError
@@ -54,7 +55,9 @@ def lagrange_euler(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayLik
     ``payload`` kg, a point mass at the tool origin lumped into the last link.
     Returns N·m (N for a prismatic joint). The links alone, no armature.
     """
-    lead, (fq, fqd, fqdd) = _joint_arrays(model, q=q, qd=qd, qdd=qdd)
+    names = ("q", "qd", "qdd")
+    lead, (fq, fqd, fqdd) = joint_states(model, names, q, qd, qdd)
+    _check_finite(model, names, fq, fqd, fqdd)
     D, H, C = _terms(model, fq, fqd, gravity, payload)
     tau = np.einsum("kij,kj->ki", D, fqdd) + H + C          # L-E 10
     return np.asarray(tau.reshape(*lead, model.n), dtype=float)
@@ -70,30 +73,16 @@ def lagrange_terms(model: RobotModel, q: ArrayLike, qd: ArrayLike, *, gravity: f
     Coriolis torques and ``C`` (L-E 9) the torques that hold the arm against gravity, both
     N·m (N for a prismatic joint). Units of the inputs as :func:`lagrange_euler`.
     """
-    lead, (fq, fqd) = _joint_arrays(model, q=q, qd=qd)
+    lead, (fq, fqd) = joint_states(model, ("q", "qd"), q, qd)
+    _check_finite(model, ("q", "qd"), fq, fqd)
     D, H, C = _terms(model, fq, fqd, gravity, payload)
     n = model.n
     return D.reshape(*lead, n, n), H.reshape(*lead, n), C.reshape(*lead, n)
 
 
-def _joint_arrays(model: RobotModel, **arrays: ArrayLike
-                  ) -> tuple[tuple[int, ...], list[FloatArray]]:
-    """Validate joint arrays ``(..., n)`` and broadcast them to one flat ``(N, n)``."""
-    arrs = {name: np.asarray(a, dtype=np.float64) for name, a in arrays.items()}
-    for name, a in arrs.items():
-        if a.ndim == 0 or a.shape[-1] != model.n:
-            raise InputError(f"{model.name}: {name} must have shape (n,) or (N, n) with "
-                             f"n = {model.n}; got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{model.name}: {name} contains NaN or infinite values")
-    try:
-        lead = np.broadcast_shapes(*(a.shape[:-1] for a in arrs.values()))
-    except ValueError:
-        shapes = ", ".join(f"{name} {a.shape}" for name, a in arrs.items())
-        raise InputError(f"{model.name}: joint arrays of shapes {shapes} do not "
-                         f"broadcast") from None
-    flat = [np.broadcast_to(a, (*lead, model.n)).reshape(-1, model.n) for a in arrs.values()]
-    return lead, flat
+def _check_finite(model: RobotModel, names: tuple[str, ...], *arrays: FloatArray) -> None:
+    if not all(np.isfinite(a).all() for a in arrays):
+        raise not_finite(model, names, *arrays)
 
 
 def _terms(model: RobotModel, q: FloatArray, qd: FloatArray, gravity: float,

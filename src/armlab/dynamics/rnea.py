@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.dynamics._crba import mass_matrix_kernel as _mass_matrix
+from armlab.dynamics._inputs import joint_states, not_finite
 from armlab.dynamics._nea_blocked import rnea_blocked as _rnea_blocked
 from armlab.dynamics._vector import cross as _cross
 from armlab.dynamics.inertia import LinkInertia, armature, link_inertia
@@ -68,37 +69,6 @@ def dyn_params(model: RobotModel, payload: float = 0.0) -> _DynParams:
     return found
 
 
-def _states(model: RobotModel, names: tuple[str, ...], *arrays: ArrayLike
-            ) -> tuple[tuple[int, ...], list[FloatArray]]:
-    """Broadcast joint arrays ``(..., n)`` (called ``names``) to one leading shape,
-    flattened ``(N, n)``; a wrong shape names the argument. The kernels report NaN and
-    infinity (:func:`_not_finite` then names the argument)."""
-    arrs = [np.asarray(a, dtype=np.float64) for a in arrays]
-    n = model.n
-    for name, a in zip(names, arrs, strict=True):
-        if a.ndim == 0 or a.shape[-1] != n:
-            raise InputError(f"{model.name}: {name} must have shape (n,) or (N, n) with "
-                             f"n = {n}; got {a.shape}")
-    if all(a.ndim == 1 for a in arrs):   # one state: the cheap path
-        return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrs]
-    try:
-        lead = np.broadcast_shapes(*(a.shape[:-1] for a in arrs))
-    except ValueError:
-        raise InputError(f"{model.name}: joint arrays of shapes "
-                         f"{', '.join(str(a.shape) for a in arrs)} do not broadcast") from None
-    flat = [np.ascontiguousarray(np.broadcast_to(a, (*lead, model.n)).reshape(-1, model.n))
-            for a in arrs]
-    return lead, flat
-
-
-def _not_finite(model: RobotModel, names: tuple[str, ...], *arrays: FloatArray
-                ) -> InputError:
-    for name, a in zip(names, arrays, strict=True):
-        if not np.isfinite(a).all():
-            return InputError(f"{model.name}: {name} contains NaN or infinite values")
-    return InputError(f"{model.name}: joint values contain NaN or infinite values")
-
-
 @functools.lru_cache(maxsize=16)
 def _gravity_vector(g: float) -> FloatArray:
     if not np.isfinite(g):
@@ -111,14 +81,14 @@ def _gravity_vector(g: float) -> FloatArray:
 def inverse_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
                      gravity: float = G, payload: float = 0.0) -> FloatArray:
     """``τ (..., n)`` (N·m; N for prismatic joints) that gives ``qdd`` at ``(q, qd)``."""
-    lead, (fq, fqd, fqdd) = _states(model, ("q", "qd", "qdd"), q, qd, qdd)
+    lead, (fq, fqd, fqdd) = joint_states(model, ("q", "qd", "qdd"), q, qd, qdd)
     out = np.empty_like(fq)
     kin = packed(model)
     d = dyn_params(model, payload)
     kernel = _rnea if fq.shape[0] < _SMALL_BATCH else _rnea_blocked
     if not kernel(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia,
                   _gravity_vector(gravity), out):
-        raise _not_finite(model, ("q", "qd", "qdd"), fq, fqd, fqdd)
+        raise not_finite(model, ("q", "qd", "qdd"), fq, fqd, fqdd)
     return out.reshape(*lead, model.n)
 
 
@@ -139,13 +109,13 @@ def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
                 armature: bool = False) -> FloatArray:
     """D(q) ``(..., n, n)``, the joint-space inertia matrix; with ``armature=True`` the
     servos' reflected rotor inertias are added on the diagonal."""
-    lead, (fq,) = _states(model, ("q",), q)
+    lead, (fq,) = joint_states(model, ("q",), q)
     n = model.n
     out = np.empty((fq.shape[0], n, n))
     kin = packed(model)
     d = dyn_params(model, payload)
     if not _mass_matrix(fq, kin.params, kin.base, d.mass, d.com, d.inertia, out):
-        raise _not_finite(model, ("q",), fq)
+        raise not_finite(model, ("q",), fq)
     if armature:
         out[:, np.arange(n), np.arange(n)] += d.armature
     return out.reshape(*lead, n, n)
@@ -154,9 +124,9 @@ def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
 def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                      gravity: float = G, payload: float = 0.0) -> FloatArray:
     """``q̈ = (D + armature)⁻¹ (τ − H − C)``, shape ``(..., n)``."""
-    lead, (fq, fqd, ftau) = _states(model, ("q", "qd", "tau"), q, qd, tau)
+    lead, (fq, fqd, ftau) = joint_states(model, ("q", "qd", "tau"), q, qd, tau)
     if not np.isfinite(ftau).all():
-        raise _not_finite(model, ("tau",), ftau)
+        raise not_finite(model, ("tau",), ftau)
     bias = inverse_dynamics(model, fq, fqd, np.zeros(model.n), gravity=gravity,
                             payload=payload)
     D = mass_matrix(model, fq, payload=payload, armature=True)
