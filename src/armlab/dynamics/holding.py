@@ -12,8 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize
-from scipy.stats import qmc
 
 from armlab.dynamics.rnea import G, gravity_torques
 from armlab.errors import InputError
@@ -79,6 +77,7 @@ def _sample_box(model: RobotModel, samples: int, seed: int, extra: Sequence[Arra
                 ) -> FloatArray:
     n = model.n
     lo, hi = np.asarray(model.lower), np.asarray(model.upper)
+    from scipy.stats import qmc  # ~0.4 s to import: only when sizing runs
     sobol = qmc.Sobol(d=n, scramble=True, seed=seed)
     parts = [lo + np.asarray(sobol.random_base2(max(0, math.ceil(math.log2(samples)))))
              * (hi - lo)]
@@ -140,6 +139,7 @@ def _refine(model: RobotModel, j: int, sign: float, q0: FloatArray, lo: FloatArr
         v = sign * gravity_torques(model, pts, gravity=gravity, payload=payload)[:, j]
         return -float(v[0]), -(v[1:n + 1] - v[n + 1:]) / (2.0 * h)
 
+    from scipy.optimize import minimize
     res = minimize(objective, q0, jac=True, method="L-BFGS-B",
                    bounds=list(zip(lo, hi, strict=True)))
     q = np.clip(np.asarray(res.x, dtype=float), lo, hi)
