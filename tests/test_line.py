@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -267,8 +268,13 @@ def test_cli_line_orientation_not_honoured_is_reported(capsys: pytest.CaptureFix
     code, out, _ = run(capsys, monkeypatch, "line", "anthropomorphic", "--from-xyz", "241",
                        "67", "25", "--to-xyz", "184", "39", "120", "--rpy", "170", "0", "0")
     assert code == 0
-    assert out.splitlines()[-1].startswith("  the arm cannot take the requested orientation: "
-                                           "up to 9.7")
+    last = out.splitlines()[-1]
+    prefix = "  the arm cannot take the requested orientation: up to "
+    assert last.startswith(prefix)
+    # the figure itself is checked against scipy in test_orientation_is_the_slerp; here:
+    # a 170° roll request is not honoured by a sizable angle
+    figure = re.match(r"([0-9.]+)", last[len(prefix):])
+    assert figure is not None and 1.0 < float(figure.group(1)) < 180.0
 
 
 @pytest.mark.parametrize("json_flag", [[], ["--json"]], ids=["text", "json"])
@@ -278,10 +284,20 @@ def test_cli_line_out_of_reach_exits_1(capsys: pytest.CaptureFixture[str],
     code, out, err = run(capsys, monkeypatch, "line", "puma", "--from-xyz", "350", "100", "200",
                          "--to-xyz", "1350", "100", "200", *json_flag)
     assert (code, out) == (1, "")
-    assert err == ("armlab: puma: line sample 42 of 201 (t = 0.420 s, tool at (415.9 mm, "
-                   "100.0 mm, 200.0 mm)): workspace: target out of reach: the wrist centre is "
-                   "450.905 mm from the shoulder, 2.755 mm beyond the maximum reach "
-                   "448.150 mm\n")
+    # derived from the spec: the tool moves along x on a quintic over 2 s with the approach
+    # axis down, so the wrist centre sits l4 above it; the first sample whose wrist is
+    # beyond l2 + l3 from the shoulder (0, 0, l1) is the one named
+    l1, l2, l3, l4 = 0.21955, 0.2516, 0.19655, 0.16221
+    t = np.arange(201) * 0.01
+    tau = t / 2.0
+    x = 0.35 + 1.0 * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    dist = np.sqrt(x**2 + 0.1**2 + (0.2 + l4 - l1) ** 2)
+    k = int(np.argmax(dist > l2 + l3 + 1e-10))
+    assert err == (f"armlab: puma: line sample {k} of 201 (t = {t[k]:.3f} s, tool at "
+                   f"({x[k] * 1e3:.1f} mm, 100.0 mm, 200.0 mm)): workspace: target out of "
+                   f"reach: the wrist centre is {dist[k] * 1e3:.3f} mm from the shoulder, "
+                   f"{(dist[k] - l2 - l3) * 1e3:.3f} mm beyond the maximum reach "
+                   f"{(l2 + l3) * 1e3:.3f} mm\n")
 
 
 def test_cli_line_bad_input_exits_2(capsys: pytest.CaptureFixture[str],

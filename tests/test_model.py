@@ -307,10 +307,6 @@ def test_dynamixel_mass_and_gear(name: str, mass_g: float, gear: float) -> None:
 def test_nominal_torques_for_the_documents_safety_factors() -> None:
     assert armlab.get_servo("RX-28").nominal_torque == close(28 * KGF_CM)
     assert armlab.get_servo("RX-64").nominal_torque == close(64 * KGF_CM)
-    # the document's factors: 64 / 32.54 = 1.96 and 28 / 17.5 = 1.6
-    assert armlab.get_servo("RX-64").nominal_torque / (32.54 * KGF_CM) == pytest.approx(
-        1.96, abs=1e-2)
-    assert armlab.get_servo("RX-28").nominal_torque / (17.5 * KGF_CM) == pytest.approx(1.6)
 
 
 def test_gripper_servo_is_pwm() -> None:

@@ -229,10 +229,17 @@ def test_xml_inertials_mass_and_exact_zero_inertia(robot: armlab.Robot) -> None:
     model = robot.model
     links = link_inertia(model, 0.25)
     root = ET.fromstring(export(robot, payload=0.25))
+    # the spec's link masses (g), the 0.25 kg payload lumped into the last link
+    spec_grams = {"scara": [450.1, 382.7, 234.3, 197.25],
+                  "anthropomorphic": [320, 179, 140, 98.94, 197.25],
+                  "puma": [570.16, 217.16, 177.6, 93.59, 74.98, 87.67]}.get(model.name)
     for i, joint in enumerate(model.joints):
         el = root.find(f"link[@name='{joint.name}_link']/inertial")
         assert el is not None
         assert float(attr(el, "mass", "value")) == links.mass[i]
+        if spec_grams is not None:
+            want_kg = spec_grams[i] * 1e-3 + (0.25 if i == model.n - 1 else 0.0)
+            assert float(attr(el, "mass", "value")) == pytest.approx(want_kg, abs=1e-12)
         inertia = el.find("inertia")
         assert inertia is not None
         got = {k: float(str(inertia.get(k))) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
