@@ -237,11 +237,11 @@ def test_pinocchio_model_valid_for_dynamics() -> None:
 
 
 def test_bad_rows_rejected() -> None:
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="sign must be"):
         anchors.pinocchio_model([("revolute", 0, 0, 0, 0, 2.0, 0)])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="kind must be"):
         anchors.rtb_robot([("helical", 0, 0, 0, 0, 1.0, 0)])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="not a rigid homogeneous transform"):
         anchors.pinocchio_model(anchors.PUMA_ROWS, base=np.ones((4, 4)))
 
 
