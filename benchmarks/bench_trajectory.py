@@ -48,7 +48,7 @@ def run(period: float, dt: float) -> list[tuple[str, str, str]]:
     steps = quintic.t.size
 
     rows = []
-    for profile in ("document", "quintic", "trapezoid", "min-time"):
+    for profile in ("quartic-blend", "quintic", "trapezoid", "min-time"):
         def plan(profile: str = profile) -> object:
             return point_to_point(robot, q0, qf, period=period, profile=profile,
                                   dt=dt).samples()

@@ -1,6 +1,6 @@
 """Small independent helpers shared by the kinematics tests (imported as a module).
 
-The helpers here are written from the spec (robots.md), not from armlab's sources, so
+The helpers here are written from the founding document, not from armlab's sources, so
 that the tests check the package against an independent statement of the geometry.
 """
 
@@ -17,7 +17,7 @@ import armlab
 
 ARMS = ("scara", "anthropomorphic", "puma")
 
-#: branch count of each arm's closed-form solver (spec: 2 elbow / 2x2 / 2x2x2)
+#: branch count of each arm's closed-form solver (the founding document: 2 elbow / 2x2 / 2x2x2)
 BRANCH_COUNT = {"scara": 2, "anthropomorphic": 4, "puma": 8}
 
 _ROBOTS: dict[str, armlab.Robot] = {}

@@ -1,7 +1,7 @@
 """Self-check of the benchmark anchors against a plain numpy DH product.
 
-The reference below is written from the spec tables directly (lengths in mm, angles in
-degrees), independently of ``anchors.PUMA_ROWS`` / ``anchors.SCARA_ROWS``, so it checks
+The reference below is written from the founding document's tables directly (lengths in mm, angles
+in degrees), independently of ``anchors.PUMA_ROWS`` / ``anchors.SCARA_ROWS``, so it checks
 the transcription of the tables as well as the Pinocchio and RTB constructions.
 """
 
@@ -151,7 +151,7 @@ def _assert_close(T: np.ndarray, R: np.ndarray, what: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_reference_matches_generic_product(name: str) -> None:
-    """The hand-written spec reference equals the generic product over the table rows."""
+    """The hand-written reference equals the generic product over the table rows."""
     rows, base, tool, _, Q, ref = ARMS[name]
     for q in Q:
         _assert_close(generic_ref(rows, base, tool, q), ref(q), f"{name} table")

@@ -4,9 +4,9 @@ from the command line (in-process through ``main``, like tests/test_cli.py).
 Each ``sim://`` call builds a new simulated arm in the process, powered up at home, so
 state does not carry from one call to the next; what needs it (a write read back, a move
 checked on the servos) runs a TCP server in a thread and passes its ``socket://`` URL.
-Expected values come from the spec (dynamixel.md: model numbers 12 / 28 / 64, addresses,
-ranges, 512 = centre; bus.md: the board at ID 100, model number 2816, gripper goal 90 at
-power-up) and from the model files (which servo sits at which ID; limits in degrees and
+Expected values come from ROBOTIS's manuals (model numbers 12 / 28 / 64, addresses,
+ranges, 512 = centre; the project's board: the board at ID 100, model number 2816, gripper goal 90
+at power-up) and from the model files (which servo sits at which ID; limits in degrees and
 millimetres).
 """
 
@@ -31,8 +31,8 @@ from armlab.bus.legacy import LEGACY_NOTICE
 from armlab_testutils import run_cli
 from bus_testutils import DEADLINE, STARTUP, Tcp, serve_tcp
 
-PUMA_SERVOS = {1: 12, 2: 64, 3: 28, 4: 12, 5: 12, 6: 12}     # puma.toml + dynamixel.md
-BOARD = {100: 2816}                                           # bus.md
+PUMA_SERVOS = {1: 12, 2: 64, 3: 28, 4: 12, 5: 12, 6: 12}     # puma.toml + ROBOTIS's model numbers
+BOARD = {100: 2816}                                           # the project's board
 MODEL_NAMES = {12: "AX-12A", 28: "RX-28", 64: "RX-64", 2816: "armlab board"}
 PUMA_GOAL = [10.0, 20.0, -10.0, 0.0, 30.0, 0.0]               # degrees
 # "arrived": every servo within 1.5 raw units (0..1023 over 300°) of its goal; the move's

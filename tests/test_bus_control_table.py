@@ -1,5 +1,5 @@
-"""Control tables against the spec's tables, typed here from dynamixel.md ("Control
-table") and bus.md ("The new board as a bus device"), not from the data file."""
+"""Control tables against ROBOTIS's e-Manual ("Control table") and the project's
+board register map, typed here, not from the data file."""
 
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ from armlab.bus.control_table import (
 from armlab.errors import InputError, ModelError
 from armlab.model import get_servo
 
-# (address, size, name, access, AX-12A default, RX default, writable range) — the spec's
-# table; None where the spec gives no default ("= present at power-up" and the like)
+# (address, size, name, access, AX-12A default, RX default, writable range) — the manual's
+# table; None where the manual gives no default ("= present at power-up" and the like)
 AX_RX = [
     (0, 2, "model_number", "R", 12, None, None),
     (2, 1, "firmware_version", "R", None, None, None),
@@ -58,7 +58,7 @@ AX_RX = [
 RESERVED = [10, 19, 20, 21, 22, 23, 45]
 MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}
 
-# the board (bus.md): (address, size, name, access, default)
+# the board (the project's register map): (address, size, name, access, default)
 BOARD = [
     (0, 2, "model_number", "R", 2816),
     (2, 1, "firmware_version", "R", None),

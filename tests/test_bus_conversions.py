@@ -1,5 +1,5 @@
 """Raw control-table units ↔ SI, against values worked out by hand from the manual's
-scales (spec dynamixel.md: 0..1023 over 300°, centre 512; 0.111 rpm per speed unit;
+scales (ROBOTIS's Protocol 1.0 manual: 0..1023 over 300°, centre 512; 0.111 rpm per speed unit;
 bit 10 = clockwise)."""
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 corrupted packets), a TCP server in a thread (``socket://127.0.0.1:PORT``), and the
 legacy board emulated in-process (``legacy+sim://scara``).
 
-Expected values come from the spec (dynamixel.md: model numbers, addresses, 512 = centre;
-bus.md: the board at ID 100, model number 2816, lengths in 0.1 mm, the gripper in
+Expected values come from ROBOTIS's manuals (model numbers, addresses, 512 = centre;
+the project's board: the board at ID 100, model number 2816, lengths in 0.1 mm, the gripper in
 degrees) and from the model files (which servo sits at which ID, limits, the gripper's
 linear calibration 0..180° ↔ 0..80 mm and pulses 600..2400 µs). Each move lasts under a
 second of real time; waits poll with a deadline.
@@ -32,8 +32,8 @@ from armlab.bus import (
 from armlab.bus.sim import Faults, FaultyBus, VirtualClock
 from bus_testutils import DEADLINE, Tcp, serve_tcp, start_sim_bus, stop_sim_bus
 
-MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # spec dynamixel.md
-BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # spec bus.md
+MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # ROBOTIS's Protocol 1.0 manual
+BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
 GOAL_POSITION, PRESENT_POSITION = 30, 36                    # servo and board alike
 GRIPPER_GOAL, GRIPPER_PULSE = 34, 44                        # board registers
 TORQUE_ENABLE = 24
@@ -89,7 +89,7 @@ def remote(request: pytest.FixtureRequest) -> tuple[str, Tcp | None]:
 
 
 # --------------------------------------------------------------------------------------
-# Helpers written from the spec
+# Helpers written from the manuals
 # --------------------------------------------------------------------------------------
 
 def servos(model: Any) -> dict[int, tuple[int, Any]]:

@@ -1,5 +1,6 @@
-"""Goal encoding: raw goals on and next to the limits stay inside them (spec dynamixel.md:
-0..1023 over 300°, centre 512, so +150° is raw 1023.5 and must go out as 1023)."""
+"""Goal encoding: raw goals on and next to the limits stay inside them (ROBOTIS's
+Protocol 1.0 manual: 0..1023 over 300°, centre 512, so +150° is raw 1023.5 and must go out
+as 1023)."""
 
 from __future__ import annotations
 

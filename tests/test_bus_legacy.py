@@ -1,4 +1,4 @@
-"""The original PIC board: its byte protocol (spec bus.md, "PC → board byte protocol"), the
+"""The original PIC board: its byte protocol (the founding document), the
 emulated firmware in front of the simulated bus, and the host-side LegacyLink."""
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ GOAL_3 = hx("F4 01 64 00")          # goal 500, speed 100
 SYNC_RECORDS = {i: le16(512 + i) + le16(100 + i) for i in range(1, 7)}
 
 # (command bytes, the instruction packet the firmware sends), hand-assembled from
-# spec bus.md's table; checksums by hand: ~(sum of the bytes after FF FF) & 0xFF
+# the founding document's table; checksums by hand: ~(sum of the bytes after FF FF) & 0xFF
 TRANSLATIONS = [
     (b"P", "FF FF 01 04 02 24 02 D2"),                         # READ 1, 0x24, 2
     (b"U", "FF FF 06 04 02 24 02 CD"),                         # READ 6, 0x24, 2

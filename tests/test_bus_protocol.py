@@ -1,4 +1,4 @@
-"""The Protocol 1.0 codec against the manual's byte vectors (spec dynamixel.md), every
+"""The Protocol 1.0 codec against the manual's byte vectors (ROBOTIS's Protocol 1.0 manual), every
 split of a stream into chunks, and a hypothesis-fuzzed decoder."""
 
 from __future__ import annotations

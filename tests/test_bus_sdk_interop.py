@@ -2,8 +2,8 @@
 separate program, the way a lab would use it: over a pty, and the server over TCP with a
 plain socket.
 
-Expected values come from the spec (dynamixel.md: model numbers, the control table's
-addresses and ranges, the test vectors; bus.md: the board at ID 100, model number 2816)
+Expected values come from ROBOTIS's manuals (model numbers, the control table's
+addresses and ranges, the test vectors; the project's board: the board at ID 100, model number 2816)
 and from the PUMA's model file (which servo model sits at which ID).
 """
 
@@ -21,8 +21,8 @@ from bus_testutils import DEADLINE, start_sim_bus, stop_sim_bus
 
 dx: Any = pytest.importorskip("dynamixel_sdk")
 
-MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # spec dynamixel.md
-BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # spec bus.md
+MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # ROBOTIS's Protocol 1.0 manual
+BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
 TORQUE_ENABLE, STATUS_RETURN_LEVEL = 24, 16                 # control-table addresses
 GOAL_POSITION, PRESENT_POSITION = 30, 36
 ERRBIT_RANGE = 0x08
@@ -97,7 +97,7 @@ def test_an_out_of_range_write_answers_the_range_error_bit(sdk: tuple[Any, Any])
 
 
 def test_a_servo_at_status_return_level_0_fails_the_sdks_ping(sdk: tuple[Any, Any]) -> None:
-    # the SDK's ping is PING and then READ of the model number (spec: "What the official
+    # the SDK's ping is PING and then READ of the model number (observed: "What the official
     # dynamixel-sdk does"); level 0 answers the PING only
     # (whether the WRITE that changes the level is answered at the old level or the new
     # one, the manual does not say: either result is accepted)

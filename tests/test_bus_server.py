@@ -30,7 +30,7 @@ from armlab.bus.protocol import Decoder, encode_instruction, encode_ping, encode
 from armlab.bus.sim.clock import RealClock, VirtualClock
 from armlab.bus.sim.server import RunningServer, serve, start_pty, start_tcp
 
-PING_1 = bytes.fromhex("FF FF 01 02 01 FB")        # spec dynamixel.md test vectors
+PING_1 = bytes.fromhex("FF FF 01 02 01 FB")        # ROBOTIS's Protocol 1.0 manual test vectors
 STATUS_1 = bytes.fromhex("FF FF 01 02 00 FC")
 DEADLINE = 10.0                                     # s, for anything that must happen
 
@@ -242,7 +242,7 @@ def test_on_a_virtual_clock_replies_go_out_at_once() -> None:
 
 def test_a_paced_simbus_answers_after_the_wire_time_of_its_baud() -> None:
     # PING and its reply are 6 bytes each, 10 bits a byte, then the servo's default
-    # return delay, 250 × 2 µs (spec dynamixel.md)
+    # return delay, 250 × 2 µs (ROBOTIS's Protocol 1.0 manual)
     baud = 57_600
     wire = 12 * 10 / baud + 250 * 2e-6
     with start_pty(build_bus("puma", baud=baud, pace=True)) as server:

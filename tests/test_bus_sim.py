@@ -1,6 +1,6 @@
 """The simulated bus speaks Protocol 1.0 as the manual says: its byte vectors, the control
 table's semantics (ranges, read-only, lock, REG_WRITE/ACTION, RESET, status return
-levels, broadcast), chunking, stalls and wire-time pacing (spec dynamixel.md)."""
+levels, broadcast), chunking, stalls and wire-time pacing (ROBOTIS's Protocol 1.0 manual)."""
 
 from __future__ import annotations
 
@@ -221,7 +221,7 @@ def _reference_write_error(table: ControlTable, mem: bytes, address: int,
 
 
 def test_write_validation_against_a_plain_reference() -> None:
-    """Thousands of random writes: the simulator's fast checks = the spec's rules."""
+    """Thousands of random writes: the simulator's fast checks = the manual's rules."""
     bus, _ = make()
     servo = bus.devices[2]                          # RX-64, angle limits 205..819
     table = servo.table

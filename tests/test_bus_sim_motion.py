@@ -1,7 +1,7 @@
-"""The simulated servos and board move, load and fail as the spec says, on a virtual
-clock: arrival time = distance / speed, speed 0 = the no-load speed, present speed and
-the moving flag, load = gravity torque / stall torque, overload shutdown, the board's
-prismatic axis, its noisy 20 ms sensor, and the gripper's pulses."""
+"""The simulated servos and board move, load and fail as ROBOTIS's manuals and the founding
+document say, on a virtual clock: arrival time = distance / speed, speed 0 = the no-load speed,
+present speed and the moving flag, load = gravity torque / stall torque, overload shutdown, the
+board's prismatic axis, its noisy 20 ms sensor, and the gripper's pulses."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from armlab.bus.sim import SimBus, VirtualClock
 from armlab.dynamics import gravity_torques
 from armlab.model import RobotModel, load_model
 
-# the spec's units (dynamixel.md), typed here: position 300° over 0..1023, speed 0.111 rpm
+# ROBOTIS's units, typed here: position 300° over 0..1023, speed 0.111 rpm
 POSITION_UNIT = math.radians(300) / 1023
 SPEED_UNIT = 0.111 * 2 * math.pi / 60
 ARMS = ("puma", "scara", "anthropomorphic")

@@ -1,7 +1,7 @@
 """The ``armlab`` command line: in-process through ``main`` and as the console script.
 
-The CLI speaks millimetres and degrees; expected values are typed from the spec
-(robots.md) in those units, and closed forms are evaluated here with numpy.
+The CLI speaks millimetres and degrees; expected values are typed from the founding
+document in those units, and closed forms are evaluated here with numpy.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import armlab
 from armlab.app.cli import main
 from armlab_testutils import run_cli
 
-# spec lengths, mm
+# the document's lengths, mm
 SCARA = {"l1": 375.0, "l2": 40.0, "l3": 250.0, "l4": 247.5, "l6": 192.5}
 ANTHRO = {"l2": 200.0, "l3": 155.0, "l4": 206.0}   # l1: the model's placeholder
 PUMA = {"l1": 219.55, "l2": 251.6, "l3": 196.55, "l4": 162.21}
@@ -283,7 +283,7 @@ def test_ik_scara_automatic(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["orientation_error_deg"] == 0.0
     assert "solutions" not in d
     t1, t2, l5, t3 = d["q"]
-    # spec: l5 = l1 + l2 − l6 − pz
+    # the document: l5 = l1 + l2 − l6 − pz
     assert l5 == pytest.approx(SCARA["l1"] + SCARA["l2"] - SCARA["l6"] - target[2])
     x = SCARA["l4"] * math.cos(math.radians(t1 + t2)) + SCARA["l3"] * math.cos(math.radians(t1))
     y = SCARA["l4"] * math.sin(math.radians(t1 + t2)) + SCARA["l3"] * math.sin(math.radians(t1))

@@ -282,7 +282,7 @@ def test_mass_matrix_symmetric_and_positive_definite_with_armature(
 
 @pytest.mark.parametrize("name", ARMS)
 def test_point_mass_model_is_singular_without_armature(name: str) -> None:
-    """The last joint's point mass sits on its own axis (spec robots.md): it feels no
+    """The last joint's point mass sits on its own axis (the founding document): it feels no
     inertia, so D's last row and column vanish and D is singular."""
     robot = get_robot(name)
     q = random_q(robot, _seed(name, 3), 200)
@@ -461,7 +461,7 @@ def test_energy_is_conserved_in_free_motion(name: str) -> None:
 
 
 def test_potential_energy_gradient_is_gravity_torque() -> None:
-    """C = ∂V/∂q (spec robots.md), by central differences of the V used above."""
+    """C = ∂V/∂q (the founding document), by central differences of the V used above."""
     robot = get_robot("puma")
     q = random_q(robot, _seed("grad"), 50)
     energy = _energy_function(robot)

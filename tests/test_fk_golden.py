@@ -1,5 +1,5 @@
-"""Forward kinematics against the closed forms of the founding document (spec robots.md,
-"Closed forms in the document"), typed here from the spec text: lengths in mm are
+"""Forward kinematics against the closed forms of the founding document (the closed forms it
+prints), typed here from the document: lengths in mm are
 converted to m and angles in degrees to rad by the test, never taken from armlab.
 
 Also: the plain-numpy reference FK against the compiled batched kernels (scalar and
@@ -30,7 +30,7 @@ MM = 1e-3
 DEG = math.pi / 180.0
 TOL = 1e-12   # m, and on every rotation-matrix entry
 
-# --- spec values, in the document's units (mm), converted here ----------------------------
+# --- the document's values, in the document's units (mm), converted here -------------
 SCARA_L1, SCARA_L2, SCARA_L3, SCARA_L4, SCARA_L6 = (v * MM for v in (375, 40, 250, 247.5, 192.5))
 ANTHRO_L2, ANTHRO_L3, ANTHRO_L4 = (v * MM for v in (200, 155, 206))
 PUMA_L1, PUMA_L2, PUMA_L3, PUMA_L4 = (v * MM for v in (219.55, 251.6, 196.55, 162.21))
@@ -103,7 +103,7 @@ def check_golden(robot: armlab.Robot, q: np.ndarray, T: np.ndarray,
     np.testing.assert_allclose(np.linalg.det(R), 1.0, rtol=0, atol=1e-13)
 
 
-# ------------------------------------------------------------------ model vs spec data
+# ------------------------------------------------------------------ model vs the document's data
 
 
 def test_shipped_limits_and_home_match_the_spec() -> None:

@@ -1,7 +1,7 @@
 """Closed-form IK errors: their types, attributes and texts.
 
-Expected distances are computed here from the spec's geometry (shoulder height l1, wrist
-point P − l4·a, reach l2 + l3 …), not read back from armlab.
+Expected distances are computed here from the founding document's geometry (shoulder height l1,
+wrist point P − l4·a, reach l2 + l3 …), not read back from armlab.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from armlab_testutils import ARMS, get_robot, random_q
 MM = 1e-3
 DEG = math.pi / 180.0
 
-# spec lengths (mm -> m); the anthropomorphic l1 is the model's placeholder
+# the document's lengths (mm -> m); the anthropomorphic l1 is the model's placeholder
 SCARA = {"l1": 375 * MM, "l2": 40 * MM, "l3": 250 * MM, "l4": 247.5 * MM, "l6": 192.5 * MM}
 PUMA = {"l1": 219.55 * MM, "l2": 251.6 * MM, "l3": 196.55 * MM, "l4": 162.21 * MM}
 ANTHRO = {"l2": 200 * MM, "l3": 155 * MM, "l4": 206 * MM}

@@ -65,7 +65,7 @@ def test_fk_ik_round_trip(name: str, data: st.DataObject) -> None:
         # the free joint is taken from q_near instead)
         assert joint_distance(robot, sol.q, q).min() < 1e-7
     else:
-        # near singularities the solvers lose digits (see the xfail tests below)
+        # near singularities the solvers lose digits: the free angle is ill-conditioned there
         assert pos < 1e-6
         assert rot < 1e-6
 
@@ -88,7 +88,7 @@ def test_nearest_to_itself(name: str, data: st.DataObject) -> None:
 @given(data=st.data())
 def test_nearest_reaches_singular_poses_too(name: str, data: st.DataObject) -> None:
     """Any configuration 1e-6 inside the limits, singular ones included: the nearest
-    solution is within limits and reproduces the pose (to 1e-6, see the xfails below)."""
+    solution is within limits and reproduces the pose (to 1e-6: next to a singularity the free angle is ill-conditioned)."""
     robot = get_robot(name)
     q = data.draw(configurations(robot, margin=1e-6), label="q")
     T = robot.fk(q)

@@ -30,7 +30,7 @@ def robot(request: pytest.FixtureRequest) -> armlab.Robot:
 
 # The Jacobian is tested through the kinematics layer's functions; the facade's methods
 # are checked against them at the end.
-def jacobian(robot: armlab.Robot, q, frame: str = "base") -> np.ndarray:
+def jacobian(robot: armlab.Robot, q, frame: str = "world") -> np.ndarray:
     return kinematics.jacobian(robot.model, q, frame)  # type: ignore[arg-type]
 
 
@@ -38,16 +38,21 @@ def manipulability(robot: armlab.Robot, q, part: str = "full") -> np.ndarray:
     return kinematics.manipulability(robot.model, q, part)  # type: ignore[arg-type]
 
 
-def fd_jacobian(robot: armlab.Robot, q: np.ndarray, frame: str = "base") -> np.ndarray:
-    """Central-difference Jacobian (N, 6, n) of FK at q (N, n)."""
+def fd_jacobian(robot: armlab.Robot, q: np.ndarray, frame: str = "world") -> np.ndarray:
+    """Central-difference Jacobian (N, 6, n) of FK at q (N, n), in the world frame, the
+    arm's base frame (FK's poses seen from T_world_0) or the tool frame."""
     N, n = q.shape
     steps = H * np.eye(n)
     Tp = robot.fk(q[:, None, :] + steps[None])       # (N, n, 4, 4)
     Tm = robot.fk(q[:, None, :] - steps[None])
     Rp, Rm = Tp[..., :3, :3], Tm[..., :3, :3]
-    if frame == "base":
+    if frame in ("world", "base"):
         lin = (Tp[..., :3, 3] - Tm[..., :3, 3]) / (2 * H)
         dR = Rp @ np.swapaxes(Rm, -1, -2)
+        if frame == "base":       # the same vectors, in the coordinates of frame 0
+            R_0_world = robot.model.base[:3, :3].T
+            lin = lin @ R_0_world.T
+            dR = R_0_world @ dR @ R_0_world.T
     else:
         R0 = robot.fk(q)[:, None, :3, :3]
         lin = np.einsum("...ji,...j->...i", R0, Tp[..., :3, 3] - Tm[..., :3, 3]) / (2 * H)
@@ -56,7 +61,7 @@ def fd_jacobian(robot: armlab.Robot, q: np.ndarray, frame: str = "base") -> np.n
     return np.swapaxes(np.concatenate([lin, ang], axis=-1), -1, -2)   # (N, 6, n)
 
 
-@pytest.mark.parametrize("frame", ["base", "tool"])
+@pytest.mark.parametrize("frame", ["world", "base", "tool"])
 def test_jacobian_matches_finite_differences(robot: armlab.Robot, frame: str) -> None:
     rng = np.random.default_rng(40)
     q = random_q(robot, rng, 50)
@@ -68,7 +73,8 @@ def test_jacobian_matches_finite_differences(robot: armlab.Robot, frame: str) ->
 def test_jacobian_with_base_and_tool(tmp_path) -> None:
     user = armlab.load_robot(write_user_puma(tmp_path))
     q = random_q(user, np.random.default_rng(41), 30)
-    for frame in ("base", "tool"):
+    assert not np.allclose(user.model.base[:3, :3], np.eye(3))   # base and world differ
+    for frame in ("world", "base", "tool"):
         np.testing.assert_allclose(jacobian(user, q, frame=frame), fd_jacobian(user, q, frame),
                                    rtol=0, atol=TOL)
 
@@ -98,7 +104,7 @@ def test_jacobian_batched_shapes(robot: armlab.Robot) -> None:
     assert kinematics.jacobian(robot.model, q).shape == (2, 3, 6, robot.n)
 
 
-def test_tool_frame_is_the_rotated_base_frame(robot: armlab.Robot) -> None:
+def test_tool_frame_is_the_rotated_world_frame(robot: armlab.Robot) -> None:
     q = random_q(robot, np.random.default_rng(44), 40)
     R = robot.fk(q)[:, :3, :3]
     Jb, Jt = jacobian(robot, q), jacobian(robot, q, frame="tool")
@@ -109,7 +115,7 @@ def test_tool_frame_is_the_rotated_base_frame(robot: armlab.Robot) -> None:
 
 def test_bad_frame_is_an_input_error(robot: armlab.Robot) -> None:
     with pytest.raises(armlab.InputError, match="frame must be"):
-        jacobian(robot, robot.home, frame="world")
+        jacobian(robot, robot.home, frame="local")
 
 
 # ------------------------------------------------------------------ manipulability

@@ -284,7 +284,7 @@ def test_cli_line_out_of_reach_exits_1(capsys: pytest.CaptureFixture[str],
     code, out, err = run(capsys, monkeypatch, "line", "puma", "--from-xyz", "350", "100", "200",
                          "--to-xyz", "1350", "100", "200", *json_flag)
     assert (code, out) == (1, "")
-    # derived from the spec: the tool moves along x on a quintic over 2 s with the approach
+    # derived by hand: the tool moves along x on a quintic over 2 s with the approach
     # axis down, so the wrist centre sits l4 above it; the first sample whose wrist is
     # beyond l2 + l3 from the shoulder (0, 0, l1) is the one named
     l1, l2, l3, l4 = 0.21955, 0.2516, 0.19655, 0.16221

@@ -1,6 +1,6 @@
 """The model layer: the shipped arms, the servo catalog, user files and malformed files.
 
-Expected values are typed from the spec (shared/spec/robots.md) in its own units (mm,
+Expected values are typed from the founding document in its own units (mm,
 degrees, grams, kgf·cm, s/60°) and converted here with the factors below, independently
 of ``armlab.units``.
 """
@@ -41,7 +41,7 @@ def data_file(name: str) -> Path:
 
 
 # --------------------------------------------------------------------------------------
-# The shipped arms, row by row from the spec
+# The shipped arms, row by row from the founding document
 # --------------------------------------------------------------------------------------
 
 # (name, kind, d mm, a mm, alpha deg, offset, sign, limits, servo, bus id, mass g, com mm)
@@ -154,7 +154,7 @@ def test_servos_and_bus_ids(models: dict[str, RobotModel], arm: str) -> None:
 
 
 def test_bus_ids_follow_joint_order_among_servo_joints(models: dict[str, RobotModel]) -> None:
-    # spec, "Conventions the document leaves open": SCARA 1, 2, 3 (θ3 is joint 4)
+    # a project decision where the founding document is silent: SCARA 1, 2, 3 (θ3 is joint 4)
     expected = {"scara": [1, 2, None, 3], "anthropomorphic": [1, 2, 3, 4, 5],
                 "puma": [1, 2, 3, 4, 5, 6]}
     for arm, ids in expected.items():
@@ -316,7 +316,7 @@ def test_gripper_servo_is_pwm() -> None:
     assert servo.armature == 0.0
 
 
-# (servo, V, stall torque N·m, no-load speed rad/s), all from the spec's table
+# (servo, V, stall torque N·m, no-load speed rad/s), all from the founding document's table
 LISTED_RATINGS = [
     ("AX-12A", 7.0, 12.0 * KGF_CM, per_60deg(0.269)),
     ("AX-12A", 10.0, 16.5 * KGF_CM, per_60deg(0.196)),
@@ -478,7 +478,6 @@ class Case:
     field: str
     value: object
     shown: str
-    bug: str | None = None
 
 
 SCARA_GRIPPER = 'calibration = { angle = [0, 180], aperture = [0, 80] }'
@@ -551,6 +550,13 @@ CASES = [
     Case("inertia-not-psd", "scara", "link = { mass = 450.1, com = [101.85, 0, 0] }",
          "link = { mass = 450.1, com = [101.85, 0, 0], inertia = [1, 1, 1, 5, 0, 0] }",
          "joints[0].link.inertia", [1, 1, 1, 5, 0, 0], "[1, 1, 1, 5, 0, 0]"),
+    Case("inertia-named-missing-diagonal", "scara",
+         "link = { mass = 450.1, com = [101.85, 0, 0] }",
+         "link = { mass = 450.1, com = [101.85, 0, 0], inertia = { xx = 1, yy = 1 } }",
+         "joints[0].link.inertia.zz", None, "required field is missing"),
+    Case("inertia-named-unknown", "scara", "link = { mass = 450.1, com = [101.85, 0, 0] }",
+         "link = { mass = 450.1, com = [101.85, 0, 0], inertia = "
+         "{ ixx = 1, yy = 1, zz = 1 } }", "joints[0].link.inertia.ixx", 1, "unknown field"),
     Case("base-dh-and-xyz", "scara", "[base]\n", "[base]\nxyz = [0, 0, 1]\n", "base.dh",
          {"d": "l1", "theta": 0, "a": 0, "alpha": 0}, "'l1'"),
     Case("gripper-calibration-not-increasing", "scara", SCARA_GRIPPER,
@@ -585,11 +591,7 @@ CASES = [
 
 
 def _case_params(cases: list[Case]) -> list[object]:
-    out = []
-    for c in cases:
-        marks = [pytest.mark.xfail(strict=True, reason=f"BUG: {c.bug}")] if c.bug else []
-        out.append(pytest.param(c, id=c.id, marks=marks))
-    return out
+    return [pytest.param(c, id=c.id) for c in cases]
 
 
 def write_variant(tmp_path: Path, case: Case) -> Path:
@@ -677,3 +679,26 @@ def test_model_error_is_a_value_error_and_an_armlab_error() -> None:
     err = armlab.ModelError(None, "joints[2].limits", [1, 0], "reversed")
     assert err.path is None
     assert str(err) == "joints[2].limits = [1, 0]: reversed"
+
+
+def test_inertia_by_named_components_equals_the_array(tmp_path: Path) -> None:
+    """{xx, yy, zz, xy, xz, yz} and the array [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] are one tensor;
+    products left out are 0. Values in g·mm², as the file's units say."""
+    old = "link = { mass = 450.1, com = [101.85, 0, 0] }"
+    forms = {
+        "array": "inertia = [900, 800, 700, -30, 20, -10]",
+        "named": "inertia = { yy = 800, xx = 900, zz = 700, yz = -10, xy = -30, xz = 20 }",
+        "diagonal": "inertia = { xx = 900, yy = 800, zz = 700 }",
+    }
+    tensors = {}
+    for name, form in forms.items():
+        path = tmp_path / f"{name}.toml"
+        text = data_file("scara").read_text(encoding="utf-8")
+        path.write_text(text.replace(old, old[:-2] + ", " + form + " }"), encoding="utf-8")
+        tensors[name] = armlab.load_robot(path).model.joints[0].link.inertia
+    g_mm2 = 1e-3 * 1e-6
+    expected = np.array([[900, -30, 20], [-30, 800, -10], [20, -10, 700]]) * g_mm2
+    np.testing.assert_allclose(tensors["array"], expected, rtol=1e-15)
+    np.testing.assert_array_equal(tensors["named"], tensors["array"])
+    np.testing.assert_allclose(tensors["diagonal"], np.diag([900, 800, 700]) * g_mm2,
+                               rtol=1e-15)

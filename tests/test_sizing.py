@@ -1,6 +1,6 @@
 """Actuator sizing (armlab.dynamics.sizing, ``armlab size``).
 
-Golden values are typed from the spec (robots.md, dynamixel.md) and ROBOTIS's e-Manual
+Golden values are typed from the founding document and ROBOTIS's e-Manual
 tables, and worked out by hand below, not taken from armlab's output.
 """
 
@@ -23,7 +23,7 @@ from armlab.dynamics import gravity_torques, inverse_dynamics
 from armlab.dynamics import sizing as sz
 
 KGF_CM = 9.80665e-2          # N·m in one kgf·cm (standard gravity)
-G = 9.81                     # armlab's gravity for dynamics (spec: project decision)
+G = 9.81                     # armlab's gravity for dynamics (a project decision)
 GRAM, MM, DEG = 1e-3, 1e-3, math.pi / 180
 RPM = 2 * math.pi / 60
 
@@ -43,7 +43,7 @@ def puma_report() -> sz.SizingReport:
 
 
 # --------------------------------------------------------------------------------------
-# The document's lumped-figure checks, from the spec's numbers
+# The document's lumped-figure checks, from the document's numbers
 # --------------------------------------------------------------------------------------
 
 # (arm, joint, servo, [(g, mm)...], published kgf·cm, digits the document prints)
@@ -118,7 +118,7 @@ def test_other_arms_have_no_document_checks() -> None:
 # The model at the check pose, by hand
 # --------------------------------------------------------------------------------------
 # Anthropomorphic at θ = (0, 90°, 0, 0, 0): upper arm, forearm and approach axis horizontal.
-# Horizontal lever arm of each point mass about the θ2 axis (mm), link frames per the spec:
+# Horizontal lever arm of each point mass about the θ2 axis (mm), link frames per the document:
 #   link 2, 179 g, COM (0, 124.86, 0) in frame 2 (the elbow; y2 is vertical here): 200
 #   link 3, 140 g, COM (97.62, 0, 0) in frame 3 (the wrist, x3 along the forearm):
 #           200 + 155 + 97.62 = 452.62

@@ -5,7 +5,7 @@
 - the formulas' structure: D symmetric entry for entry, H a quadratic form in q̇, C
   linear in the symbol g;
 - hand-derivable golden values: the SCARA's D, H, C written out (a two-link planar arm
-  with point masses, spec robots.md);
+  with point masses, the founding document);
 - the Markdown, LaTeX and Python outputs, the cache, the progress bar and the command.
 """
 

@@ -1,7 +1,7 @@
 """Point-to-point joint trajectories (armlab.trajectory) and the ``armlab traj`` command.
 
-Golden values are derived by hand from the spec (methods.md, "Point-to-point joint
-trajectories"; robots.md, servo speeds):
+Golden values are derived by hand from the founding document (its point-to-point
+profile and servo speeds):
 
 - document profile, ΔT = T/5, m = ΔQ/(T − 2ΔT) = 5ΔQ/(3T). Its first blend, on
   τ ∈ [0, h], h = 2ΔT, from (Qi, 0, 0) to (Qi + mΔT, m, 0): with q = Qi + c3 τ³ + c4 τ⁴ +
@@ -48,7 +48,7 @@ from armlab.trajectory import (
     sample_times,
 )
 
-PROFILES = ["document", "quintic", "trapezoid", "min-time"]
+PROFILES = ["quartic-blend", "quintic", "trapezoid", "min-time"]
 ARMS = ["scara", "anthropomorphic", "puma"]
 DEG = math.pi / 180.0
 REL = 1e-9            # limits: a profile planned to touch one may exceed it by rounding
@@ -89,7 +89,7 @@ def joins(curve: Any, joint: int) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------
-# The document's profile: golden values from the spec's definition
+# The document's profile: golden values from the document's definition
 # --------------------------------------------------------------------------------------
 
 def test_document_profile_pieces_by_hand(puma: armlab.Robot) -> None:
@@ -205,7 +205,7 @@ def _check_joins(traj: Trajectory, derivatives: int) -> None:
 def test_continuous_at_every_join(robots: dict[str, armlab.Robot], profile: str) -> None:
     rng = np.random.default_rng(7)
     # the trapezoid's acceleration jumps where a blend meets a line (the document's point)
-    derivatives = 2 if profile in ("document", "quintic") else 1
+    derivatives = 2 if profile in ("quartic-blend", "quintic") else 1
     for name, robot in robots.items():
         for vias in (0, 2):
             w = random_move(robot, rng, vias)
@@ -225,7 +225,7 @@ def test_endpoints_exact(robots: dict[str, armlab.Robot], profile: str) -> None:
             state = traj(t)
             np.testing.assert_array_equal(state.q, q)
             np.testing.assert_array_equal(state.qd, 0.0)
-            if profile in ("document", "quintic"):
+            if profile in ("quartic-blend", "quintic"):
                 np.testing.assert_array_equal(state.qdd, 0.0)
         np.testing.assert_array_equal(traj.q[[0, -1]], w[[0, 1]])
         np.testing.assert_array_equal(traj.qd[[0, -1]], 0.0)
@@ -262,7 +262,7 @@ def test_via_points_pass_through_with_continuous_velocity(
         _check_joins(traj, 1)
 
 
-@pytest.mark.parametrize("profile", ["document", "min-time"])
+@pytest.mark.parametrize("profile", ["quartic-blend", "min-time"])
 def test_document_and_min_time_stop_at_via_points(puma: armlab.Robot, profile: str) -> None:
     w = np.array([[0, 0, 0, 0, 0, 0], [0.5, 0.2, 0.1, 0, 0, 0], [1.0, 0.4, 0.2, 0, 0, 0]])
     traj = point_to_point(puma, w[0], w[1:], period=[1.0, 1.0], profile=profile)
@@ -360,7 +360,7 @@ def test_limits_never_exceeded_on_random_moves(robots: dict[str, armlab.Robot],
             try:
                 traj = point_to_point(robot, w[0], w[1], period=period, profile=profile)
             except PeriodTooShortError as exc:
-                assert profile in ("document", "quintic", "trapezoid")
+                assert profile in ("quartic-blend", "quintic", "trapezoid")
                 assert exc.shortest_period[0] > period
                 traj = point_to_point(robot, w[0], w[1], period=period, profile=profile,
                                       fit=True)
@@ -369,7 +369,7 @@ def test_limits_never_exceeded_on_random_moves(robots: dict[str, armlab.Robot],
             _assert_within(traj, limits)
 
 
-@pytest.mark.parametrize("profile", ["document", "quintic", "trapezoid"])
+@pytest.mark.parametrize("profile", ["quartic-blend", "quintic", "trapezoid"])
 def test_shortest_period_touches_a_limit(robots: dict[str, armlab.Robot],
                                          profile: str) -> None:
     rng = np.random.default_rng(12)
@@ -487,7 +487,7 @@ def test_bad_arguments(puma: armlab.Robot) -> None:
     q0, q1 = np.zeros(6), np.full(6, 0.2)
     cases: list[tuple[dict[str, Any], str]] = [
         ({"profile": "cubic", "period": 1.0}, "unknown profile 'cubic'"),
-        ({"profile": "document"}, "the document profile needs a period"),
+        ({"profile": "quartic-blend"}, "the quartic-blend profile needs a period"),
         ({"profile": "quintic"}, "the quintic profile needs a period"),
         ({"period": -1.0}, "period 1 must be a positive number"),
         ({"period": [1.0, 2.0]}, r"1 segment\(s\) need 1 period"),
@@ -591,7 +591,7 @@ def test_cli_text_and_csv(run_cli: Any, tmp_path: Path) -> None:
     csv_path = tmp_path / "move.csv"
     code, out, err = run_cli(*PUMA_MOVE, "--period", "2", "--csv", str(csv_path))
     assert code == 0, err
-    assert out.startswith("puma: document profile, 2.000 s, 201 samples every 0.01 s")
+    assert out.startswith("puma: quartic-blend profile, 2.000 s, 201 samples every 0.01 s")
     assert "theta1" in out and "75.000" in out            # 5·90°/(3·2 s) = 75°/s
     back = read_trajectory_csv(csv_path, armlab.load_robot("puma").model)
     assert back.t.size == 201 and back.q[-1, 0] == pytest.approx(90 * DEG)
@@ -638,4 +638,19 @@ def test_cli_bad_input(run_cli: Any) -> None:
     code, _, err = run_cli("traj", "puma", "--from", "0", "0", "--to", "1", "1")
     assert code == 2 and "puma has 6 joints" in err
     code, _, err = run_cli(*PUMA_MOVE)
-    assert code == 2 and "the document profile needs a period" in err
+    assert code == 2 and "the quartic-blend profile needs a period" in err
+
+
+def test_the_document_profile_is_named_by_its_shape(puma: armlab.Robot) -> None:
+    """"quartic-blend" names the founding document's profile; "document" stays an alias."""
+    q0, q1 = np.zeros(6), np.array([0.5, -0.3, 0.4, 0.0, 0.7, -0.2])
+    by_shape = point_to_point(puma, q0, q1, period=2.0, profile="quartic-blend")
+    by_old_name = point_to_point(puma, q0, q1, period=2.0, profile="document")
+    assert by_shape.profile == by_old_name.profile == "quartic-blend"
+    assert point_to_point(puma, q0, q1, period=2.0).profile == "quartic-blend"   # default
+    np.testing.assert_array_equal(by_shape.q, by_old_name.q)
+    # the blend is a quartic: its fifth derivative vanishes, so a 5th-order difference does
+    dT = 2.0 / 5
+    t = np.linspace(0.0, 2 * dT, 11)
+    fifth = np.diff(by_shape.evaluate(t).q, n=5, axis=0)
+    np.testing.assert_allclose(fifth, 0.0, atol=1e-12)

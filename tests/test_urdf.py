@@ -229,7 +229,7 @@ def test_xml_inertials_mass_and_exact_zero_inertia(robot: armlab.Robot) -> None:
     model = robot.model
     links = link_inertia(model, 0.25)
     root = ET.fromstring(export(robot, payload=0.25))
-    # the spec's link masses (g), the 0.25 kg payload lumped into the last link
+    # the document's link masses (g), the 0.25 kg payload lumped into the last link
     spec_grams = {"scara": [450.1, 382.7, 234.3, 197.25],
                   "anthropomorphic": [320, 179, 140, 98.94, 197.25],
                   "puma": [570.16, 217.16, 177.6, 93.59, 74.98, 87.67]}.get(model.name)

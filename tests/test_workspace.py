@@ -1,6 +1,6 @@
 """The sampled workspace, the document's radii, exact reach, and their CLI commands.
 
-Golden values are typed from the spec (robots.md, methods.md "Workspace") in mm; the
+Golden values are typed from the founding document (its tables and "Workspace" section) in mm; the
 SCARA's reachable area is derived here from the spec, not from armlab's sources:
 for a radius r in [r_min, r_max] the elbow angle is ±θ2*(r) (law of cosines) and the
 point's azimuth θ1 + β with β = ±atan2(l4 sin θ2*, l3 + l4 cos θ2*); with θ1 over
@@ -33,7 +33,7 @@ from armlab.trajectory.workspace import (
 )
 from armlab_testutils import get_robot, random_q
 
-# spec lengths, mm
+# the document's lengths, mm
 L3, L4 = 250.0, 247.5                       # SCARA links 1 and 2
 L1_L2_L6 = 375.0 + 40.0 - 192.5             # z = l1 + l2 − l5 − l6
 ANTHRO = (200.0, 155.0, 206.0)              # l2, l3, l4
@@ -69,7 +69,7 @@ def beta_star(r: float) -> float:
 
 
 def scara_area_m2() -> float:
-    """The SCARA's reachable (x, y) area from the spec (module doc), m²."""
+    """The SCARA's reachable (x, y) area from the document (module doc), m²."""
     l3, l4 = L3 * 1e-3, L4 * 1e-3
 
     def span(r: float) -> float:

@@ -22,7 +22,7 @@ from armlab.kinematics import ik as _ik
 from armlab.kinematics import numeric_ik as _num
 from armlab.kinematics import singularity as _sing
 from armlab.kinematics import targets as _targets
-from armlab.kinematics.jacobian import jacobian, manipulability
+from armlab.kinematics.jacobian import Frame, jacobian, manipulability
 from armlab.model import Joint, RobotModel, load_model
 
 __all__ = ["Robot", "load_robot"]
@@ -84,8 +84,9 @@ class Robot:
         frame, link frames 1..n, tool. See :func:`armlab.kinematics.forward_kinematics`."""
         return self._kin.fk(q, frames, out)
 
-    def jacobian(self, q: ArrayLike, frame: Literal["base", "tool"] = "base") -> FloatArray:
-        """Geometric Jacobian ``(..., 6, n)``, rows (v, ω)."""
+    def jacobian(self, q: ArrayLike, frame: Frame = "world") -> FloatArray:
+        """Geometric Jacobian ``(..., 6, n)``, rows (v, ω), in the ``"world"`` frame (the
+        frame of ``fk``), the arm's ``"base"`` frame 0 or the ``"tool"`` frame."""
         return jacobian(self.model, q, frame)
 
     def manipulability(self, q: ArrayLike,

@@ -1,1 +1,1 @@
-"""The application layer: the command line (and, later, the GUI), in user units."""
+"""The application layer: the command line and the browser GUI, in user units (mm, degrees)."""

@@ -19,7 +19,7 @@ import numpy as np
 from armlab import units
 from armlab.app.operations import joints_from_user
 from armlab.robot import Robot, load_robot
-from armlab.trajectory import PROFILES, Trajectory, point_to_point
+from armlab.trajectory import PROFILE_ALIASES, PROFILES, Trajectory, point_to_point
 
 __all__ = ["format_trajectory", "register", "trajectory_report"]
 
@@ -35,11 +35,11 @@ def register(sub: Any) -> None:
                    required=True, metavar="Q",
                    help="goal joint values; repeat for via points, the last is the goal")
     p.add_argument("--period", nargs="+", type=float, default=None, metavar="S",
-                   help="duration of each segment, s (document and quintic need it; "
+                   help="duration of each segment, s (quartic-blend and quintic need it; "
                    "trapezoid: default the shortest; min-time ignores it)")
-    p.add_argument("--profile", choices=PROFILES, default="document",
-                   help="document (the founding document's, default), quintic, trapezoid "
-                   "or min-time")
+    p.add_argument("--profile", choices=(*PROFILES, *PROFILE_ALIASES), default="quartic-blend",
+                   help="quartic-blend (the founding document's line with quartic blends, "
+                   "default; also called document), quintic, trapezoid or min-time")
     p.add_argument("--dt", type=float, default=0.01, metavar="S",
                    help="sampling step, s (default 0.01, the document's)")
     p.add_argument("--fit", action="store_true",

@@ -49,7 +49,7 @@ if TYPE_CHECKING:
 __all__ = ["Bus", "BusStats", "Found", "open_bus"]
 
 MAX_RETURN_DELAY = 254 * 2e-6     # s, the longest a servo may wait before replying
-STATUS_RETURN_LEVEL = 16          # control-table address (spec dynamixel.md)
+STATUS_RETURN_LEVEL = 16          # control-table address (ROBOTIS's Protocol 1.0 manual)
 MODEL_NUMBER = 0
 _CHECKSUM_BIT = int(ErrorBit.CHECKSUM)
 

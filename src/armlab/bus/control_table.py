@@ -1,7 +1,7 @@
 """Control tables as data: the registers of the AX-12A, RX-28, RX-64 and the new board.
 
-The tables live in ``data/control_tables.toml`` (spec dynamixel.md, "Control table";
-bus.md, "The new board as a bus device") and load once into frozen values::
+The tables live in ``data/control_tables.toml`` (ROBOTIS's e-Manual, "Control table";
+the new board's register map, a project decision) and load once into frozen values::
 
     >>> table = control_table("AX-12A")          # or control_table(12)
     >>> table.register("goal_position").address
@@ -231,5 +231,5 @@ def control_table(model: str | int) -> ControlTable:
 
 
 def board_table() -> ControlTable:
-    """The new controller board's table (ID 100, model number 2816; spec bus.md)."""
+    """The new controller board's table (ID 100, model number 2816, a project decision)."""
     return control_table(BOARD_MODEL_NUMBER)

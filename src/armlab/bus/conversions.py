@@ -1,11 +1,11 @@
 """Raw control-table units ↔ SI, in one place for the bus layer.
 
 - Servo position: ``raw = zero + s·q / resolution``, ``s = −1`` for a joint the model marks
-  ``reversed`` (spec robots.md, "Zero and direction"); 512 is the centre of 0..1023 over
-  300° for the AX/RX servos.
+  ``reversed`` (a project decision: joint 0 is the servo's centre); 512 is the centre of 0..1023
+  over 300° for the AX/RX servos.
 - Moving speed: a magnitude in the control table's speed unit (≈ 0.111 rpm for AX/RX);
   0 means "as fast as possible", so a streamed speed that rounds to 0 is sent as 1
-  (spec bus.md).
+  (ROBOTIS's Protocol 1.0 manual).
 - Present speed and present load: bits 0–9 magnitude, bit 10 set = clockwise (decreasing
   position).
 - The board: lengths in 0.1 mm, speeds in 0.1 mm/s, the gripper in whole degrees.

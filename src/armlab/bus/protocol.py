@@ -2,7 +2,7 @@
 
 Instruction packet ``FF FF ID LEN INST P1..Pn CK`` and status packet
 ``FF FF ID LEN ERR P1..Pn CK``, ``LEN = n + 2``, ``CK = ~(ID + LEN + INST|ERR + ΣP) & 0xFF``
-(spec dynamixel.md, "Packets"). Two-byte items are little-endian.
+(ROBOTIS's Protocol 1.0 manual, "Packets"). Two-byte items are little-endian.
 
 The :class:`Decoder` is fed bytes as they arrive, in chunks of any size, and returns the
 whole packets they complete. It skips bytes that cannot start a packet, re-synchronises

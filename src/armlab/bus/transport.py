@@ -49,7 +49,7 @@ __all__ = [
     "split_url",
 ]
 
-LEGACY_BAUD = 115_200          # PC ↔ PIC board UART (spec bus.md)
+LEGACY_BAUD = 115_200          # PC ↔ PIC board UART (the founding document)
 DEFAULT_BAUD = 1_000_000
 SYSFS = Path("/sys")
 

@@ -95,7 +95,7 @@ class DocumentCheck:
         return sum(load.mass * units.G0 * load.lever for load in self.loads)
 
 
-# Spec robots.md, as published: (joint, servo, ((g, mm) arm, (g, mm) payload), kgf·cm,
+# The founding document, as published: (joint, servo, ((g, mm) arm, (g, mm) payload), kgf·cm,
 # factor). The PUMA checks give no factor.
 _DOCUMENT: dict[str, tuple[tuple[str, str, tuple[tuple[float, float], ...], float,
                                  float | None], ...]] = {

@@ -1,10 +1,10 @@
 """Lagrange-Euler dynamics, numerically, as the founding document computes them.
 
 The plain reference the fast Newton-Euler (:mod:`armlab.dynamics.rnea`) is checked
-against: batched numpy, every quantity of the document's steps L-E 1..10 (spec
-methods.md) formed explicitly, clarity over speed.
+against: batched numpy, every quantity of the document's steps L-E 1..10 (the founding
+document) formed explicitly, clarity over speed.
 
-Conventions (spec robots.md): ``τ = D(q)·q̈ + H(q, q̇) + C(q)``, C the torque that holds
+Conventions (the founding document): ``τ = D(q)·q̈ + H(q, q̇) + C(q)``, C the torque that holds
 the arm still against gravity (C = ∂V/∂q), gravity ``g`` along −z of the world frame.
 ``0A_i`` is the world frame of link i, the model's base transform first
 (``model.base · A_1 ⋯ A_i``); ``(j−1)A_i = A_j ⋯ A_i``. Joint values enter the DH rows as

@@ -32,7 +32,7 @@ __all__ = [
     "supply_volts",
 ]
 
-#: ROBOTIS (spec dynamixel.md): stall torque is an instantaneous maximum; steady motion
+#: ROBOTIS's e-Manual: stall torque is an instantaneous maximum; steady motion
 #: should load a servo with at most a fifth of it
 STEADY_FRACTION = 0.2
 

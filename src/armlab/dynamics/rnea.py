@@ -1,6 +1,6 @@
 """Fast dynamics: recursive Newton-Euler (batched, compiled) and what follows from it.
 
-Conventions (spec robots.md, "Conventions the document leaves open"):
+Conventions (project decisions where the founding document is silent):
 ``τ = D(q)·q̈ + H(q, q̇) + C(q)``, C the torque that holds the arm still against gravity
 (C = ∂V/∂q), gravity ``g`` (default 9.81 m/s²) along −z of the world (base) frame.
 Joint values enter the DH rows as ``sign·q + offset``, so every quantity here is per

@@ -1,8 +1,8 @@
 """Closed-form IK of the PUMA family (6 revolute joints, spherical wrist), compiled.
 
 DH shape (d, a, α): (l1, 0, −90°), (0, l2, 0), (0, 0, 90°), (l3, 0, −90°), (0, 0, 90°),
-(l4, 0, 0). Kinematic decoupling as in the spec: the wrist centre Pm = P − l4·z6 fixes
-θ1 (two shoulder branches), then θ2, θ3 from the planar shoulder-elbow triangle (two
+(l4, 0, 0). Kinematic decoupling as the founding document solves it: the wrist centre Pm = P −
+l4·z6 fixes θ1 (two shoulder branches), then θ2, θ3 from the planar shoulder-elbow triangle (two
 elbow branches); R36 = R03ᵀ·R is RotZ(φ4)·RotY(φ5)·RotZ(φ6) (row 4's RotX(−90°) and
 row 5's RotX(90°) conjugate RotZ(φ5) into RotY(φ5)), which gives the two wrist branches.
 """

@@ -1,7 +1,7 @@
 """Closed-form IK of the SCARA family (revolute, revolute, prismatic, revolute), compiled.
 
 DH shape (d, a, α): (d1, l3, 0), (0, l4, 0), (variable, 0, 0), (d4, 0, 0), all α = 0,
-so the tool's z axis is the base's. The spec's closed form: the prismatic value from z,
+so the tool's z axis is the base's. The founding document's closed form: the prismatic value from z,
 θ2 by the law of cosines (two elbow branches), θ1 from the 2×2 system, and the roll
 from the yaw. A requested orientation that is not a pure yaw gets the yaw that
 minimises the remaining rotation (ψ maximising tr(RotZ(ψ)ᵀ·R)); the rest is reported.

@@ -1,15 +1,17 @@
 """Geometric Jacobian, manipulability and the singularity report.
 
-``jacobian(model, q, frame="base")`` is ``(..., 6, n)``: rows (v, ω), the tool origin's
+``jacobian(model, q, frame="world")`` is ``(..., 6, n)``: rows (v, ω), the tool origin's
 linear velocity and the tool's angular velocity per unit joint velocity, expressed in the
-world (base) frame or, with ``frame="tool"``, in the tool frame. Revolute column j:
+world frame (the one ``fk`` returns poses in), with ``frame="base"`` in the arm's base
+frame 0 (the world frame rotated by the model's base transform ``T_world_0``), with
+``frame="tool"`` in the tool frame. Revolute column j:
 ``[z_j × (p_tool − p_j), z_j]``; prismatic: ``[z_j, 0]``; both times the joint's sign
 (z_j, p_j: axis and origin of the frame before row j).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,23 +20,24 @@ from armlab.errors import InputError
 from armlab.kinematics.fk import packed
 from armlab.model import RobotModel
 
-__all__ = ["jacobian", "jacobian_from_frames", "manipulability"]
+__all__ = ["Frame", "jacobian", "jacobian_from_frames", "manipulability"]
 
 FloatArray = NDArray[np.float64]
+Frame = Literal["world", "base", "tool"]
 
 
-def jacobian(model: RobotModel, q: ArrayLike, frame: Literal["base", "tool"] = "base"
-             ) -> FloatArray:
+def jacobian(model: RobotModel, q: ArrayLike, frame: Frame = "world") -> FloatArray:
     """Geometric Jacobian ``(..., 6, n)`` at ``q (..., n)``; see the module doc."""
     frames = packed(model).fk(q, frames=True)
     return jacobian_from_frames(model, frames, frame)
 
 
 def jacobian_from_frames(model: RobotModel, frames: FloatArray,
-                         frame: Literal["base", "tool"] = "base") -> FloatArray:
+                         frame: Frame = "world") -> FloatArray:
     """The Jacobian from ``frames (..., n + 2, 4, 4)`` as ``fk(q, frames=True)`` gives."""
-    if frame not in ("base", "tool"):
-        raise InputError(f"frame must be 'base' or 'tool', got {frame!r}")
+    if frame not in get_args(Frame):
+        raise InputError(f"frame must be one of {', '.join(map(repr, get_args(Frame)))}, "
+                         f"got {frame!r}")
     n = model.n
     dh = model.dh_table
     z = frames[..., :n, :3, 2]
@@ -45,8 +48,8 @@ def jacobian_from_frames(model: RobotModel, frames: FloatArray,
     angular = np.where(prismatic, 0.0, z)
     J = np.concatenate([linear, angular], axis=-1) * dh.sign[:, None]   # (..., n, 6)
     J = np.swapaxes(J, -1, -2)
-    if frame == "tool":
-        Rt = np.swapaxes(frames[..., n + 1, :3, :3], -1, -2)
+    if frame != "world":
+        Rt = np.swapaxes(frames[..., n + 1 if frame == "tool" else 0, :3, :3], -1, -2)
         J = np.concatenate([Rt @ J[..., :3, :], Rt @ J[..., 3:, :]], axis=-2)
     return np.ascontiguousarray(J)
 

@@ -8,11 +8,16 @@ File layout (see the shipped ``data/*.toml``)::
     [parameters]  named lengths that DH entries may cite ("l1" or "-l1")
     [[joints]]    name, type, dh = {d, theta, a, alpha}, sign, offset, limits,
                   limit_source, servo = {model, id, reversed, zero} | actuator = "board",
-                  link = {mass, com, inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]}
+                  link = {mass, com, inertia}
     [base]        xyz + rpy, or dh = {...}   (T_world_0)
     [tool]        xyz + rpy                  (T_n_tool)
     [poses]       home = [...], rest = [...] (joint units: angle, length for prismatic)
     [gripper]     servo, max_aperture, pulse_range, calibration = {angle, aperture}
+
+A link's ``inertia`` is about its centre of mass, in the link's own DH frame: either the
+array ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` (this order: the diagonal first; the Robotics
+Toolbox orders its 6-vector differently) or the table ``{xx, yy, zz, xy, xz, yz}`` (the
+products default to 0). Products are the tensor's off-diagonal entries, ``Ixy = −∫xy dm``.
 
 Every malformed entry raises :class:`~armlab.errors.ModelError` naming the file, the
 field and the bad value; nothing is half-loaded.
@@ -196,14 +201,27 @@ def _link(f: Fields, u: _Units) -> Link:
     com = frozen_array(np.array(f.numbers("com", length=3)) * u.length)
     inertia = None
     if f.has("inertia"):
-        ixx, iyy, izz, ixy, ixz, iyz = (v * u.mass * u.length**2
-                                        for v in f.numbers("inertia", length=6))
+        ixx, iyy, izz, ixy, ixz, iyz = (v * u.mass * u.length**2 for v in _inertia(f))
         tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         eig = np.linalg.eigvalsh(tensor)
         if eig[0] < -1e-12 * max(1.0, abs(eig[-1])):
             raise f.error("inertia", f.data["inertia"], "not positive semi-definite")
         inertia = frozen_array(tensor)
     return Link(mass, com, inertia)
+
+
+INERTIA_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
+
+
+def _inertia(f: Fields) -> list[float]:
+    """The six components in the order ``xx, yy, zz, xy, xz, yz``, from an array in that
+    order or from a table naming them (the diagonal required, products default 0)."""
+    if not f.has("inertia") or not isinstance(f.data["inertia"], dict):
+        return f.numbers("inertia", length=6)
+    t = f.table("inertia")
+    t.reject_unknown(INERTIA_COMPONENTS)
+    return [t.number(c, default=None if c in ("xx", "yy", "zz") else 0.0)
+            for c in INERTIA_COMPONENTS]
 
 
 def _transform(f: Fields, u: _Units, params: dict[str, float]) -> np.ndarray:

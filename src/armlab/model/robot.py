@@ -4,7 +4,7 @@ A :class:`RobotModel` is what a model file says, validated: joints with their DH
 limits, servos and links, the base and tool transforms, named poses and the gripper.
 Algorithms are functions of it (``armlab.kinematics``); per-call scratch never lives here.
 
-DH convention (spec robots.md): row i is ``TransZ(d)·RotZ(θ)·TransX(a)·RotX(α)`` and
+DH convention (the founding document): row i is ``TransZ(d)·RotZ(θ)·TransX(a)·RotX(α)`` and
 produces frame i, carried by link i. The joint variable ``q`` enters θ (revolute) or d
 (prismatic) as ``sign·q + offset``.
 """

@@ -1,7 +1,7 @@
 """Layer 5, trajectories: joint motions planned under the servos' limits.
 
-``point_to_point(robot, q_start, q_goal, period, profile="document", dt=0.01)`` plans a
-move (profiles ``document``, ``quintic``, ``trapezoid``, ``min-time``; via points with
+``point_to_point(robot, q_start, q_goal, period, profile="quartic-blend", dt=0.01)`` plans
+a move (profiles ``quartic-blend``, the founding document's, also named ``document``; ``quintic``, ``trapezoid``, ``min-time``; via points with
 ``q_goal (P, n)`` and one period per segment) and returns a frozen :class:`Trajectory`:
 evaluate it at any time, sample it at ``k·dt`` and the end, export it as the document's
 table, CSV or JSON. ``Trajectory.from_samples`` wraps samples computed elsewhere.
@@ -37,7 +37,7 @@ from armlab.trajectory.line import (
 )
 from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.planner import point_to_point
-from armlab.trajectory.profiles import PROFILES
+from armlab.trajectory.profiles import PROFILE_ALIASES, PROFILES
 from armlab.trajectory.trajectory import JointState, Trajectory, sample_times
 from armlab.trajectory.workspace import AnalyticRadii, Workspace, analytic_radii, sample_workspace
 
@@ -45,6 +45,7 @@ __all__ = [
     "DEFAULT_ACCELERATION_TIME",
     "DEFAULT_PRISMATIC_SPEED",
     "DEFAULT_REVOLUTE_SPEED",
+    "PROFILE_ALIASES",
     "PROFILES",
     "AnalyticRadii",
     "CartesianLine",

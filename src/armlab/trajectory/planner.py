@@ -39,6 +39,7 @@ from armlab.trajectory.limits import (
 from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.profiles import (
     BUILDERS,
+    PROFILE_ALIASES,
     PROFILES,
     min_time_periods,
     proportional_periods,
@@ -48,18 +49,18 @@ from armlab.trajectory.trajectory import Trajectory, sample_times
 __all__ = ["point_to_point"]
 
 FloatArray = NDArray[np.float64]
-Profile = Literal["document", "quintic", "trapezoid", "min-time"]
+Profile = Literal["quartic-blend", "quintic", "trapezoid", "min-time"]
 
 
 def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
-                   period: float | Sequence[float] | None = None, profile: str = "document",
+                   period: float | Sequence[float] | None = None, profile: str = "quartic-blend",
                    dt: float = 0.01, *, fit: bool = False, **limits: ArrayLike | None
                    ) -> Trajectory:
     """All joints from ``q_start (n,)`` to ``q_goal (n,)``, or through via points to the
     last of ``q_goal (P, n)``, starting and stopping together (SI: rad, m, s).
 
-    ``profile``: ``"document"`` (the founding document's blend-line-blend, needs
-    ``period``), ``"quintic"`` (needs ``period``), ``"trapezoid"`` (shortest under the
+    ``profile``: ``"quartic-blend"`` (the founding document's line with quartic blends,
+    needs ``period``; ``"document"`` is the same profile by its old name), ``"quintic"`` (needs ``period``), ``"trapezoid"`` (shortest under the
     limits, or stretched to ``period``), ``"min-time"`` (shortest synchronised move,
     ignores ``period``); see :mod:`armlab.trajectory.profiles`. ``period``: s, one per
     segment. ``dt``: sampling step, s. ``fit``: stretch a period that is too short to the
@@ -92,6 +93,7 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
 
 
 def _profile(profile: str) -> Profile:
+    profile = PROFILE_ALIASES.get(profile, profile)
     if profile not in PROFILES:
         raise InputError(f"unknown profile {profile!r}; expected one of {', '.join(PROFILES)}")
     return cast(Profile, profile)
@@ -150,7 +152,7 @@ def _plan(kind: Profile, waypoints: FloatArray, requested: FloatArray | None,
     if kind == "min-time":
         periods = _natural_periods(kind, waypoints, lim)
         return BUILDERS[kind](waypoints, periods, lim), periods
-    if requested is None and kind in ("document", "quintic") and not fit:
+    if requested is None and kind in ("quartic-blend", "quintic") and not fit:
         raise InputError(f"the {kind} profile needs a period (s); pass period=..., or "
                          f"fit=True for the shortest one")
     periods = _natural_periods(kind, waypoints, lim) if requested is None else requested

@@ -3,7 +3,8 @@ the joint limits that returns a :class:`~armlab.trajectory.piecewise.PiecewisePo
 
 Waypoints ``W (P + 1, n)`` (start, via points, goal), periods ``T (P,)`` s, SI inside.
 
-- ``document`` (methods.md, "Point-to-point joint trajectories"): per segment, with
+- ``quartic-blend`` (the founding document's point-to-point profile, also accepted by its
+  old name ``document``): per segment, with
   ΔT = T/5 and m = ΔQ/(T − 2ΔT) = 5ΔQ/(3T): a quintic blend over [0, 2ΔT] from (Qi, 0, 0)
   to (Qi + mΔT, m, 0) (its τ⁵ coefficient comes out zero), the line
   q = m (t − ΔT) + Qi over [2ΔT, T − 2ΔT], a blend from (Qi + 2mΔT, m, 0) to (Qf, 0, 0).
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 from armlab.trajectory.limits import JointLimits
 from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
-__all__ = ["BUILDERS", "PROFILES", "document_profile", "min_time_periods", "min_time_profile",
+__all__ = ["BUILDERS", "PROFILES", "PROFILE_ALIASES", "document_profile", "min_time_periods", "min_time_profile",
            "proportional_periods", "quintic_profile", "trapezoid_profile", "trapezoid_timing",
            "via_velocities"]
 
@@ -192,9 +193,11 @@ def min_time_profile(waypoints: FloatArray, periods: FloatArray | None, limits: 
     return _assemble(_interleave(*pieces), inner, T, waypoints, 2.0 * pieces[2][-1, :, 2])
 
 
-PROFILES = ("document", "quintic", "trapezoid", "min-time")
+PROFILES = ("quartic-blend", "quintic", "trapezoid", "min-time")
+#: other names a profile answers to: the founding document's profile was first named after it
+PROFILE_ALIASES = {"document": "quartic-blend"}
 BUILDERS: dict[str, Builder] = {
-    "document": document_profile,
+    "quartic-blend": document_profile,
     "quintic": quintic_profile,
     "trapezoid": trapezoid_profile,
     "min-time": min_time_profile,

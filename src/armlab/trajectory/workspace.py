@@ -350,7 +350,7 @@ def _centre(robot: Robot) -> FloatArray:
 
 def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
                    upper: ArrayLike | None = None) -> AnalyticRadii | None:
-    """The founding document's radii (spec methods.md "Workspace") from the model's DH
+    """The founding document's radii (its "Workspace" section) from the model's DH
     lengths and limits (default the model's); None for a model of no shipped family.
 
     SCARA: r_max = l3 + l4; r_min = |OB| = |(l3 + l4 cos θ2*, l4 sin θ2*)| with θ2* the

@@ -108,7 +108,7 @@ class Session:
         robot = self.robot
         try:
             operations.inverse(robot, self.inputs.target_mm, None, True)
-            point_to_point(robot, robot.home, robot.home, 1.0, profile="document")
+            point_to_point(robot, robot.home, robot.home, 1.0, profile="quartic-blend")
         except ArmlabError:
             pass               # a model whose start target is unreachable: nothing to warm
 
@@ -360,7 +360,7 @@ class Session:
         self._plan_note = None
         try:
             plan = point_to_point(self.robot, self._start(), self.commanded,
-                                  self.inputs.period, profile="document", fit=True)
+                                  self.inputs.period, profile="quartic-blend", fit=True)
         except ArmlabError as exc:
             self.plan = None
             self._plan_note = Message(f"no move planned: {exc}", "error")

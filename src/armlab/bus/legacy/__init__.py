@@ -1,4 +1,4 @@
-"""The original PIC board (spec bus.md): its byte protocol, a host-side link, an emulator.
+"""The original PIC board (the founding document): its byte protocol, a host-side link, an emulator.
 
 A lab with the document's board keeps working: the board sits between the PC (115200
 baud) and the Dynamixel bus and takes raw commands with no framing or checksum.

@@ -1,6 +1,6 @@
 """The original PIC board's PC → board byte protocol, as bytes. No I/O here.
 
-Commands are raw bytes with no framing and no checksum (spec bus.md, "PC → board byte
+Commands are raw bytes with no framing and no checksum (the founding document, "PC → board byte
 protocol"):
 
 ======================  ==========================  ========================================
@@ -18,7 +18,7 @@ Host side: the ``encode_*`` functions. Board side: :class:`CommandParser` turns 
 stream, split anywhere, into :class:`Command` values, and :func:`to_packet` translates one
 into the Dynamixel instruction packet the firmware sends.
 
-Any other first byte is **ignored** (skipped, one byte at a time, and counted). The spec
+Any other first byte is **ignored** (skipped, one byte at a time, and counted). The document
 lists these four commands only and says nothing of other bytes; a command dispatch with
 no default branch, which is what such a listing describes, drops them. So a stray byte
 costs nothing, but a stray *command* byte (0x01..0x08, 'P'..'U') swallows the bytes after
@@ -213,7 +213,7 @@ def to_packet(command: Command) -> bytes | None:
 
 
 def gripper_timer_reload(degrees: int) -> float:
-    """The firmware's gripper timing, ``T_ON = 0.627·position − 136.85`` (spec bus.md): a
+    """The firmware's gripper timing, ``T_ON = 0.627·position − 136.85`` (the founding document): a
     timer reload value, kept as the document gives it (the listing's timer set-up that
     would turn it into microseconds is not in the spec)."""
     return 0.627 * degrees - 136.85
@@ -221,7 +221,7 @@ def gripper_timer_reload(degrees: int) -> float:
 
 def gripper_pulse(degrees: int, pulse_range: tuple[float, float] = (600.0, 2400.0)) -> float:
     """The HS-82MG's pulse width in µs for ``degrees``: linear from ``pulse_range[0]`` at 0°
-    to ``pulse_range[1]`` at 180° (spec robots.md). Not clamped: the firmware does not
+    to ``pulse_range[1]`` at 180° (the founding document). Not clamped: the firmware does not
     check the byte, so 181..255 give pulses past the servo's range."""
     lo, hi = pulse_range
     return lo + (hi - lo) * degrees / GRIPPER_MAX_DEGREES

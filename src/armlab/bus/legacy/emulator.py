@@ -54,7 +54,7 @@ TORQUE_ENABLE_ADDRESS = 24
 DEFAULT_SERVO_BAUD = 1_000_000  # the text's 1 Mbps (the firmware listing says 250 000)
 BITS_PER_BYTE = 10               # 8N1: start + 8 data + stop
 GRIPPER_START_DEGREES = 90       # the firmware's initial gripper position
-HS82MG_PULSE = (600.0, 2400.0)   # µs at 0° and 180° (spec robots.md)
+HS82MG_PULSE = (600.0, 2400.0)   # µs at 0° and 180° (the founding document)
 
 
 class InnerBus(Protocol):

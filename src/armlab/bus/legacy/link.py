@@ -64,7 +64,7 @@ LEGACY_NOTICE = (
     "level 2 gives to each write shifts every later reply)."
 )
 
-GRIPPER_GOAL = 34                # the new board's gripper register (spec bus.md)
+GRIPPER_GOAL = 34                # the new board's gripper register (the project's register map)
 PRISMATIC = range(30, 34)        # the new board's prismatic goal and speed
 RAW_MAX = 1023                   # goal position and moving speed, AX/RX
 HOLD_SPEED = 1                   # the slowest speed (0 would mean "as fast as possible")

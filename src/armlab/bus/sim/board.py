@@ -1,5 +1,6 @@
-"""The new controller board as a simulated bus device (ID 100; spec bus.md, "The new
-board as a bus device"): the SCARA's prismatic axis, its ultrasonic sensor, the gripper.
+"""The new controller board as a simulated bus device (ID 100, model number 2816; a project
+decision, since the founding document's PIC board is not a bus device): the SCARA's prismatic axis,
+its ultrasonic sensor, the gripper.
 
 - **Prismatic axis** (the model's board-driven prismatic joint, the SCARA's ``l5``): with
   torque on it moves at constant speed toward the goal, at the moving speed (0.1 mm/s
@@ -39,7 +40,7 @@ __all__ = ["MAX_SPEED", "SENSOR_NOISE", "SENSOR_PERIOD", "SPEED_OF_SOUND", "Boar
            "board_axis"]
 
 MAX_SPEED = 0.050          # m/s, the 6 V micromotor's top speed on the axis
-SENSOR_PERIOD = 0.020      # s between SRF05 measurements (spec bus.md: ≥ 20 ms)
+SENSOR_PERIOD = 0.020      # s between SRF05 measurements (the SRF05 needs ≥ 20 ms between pings)
 SENSOR_NOISE = 0.3e-3      # m, standard deviation of one measurement
 SPEED_OF_SOUND = 343.0     # m/s
 ECHO_UNIT = 1e-6           # s per echo_time unit (µs)
@@ -48,7 +49,7 @@ VOLTAGE_UNIT = 0.1         # V per voltage-register unit
 _RANGE = int(ErrorBit.RANGE)
 _ANGLE = int(ErrorBit.ANGLE_LIMIT)
 
-# board register addresses (spec bus.md); the table test checks them against the data
+# board register addresses (the project's register map); the table test checks them against the data
 LOWER, UPPER, PULSE_MIN, PULSE_MAX, TORQUE_ENABLE = 6, 8, 10, 12, 24
 GOAL, SPEED, GRIPPER_GOAL, PRESENT, PRESENT_SPEED = 30, 32, 34, 36, 38
 ECHO, VOLTAGE, GRIPPER_PULSE, MOVING = 40, 42, 44, 46

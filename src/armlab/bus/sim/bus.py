@@ -7,7 +7,7 @@ back, each with the clock time its last byte is on the wire:
 - instruction packets are decoded with :class:`armlab.bus.protocol.Decoder` (bad
   checksums and garbage are skipped silently, as a servo that cannot frame a packet does
   not answer); a partial packet that stalls more than 100 ms of clock time between two
-  calls is dropped (spec dynamixel.md);
+  calls is dropped (ROBOTIS's Protocol 1.0 manual);
 - a packet goes to the device(s) with its ID that hear the bus (baud-rate register
   matching the bus). Two devices with one ID both answer. Broadcast (0xFE) goes to every
   device and is never answered; SYNC_WRITE writes each listed ID its part; BULK_READ asks

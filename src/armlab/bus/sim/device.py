@@ -1,7 +1,7 @@
 """What every simulated bus device shares: a control table with its semantics, and motion.
 
-:class:`Device` answers Protocol 1.0 instructions from its control-table memory (spec
-dynamixel.md):
+:class:`Device` answers Protocol 1.0 instructions from its control-table memory (ROBOTIS's
+Protocol 1.0 manual):
 
 - READ returns any range inside the table; reserved addresses read 0. A range that runs
   past the table's end (or a count of 0) answers the RANGE bit and no data.
@@ -37,7 +37,7 @@ RANGE = int(ErrorBit.RANGE)
 INSTRUCTION = int(ErrorBit.INSTRUCTION)
 RETURN_DELAY_UNIT = 2e-6        # s per return-delay unit
 BAUD_TOLERANCE = 0.03           # a UART still frames bytes within about 3 % of its rate
-RAM_START = 24                  # addresses below are EEPROM (spec dynamixel.md)
+RAM_START = 24                  # addresses below are EEPROM (ROBOTIS's Protocol 1.0 manual)
 LOCK_WRITABLE = (24, 36)        # [start, end) writable while locked
 ADDR_ID, ADDR_BAUD, ADDR_DELAY, ADDR_LEVEL, ADDR_LOCK = 3, 4, 5, 16, 47
 

@@ -57,7 +57,8 @@ _VOLTAGE = int(ErrorBit.INPUT_VOLTAGE)
 _HEAT = int(ErrorBit.OVERHEATING)
 _ANGLE = int(ErrorBit.ANGLE_LIMIT)
 
-# control-table addresses (spec dynamixel.md); the table test checks them against the data
+# control-table addresses (ROBOTIS's Protocol 1.0 manual); the table test checks them against the
+# data
 CW_LIMIT, CCW_LIMIT, TEMP_LIMIT, MIN_VOLT, MAX_VOLT, MAX_TORQUE = 6, 8, 11, 12, 13, 14
 ALARM_LED, SHUTDOWN, TORQUE_ENABLE, GOAL, SPEED, TORQUE_LIMIT = 17, 18, 24, 30, 32, 34
 PRESENT, PRESENT_SPEED, LOAD, VOLTAGE, TEMP, MOVING = 36, 38, 40, 42, 43, 46

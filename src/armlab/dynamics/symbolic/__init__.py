@@ -1,13 +1,13 @@
 """Symbolic dynamics: D(q), H(q, q̇) and C(q) as formulas, for any model (sympy).
 
 ``derive(model)`` returns a :class:`SymbolicDynamics`: ``τ = D(q)·q̈ + H(q, q̇) + C(q)``
-(spec robots.md) with symbols ``q1..qn``, ``qd1..qdn`` and the gravitational
+(the founding document) with symbols ``q1..qn``, ``qd1..qdn`` and the gravitational
 acceleration ``g`` (along −z of the base), the model's numbers (SI) as constants. It
 prints as Markdown or LaTeX and generates numeric, batch-capable Python
 (``compile()``: ``f(q (..., n), qd (..., n), g=9.81) -> D (..., n, n), H (..., n),
 C (..., n)``).
 
-Method. The document's Lagrange-Euler (methods.md, steps 1-10) written with the link
+Method. The document's Lagrange-Euler (steps 1-10) written with the link
 Jacobians, which needs no symbolic differentiation: with ``Jv_ij``, ``Jω_ij`` the
 velocity of link i's COM and its angular velocity per unit q̇_j (world axes),
 

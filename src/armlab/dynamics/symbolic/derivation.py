@@ -1,6 +1,6 @@
 """The derivation: :func:`derive` writes D(q), H(q, q̇) and C(q) of a model as formulas.
 
-Lagrange-Euler in Jacobian form (methods.md, steps 1-10; see the package docstring):
+Lagrange-Euler in Jacobian form (steps 1-10; see the package docstring):
 the kinematics (DH frames, COMs, world inertias) and the link Jacobians give D and C,
 the Newton-Euler forward recursion at q̈ = 0 gives the velocity products H as quadratic
 forms in q̇. Every nontrivial intermediate is named as it is made (the scratch record
