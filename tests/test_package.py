@@ -419,3 +419,49 @@ def test_the_readmes_main_job_is_a_command() -> None:
     command = _quick_start()[0].split("python3 -m armlab ", 1)[1].split()
     args = _parser().parse_args([*command, "--no-browser"])
     assert args.command == "gui" and args.robot == "puma" and args.bus is None
+
+
+# --------------------------------------------------------------------------------------
+# Words that are true: the README, the docstrings and the layer order agree
+# --------------------------------------------------------------------------------------
+
+def _readme_architecture() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Architecture", 1)[1].split("```", 2)[1]
+    return [line.split()[0] for line in block.splitlines() if line.startswith("armlab/")]
+
+
+def test_readmes_architecture_lists_the_layers_in_import_order() -> None:
+    order = []
+    for entry in _readme_architecture():
+        module = "armlab." + entry.removeprefix("armlab/").rstrip("/,").removesuffix(".py")
+        order.append(layer_of(module.rstrip(".")))
+    assert order == sorted(order), list(zip(_readme_architecture(), order, strict=True))
+
+
+def test_package_docstrings_number_their_layer_as_the_layer_order_does() -> None:
+    """``Layer k`` in a package docstring is the package's place among the layers above
+    the foundation (model = 1)."""
+    numbered = 0
+    for path in sorted(PKG.glob("*/__init__.py")):
+        doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+        match = re.match(r"Layer (\d+)", doc)
+        if match:
+            numbered += 1
+            assert int(match.group(1)) == layer_of(_module_name(path)), path
+    assert numbered >= 5
+
+
+SPEC_CITATION = re.compile(r"\b(robots|methods|bus|dynamixel|physics|firmware)\.md\b|"
+                           r"\bspec (robots|methods|bus|dynamixel)|shared/spe[c]")
+
+
+@pytest.mark.parametrize("tree", ["src", "tests", "benchmarks", "examples"])
+def test_nothing_cites_files_outside_the_repository(tree: str) -> None:
+    """The design notes the project started from are not in the repository: code and
+    docstrings state the fact (or name the document or manual it comes from)."""
+    cites = [f"{p.relative_to(ROOT)}:{i}" for p in sorted((ROOT / tree).rglob("*"))
+             if p.suffix in (".py", ".toml") and "__pycache__" not in p.parts
+             for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+             if SPEC_CITATION.search(line)]
+    assert not cites, cites
