@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anchors
 import armlab
 from armlab.dynamics import link_inertia
+from armlab.dynamics.lagrange import lagrange_euler
 from tables import print_table
 
 
@@ -93,6 +94,12 @@ def run(batch: int) -> list[tuple[str, str, str, str]]:
     t_p = _median(pin_crba_loop, 3, 1)
     out.append((f"mass matrix, batch {n_loop:,}", rate(n_loop, t_a),
                 rate(n_loop, t_p) + " (Python loop)", f"{t_p / t_a:.2f}×"))
+    # the plain Lagrange-Euler reference (the document's steps, numpy), for the tests' use
+    t_a = _median(lambda: lagrange_euler(robot.model, q[:1000], qd[:1000], qdd[:1000]), 3, 1)
+    t_p = _median(lambda: [pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(1000)],
+                  3, 1)
+    out.append(("Lagrange-Euler reference, batch 1,000", f"{1000 / t_a / 1e3:.1f} k/s",
+                f"{1000 / t_p / 1e3:.1f} k/s (rnea, Python loop)", f"{t_p / t_a:.2f}×"))
     return out
 
 

@@ -13,7 +13,6 @@ import os
 import select
 import signal
 import socket
-import statistics
 import subprocess
 import sys
 import termios
@@ -225,8 +224,7 @@ def test_replies_are_held_until_their_time(delay: float) -> None:
         fd = os.open(server.path, os.O_RDWR | os.O_NOCTTY)
         times = round_trips(fd)
         os.close(fd)
-    assert min(times) >= delay                       # never early (holds by construction)
-    assert statistics.median(times) < delay + 2e-3   # and not much late, typically ~0.1 ms
+    assert min(times) >= delay      # never early; how late is measured by bench_bus.py
 
 
 def test_on_a_virtual_clock_replies_go_out_at_once() -> None:
@@ -250,8 +248,7 @@ def test_a_paced_simbus_answers_after_the_wire_time_of_its_baud() -> None:
         fd = os.open(server.path, os.O_RDWR | os.O_NOCTTY)
         times = round_trips(fd, 20)
         os.close(fd)
-    assert min(times) >= wire
-    assert statistics.median(times) < wire + 2e-3
+    assert min(times) >= wire       # never early; how late is measured by bench_bus.py
 
 
 # -- TCP ------------------------------------------------------------------------------

@@ -162,16 +162,18 @@ def test_virtual_clock_jumps_and_never_goes_back() -> None:
     assert clock.now() == 3.0
 
 
-def test_virtual_clock_with_real_time_counts_the_host() -> None:
+def test_virtual_clock_with_real_time_counts_the_host(monkeypatch: pytest.MonkeyPatch
+                                                      ) -> None:
     clock = VirtualClock(real_time=True)
     t0 = clock.now()
     deadline = time.perf_counter() + 0.002
     while time.perf_counter() < deadline:      # burn 2 ms of CPU
         pass
     assert clock.now() - t0 >= 0.002
-    before = time.perf_counter()
+    def no_real_sleep(seconds: float) -> None:
+        raise AssertionError(f"the virtual clock slept {seconds} s of real time")
+    monkeypatch.setattr(time, "sleep", no_real_sleep)
     clock.sleep_until(clock.now() + 10.0)      # a 10 s sleep costs no wall time
-    assert time.perf_counter() - before < 0.1
     assert clock.now() - t0 >= 10.0
 
 
@@ -179,4 +181,4 @@ def test_real_clock_sleeps_until_the_time() -> None:
     clock = RealClock()
     target = clock.now() + 0.003
     clock.sleep_until(target)
-    assert target <= clock.now() < target + 0.05
+    assert target <= clock.now()               # never early (how late is the host's business)

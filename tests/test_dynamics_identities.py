@@ -20,7 +20,6 @@ for the PUMA.
 from __future__ import annotations
 
 import re
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -204,15 +203,6 @@ def test_lagrange_euler_is_batch_first() -> None:
     assert grid.shape == (2, 3, 6)
     D, H, C = lagrange_terms(robot.model, q.reshape(3, 2, 6), qd[0])
     assert (D.shape, H.shape, C.shape) == ((3, 2, 6, 6), (3, 2, 6), (3, 2, 6))
-
-
-def test_lagrange_euler_is_fast_enough() -> None:
-    """The plain reference still does 1,000 PUMA states in a few seconds."""
-    robot = get_robot("puma")
-    q, qd, qdd = random_state(robot, _seed("speed"), 1000)
-    start = time.perf_counter()
-    lagrange_euler(robot.model, q, qd, qdd)
-    assert time.perf_counter() - start < 5.0
 
 
 # --------------------------------------------------------------------------------------

@@ -88,7 +88,8 @@ def test_nearest_to_itself(name: str, data: st.DataObject) -> None:
 @given(data=st.data())
 def test_nearest_reaches_singular_poses_too(name: str, data: st.DataObject) -> None:
     """Any configuration 1e-6 inside the limits, singular ones included: the nearest
-    solution is within limits and reproduces the pose (to 1e-6: next to a singularity the free angle is ill-conditioned)."""
+    solution is within limits and reproduces the pose (to 1e-6: next to a
+    singularity the free angle is ill-conditioned)."""
     robot = get_robot(name)
     q = data.draw(configurations(robot, margin=1e-6), label="q")
     T = robot.fk(q)

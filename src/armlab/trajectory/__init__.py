@@ -1,8 +1,9 @@
 """Layer 5, trajectories: joint motions planned under the servos' limits.
 
 ``point_to_point(robot, q_start, q_goal, period, profile="quartic-blend", dt=0.01)`` plans
-a move (profiles ``quartic-blend``, the founding document's, also named ``document``; ``quintic``, ``trapezoid``, ``min-time``; via points with
-``q_goal (P, n)`` and one period per segment) and returns a frozen :class:`Trajectory`:
+a move (profiles ``quartic-blend``, the founding document's, also named ``document``;
+``quintic``, ``trapezoid``, ``min-time``; via points with ``q_goal (P, n)`` and one period
+per segment) and returns a frozen :class:`Trajectory`:
 evaluate it at any time, sample it at ``k·dt`` and the end, export it as the document's
 table, CSV or JSON. ``Trajectory.from_samples`` wraps samples computed elsewhere.
 ``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept);
@@ -45,8 +46,8 @@ __all__ = [
     "DEFAULT_ACCELERATION_TIME",
     "DEFAULT_PRISMATIC_SPEED",
     "DEFAULT_REVOLUTE_SPEED",
-    "PROFILE_ALIASES",
     "PROFILES",
+    "PROFILE_ALIASES",
     "AnalyticRadii",
     "CartesianLine",
     "JointLimits",
