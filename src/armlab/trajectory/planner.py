@@ -62,11 +62,11 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
     ``profile``: ``"quartic-blend"`` (the founding document's line with quartic blends,
     needs ``period``; ``"document"`` is the same profile by its old name), ``"quintic"``
     (needs ``period``), ``"trapezoid"`` (shortest under the limits, or stretched to
-    ``period``), ``"min-time"`` (shortest synchronised move, ignores ``period``); see :mod:`armlab.trajectory.profiles`. ``period``: s, one per
-    segment. ``dt``: sampling step, s. ``fit``: stretch a period that is too short to the
-    shortest one that works instead of raising. ``limits``: ``velocity=`` and
-    ``acceleration=`` per joint (or one number), SI, overriding the defaults of
-    :func:`armlab.trajectory.limits.joint_limits`.
+    ``period``), ``"min-time"`` (shortest synchronised move, ignores ``period``); see
+    :mod:`armlab.trajectory.profiles`. ``period``: s, one per segment. ``dt``: sampling
+    step, s. ``fit``: stretch a period that is too short to the shortest one that works
+    instead of raising. ``limits``: ``velocity=`` and ``acceleration=`` per joint (or one
+    number), SI, overriding the defaults of :func:`armlab.trajectory.limits.joint_limits`.
 
     Raises :class:`~armlab.errors.InputError` (bad arguments),
     :class:`~armlab.trajectory.errors.PeriodTooShortError`,

@@ -33,8 +33,8 @@ from armlab.trajectory.limits import JointLimits
 from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
 __all__ = ["BUILDERS", "PROFILES", "PROFILE_ALIASES", "document_profile", "min_time_periods",
-           "min_time_profile", "proportional_periods", "quintic_profile", "trapezoid_profile", "trapezoid_timing",
-           "via_velocities"]
+           "min_time_profile", "proportional_periods", "quintic_profile", "trapezoid_profile",
+           "trapezoid_timing", "via_velocities"]
 
 FloatArray = NDArray[np.float64]
 Builder = Callable[[FloatArray, FloatArray, JointLimits], PiecewisePolynomial]
