@@ -25,6 +25,7 @@ from armlab.bus import (
     Arm,
     BusError,
     DriverError,
+    Feature,
     GoalLimitError,
     UnsupportedError,
     open_bus,
@@ -143,7 +144,8 @@ def test_connect_checks_the_model_numbers_and_reads_the_joints(
         remote: tuple[str, Tcp | None]) -> None:
     url, tcp = remote
     with Arm.connect("puma", url) as arm:
-        assert arm.link.url == url and not arm.legacy
+        assert arm.link.url == url and arm.drives_axis is False    # the PUMA has none
+        assert arm.link.capabilities.supports(Feature.PRISMATIC_AXIS)
         numbers = {sid: arm.link.model_number(sid) for sid in [*servos(PUMA), BOARD_ID]}
         assert numbers == {1: 12, 2: 64, 3: 28, 4: 12, 5: 12, 6: 12,        # puma.toml
                            BOARD_ID: BOARD_MODEL_NUMBER}
@@ -328,7 +330,8 @@ def legacy_scara() -> Arm:
 
 def test_legacy_board_connects_and_moves_the_revolute_joints() -> None:
     with legacy_scara() as arm:
-        assert arm.legacy
+        assert not arm.drives_axis
+        assert not arm.link.capabilities.supports(Feature.PRISMATIC_AXIS)
         q = arm.joints()
         assert np.isnan(q[2])                      # the old board cannot read the axis
         assert np.allclose(q[[0, 1, 3]], 0.0)

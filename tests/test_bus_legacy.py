@@ -29,6 +29,7 @@ from armlab.bus.legacy.commands import (
     gripper_timer_reload,
     to_packet,
 )
+from armlab.bus.link import Feature
 from armlab.bus.protocol import (
     Decoder,
     ErrorBit,
@@ -385,6 +386,16 @@ def test_absent_servo_times_out_after_bounded_retries() -> None:
         link.ping(4)
 
 
+def test_retries_and_timeouts_are_counted() -> None:
+    board, _, _ = scara_lab()
+    link = LegacyLink(BoardTransport(board), retries=2)
+    link.write(1, 30, le16(500) + le16(50))
+    assert link.read(2, 36, 2) == le16(512)
+    with pytest.raises(BusTimeoutError):
+        link.read(5, 36, 2)
+    assert (link.stats.transactions, link.stats.retries, link.stats.timeouts) == (5, 2, 3)
+
+
 def test_servo_error_bits_raise() -> None:
     link = LegacyLink(BoardTransport(LegacyBoardEmulator(StandIn(error=0x24))))
     with pytest.raises(ServoError, match="servo 1: overheating \\+ overload error after "
@@ -451,6 +462,9 @@ UNSUPPORTED = [
     (lambda link: link.sync_write(24, 1, {1: b"\x01"}), "can sync-write only goal position"),
     (lambda link: link.bulk_read([(1, 36, 2)]), "the legacy board has no bulk read"),
     (lambda link: link.model_number(1), "cannot read servo 1's model number"),
+    (lambda link: link.learn_status_return_level(2),
+     "cannot read servo 2's status return level (its firmware reads present positions "
+     "only); it needs every servo at level 1"),
     (lambda link: link.ping(100), "the legacy board does not answer on the bus"),
 ]
 
@@ -463,6 +477,30 @@ def test_unsupported_operations_say_what_the_board_cannot_do(call: object, text:
         call(link)  # type: ignore[operator]
     assert text in str(info.value)
     assert transport.written == []                        # nothing left the host
+
+
+# what the board declares it lacks (the driver never asks), each a call it refuses
+LACKED = {
+    Feature.PRISMATIC_AXIS: lambda link: link.sync_write(30, 4, {100: GOAL_3}),
+    Feature.MODEL_NUMBER: lambda link: link.model_number(1),
+    Feature.TORQUE: lambda link: link.write(1, 24, b"\x01"),
+    Feature.MOVING_FLAG: lambda link: link.read(1, 46, 1),
+}
+
+
+def test_what_the_board_declares_it_lacks_it_refuses() -> None:
+    transport = BoardTransport(LegacyBoardEmulator(StandIn()))
+    link = LegacyLink(transport)
+    assert set(link.capabilities.lacks) == set(LACKED)
+    assert link.capabilities.status_return_level == 1
+    for feature, call in LACKED.items():
+        with pytest.raises(UnsupportedError):
+            call(link)
+        assert link.capabilities.lacks[feature].startswith("its firmware")
+    assert transport.written == []
+    assert str(link.capabilities.refusal(Feature.TORQUE)) == (
+        "the legacy board cannot switch the servos' torque: its firmware has no torque "
+        "command; its servos keep the torque they have")
 
 
 def test_notice_names_both_limits() -> None:

@@ -25,8 +25,9 @@ import pytest
 
 from armlab.app.cli import main
 from armlab.app.cmd_simbus import build_bus
+from armlab.bus.clock import RealClock
 from armlab.bus.protocol import Decoder, encode_instruction, encode_ping, encode_status
-from armlab.bus.sim.clock import RealClock, VirtualClock
+from armlab.bus.sim.clock import VirtualClock
 from armlab.bus.sim.server import RunningServer, serve, start_pty, start_tcp
 
 PING_1 = bytes.fromhex("FF FF 01 02 01 FB")        # ROBOTIS's Protocol 1.0 manual test vectors

@@ -80,8 +80,8 @@ def build_bus(robot: str, *, baud: int = 1_000_000, pace: bool = True,
     from armlab.dynamics import gravity_torques
     model = load_robot(robot).model
     if legacy:
+        from armlab.bus.clock import RealClock
         from armlab.bus.legacy import emulated_board
-        from armlab.bus.sim.clock import RealClock
         from armlab.bus.sim.faults import Faults, FaultyBus
         spec = Faults.parse(faults, seed=seed) if faults else None
         gravity_torques(model, model.home)

@@ -5,14 +5,19 @@
 - :mod:`~armlab.bus.conversions` — raw units ↔ SI
 - :mod:`~armlab.bus.transport` — transports by URL (serial, ``socket://``, ``loop://``,
   ``sim://ROBOT``, ``legacy+``)
+- :mod:`~armlab.bus.clock` — :class:`Clock`, the real clock
+- :mod:`~armlab.bus.link` — :class:`Link`, what the driver asks of a bus, and the
+  :class:`Capabilities` each link declares
 - :mod:`~armlab.bus.client` — :class:`Bus`, transactions with timeouts and retries
 - :mod:`~armlab.bus.sim` — the simulated arm on a virtual bus, fault injection, servers
 - :mod:`~armlab.bus.legacy` — the original PIC board's byte protocol
-- :mod:`~armlab.bus.arm` — :class:`Arm`, the driver
+- :mod:`~armlab.bus.arm` — :class:`Arm`, the driver (with :mod:`~armlab.bus.goals`,
+  :mod:`~armlab.bus.registers`, :mod:`~armlab.bus.scheduler`)
 """
 
 from armlab.bus.arm import Arm, FollowReport
-from armlab.bus.client import Bus, BusStats, Found, open_bus
+from armlab.bus.client import Bus, Found, open_bus
+from armlab.bus.clock import Clock, RealClock
 from armlab.bus.control_table import ControlTable, Register, board_table, control_table
 from armlab.bus.errors import (
     BusError,
@@ -24,6 +29,7 @@ from armlab.bus.errors import (
     TransportError,
     UnsupportedError,
 )
+from armlab.bus.link import BusStats, Capabilities, Feature, Link
 from armlab.bus.protocol import Decoder, ErrorBit, Instruction, Packet
 from armlab.bus.transport import open_transport
 
@@ -33,16 +39,21 @@ __all__ = [
     "BusError",
     "BusStats",
     "BusTimeoutError",
+    "Capabilities",
+    "Clock",
     "ControlTable",
     "Decoder",
     "DriverError",
     "ErrorBit",
+    "Feature",
     "FollowReport",
     "Found",
     "GoalLimitError",
     "Instruction",
+    "Link",
     "Packet",
     "PacketError",
+    "RealClock",
     "Register",
     "ServoError",
     "TransportError",

@@ -6,9 +6,13 @@ checks that every servo the model names answers with the right model number, and
 - :meth:`Arm.joints` reads the joints (rad, m);
 - :meth:`Arm.move_to` plans a move (:func:`armlab.trajectory.point_to_point`) and follows it;
 - :meth:`Arm.follow` streams a trajectory: one SYNC_WRITE of goal position + moving speed
-  at address 30 per sample, servos and the board's prismatic axis together, on absolute
-  deadlines (late ticks counted), reading one device per tick to see servo errors;
+  per sample, servos and the board's prismatic axis together, on absolute deadlines
+  (late ticks counted), reading one device per tick to see servo errors;
 - gripper, home, rest, torque on/off, stop.
+
+The driver talks to a :class:`~armlab.bus.link.Link` (the Dynamixel bus or the legacy
+board) and asks its capabilities what it can do; register addresses come from the
+devices' control tables (:mod:`armlab.bus.registers`).
 
 Every goal is checked against the joint's limits before anything is sent: a trajectory
 with one bad sample raises :class:`~armlab.bus.errors.GoalLimitError` and sends nothing.
@@ -21,7 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,19 +33,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.bus import conversions as cv
-from armlab.bus.client import Bus, open_bus
-from armlab.bus.control_table import BOARD_ID, BOARD_MODEL_NUMBER
-from armlab.bus.errors import (
-    BusError,
-    BusTimeoutError,
-    DriverError,
-    PacketError,
-    ServoError,
-    UnsupportedError,
-)
+from armlab.bus.client import open_bus
+from armlab.bus.clock import Clock
+from armlab.bus.control_table import BOARD_ID, ControlTable, Register
+from armlab.bus.errors import BusError, BusTimeoutError, DriverError, PacketError, ServoError
 from armlab.bus.goals import Goals
+from armlab.bus.link import Feature, Link
+from armlab.bus.registers import RECORD, DeviceRegisters, device_registers
 from armlab.bus.scheduler import Deadlines, TickStats
-from armlab.bus.sim.clock import Clock, RealClock
 from armlab.model import RobotModel
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import Trajectory, point_to_point
@@ -49,13 +48,6 @@ from armlab.units import format_joint
 
 __all__ = ["Arm", "FollowReport"]
 
-GOAL = 30                 # goal position (servos) / prismatic goal length (board)
-PRESENT = 36              # present position / prismatic present length
-MOVING = 46
-TORQUE_ENABLE = 24
-GRIPPER_GOAL = 34
-TORQUE_LIMIT = 34         # servos only (on the board, 34 is the gripper's goal)
-FULL_TORQUE = 1023
 MAX_MISSED = 3            # status reads in a row that may fail during a streamed move
 
 FloatArray = NDArray[np.float64]
@@ -90,18 +82,27 @@ class FollowReport:
 
 
 class Arm:
-    """A connected arm. Use :meth:`connect`; not thread-safe except :meth:`request_stop`."""
+    """A connected arm. Use :meth:`connect`; not thread-safe except :meth:`request_stop`.
 
-    def __init__(self, robot: Robot, link: Any, clock: Clock | None = None):
+    ``clock`` defaults to the link's; ``tables`` (by model name) to the shipped control
+    tables.
+    """
+
+    def __init__(self, robot: Robot, link: Link, clock: Clock | None = None, *,
+                 tables: Mapping[str, ControlTable] | None = None):
         self.robot = robot
         self.model: RobotModel = robot.model
         self.link = link
-        sim = getattr(link, "simulator", None)
-        self.clock: Clock = clock or getattr(sim, "clock", None) or RealClock()
+        self.can = link.capabilities
+        self.clock: Clock = link.clock if clock is None else clock
         self.map = cv.JointMap.of(self.model)
-        self.legacy = not isinstance(link, Bus)
+        self.regs = device_registers(self.map, tables)
+        self.drives_axis = (self.map.board_joint is not None
+                            and self.can.supports(Feature.PRISMATIC_AXIS))
         self._stop = threading.Event()
-        self.goals = Goals(self.model, board=not self.legacy)
+        self.goals = Goals(self.model, board=self.drives_axis)
+        self._records = _records(self.regs, [*self.map.servo_ids,
+                                             *([BOARD_ID] if self.drives_axis else [])])
         self.last_goal: FloatArray | None = None
         self.torque_on = False       # as far as this driver knows
         # the board (ID 100) until :meth:`check` finds it absent
@@ -133,34 +134,32 @@ class Arm:
         return arm
 
     def check(self) -> None:
-        """Every servo of the model answers with its model number; the board where needed."""
+        """Every servo of the model answers (with its model number, where the link reads
+        it); the board where needed."""
         problems = []
-        expected = {sid: b.model for sid, b in zip(self.map.servo_ids, self.map.bindings,
-                                                   strict=True)}
-        if not self.legacy and (self.map.board_joint is not None
-                                or self.model.gripper is not None):
+        if BOARD_ID in self.regs and self.can.supports(Feature.MODEL_NUMBER):
             problems += self._check_board()
-        for sid, servo in expected.items():
-            if self.legacy:         # the old board forwards position reads only
-                try:
-                    self.link.ping(sid)
-                except BusTimeoutError:
-                    problems.append(f"servo {sid} ({servo.model}) does not answer")
-                continue
-            try:
-                number = self.link.model_number(sid)
-            except BusTimeoutError:
-                problems.append(f"servo {sid} ({servo.model}) does not answer")
-                continue
-            if number != servo.number:
-                problems.append(f"servo {sid} reports model number {number}, the model file "
-                                f"expects {servo.model} ({servo.number})")
-            elif not self.legacy:
-                self.link.learn_status_return_level(sid)
+        for sid, b in zip(self.map.servo_ids, self.map.bindings, strict=True):
+            problems += self._check_servo(sid, b.model.model, b.model.number)
         if problems:
             raise DriverError(f"{self.link.url}: " + "; ".join(problems))
 
+    def _check_servo(self, sid: int, name: str, expected: int) -> list[str]:
+        try:
+            if not self.can.supports(Feature.MODEL_NUMBER):
+                self.link.ping(sid)        # presence is all the link can tell
+                return []
+            number = self.link.model_number(sid)
+        except BusTimeoutError:
+            return [f"servo {sid} ({name}) does not answer"]
+        if number != expected:
+            return [f"servo {sid} reports model number {number}, the model file expects "
+                    f"{name} ({expected})"]
+        self._learn_status_return_level(sid)
+        return []
+
     def _check_board(self) -> list[str]:
+        expected = self.regs[BOARD_ID].table.number
         try:
             number = self.link.model_number(BOARD_ID)
         except BusTimeoutError:
@@ -169,11 +168,15 @@ class Arm:
                 return []          # the gripper is optional: the arm still moves
             return [f"the controller board (ID {BOARD_ID}, the prismatic axis) does not "
                     "answer"]
-        if number != BOARD_MODEL_NUMBER:
+        if number != expected:
             return [f"ID {BOARD_ID} reports model number {number}, not the board's "
-                    f"{BOARD_MODEL_NUMBER}"]
-        self.link.learn_status_return_level(BOARD_ID)
+                    f"{expected}"]
+        self._learn_status_return_level(BOARD_ID)
         return []
+
+    def _learn_status_return_level(self, sid: int) -> None:
+        if self.can.status_return_level is None:     # else the link needs one level
+            self.link.learn_status_return_level(sid)
 
     def close(self) -> None:
         self.link.close()
@@ -190,18 +193,22 @@ class Arm:
         return self.goals.check(q, first_sample=first_sample)
 
     def _send(self, q: FloatArray, speed: FloatArray) -> None:
-        self.link.sync_write(GOAL, 4, self.goals.payloads(q, speed))
+        payloads = self.goals.payloads(q, speed)
+        for address, ids in self._records:
+            self.link.sync_write(address, RECORD, {sid: payloads[sid] for sid in ids})
         self.last_goal = q.copy()
 
     # --- reading ----------------------------------------------------------------------
     def _read_device(self, sid: int) -> int:
-        return int.from_bytes(self.link.read(sid, PRESENT, 2), "little")
+        present = self.regs[sid].present
+        return int.from_bytes(self.link.read(sid, present.address, present.size), "little")
 
     def joints(self) -> FloatArray:
-        """Present joint values ``(n,)`` (rad, m), read from every device."""
+        """Present joint values ``(n,)`` (rad, m), read from every device; NaN for the
+        prismatic axis where the link cannot read it."""
         raw = {sid: self._read_device(sid) for sid in self.map.servo_ids}
         length = None
-        if self.map.board_joint is not None and not self.legacy:
+        if self.drives_axis:
             length = self._read_device(BOARD_ID) * cv.BOARD_LENGTH_UNIT
         return self.map.joints_from_raw(raw, length)
 
@@ -218,14 +225,16 @@ class Arm:
 
     def moving(self) -> bool:
         """Whether any servo (or the board's axis) still moves."""
-        if self.legacy:     # no MOVING register behind the old board: compare with the goal
+        if not self.can.supports(Feature.MOVING_FLAG):   # compare with the goal instead
             if self.last_goal is None:
                 return False
             return bool(np.any(np.abs(self.joints() - self.last_goal) > self._tolerance()))
-        ids = list(self.map.servo_ids)
-        if self.map.board_joint is not None and not self.legacy:
-            ids.append(BOARD_ID)
-        return any(self.link.read(sid, MOVING, 1)[0] for sid in ids)
+        ids = [*self.map.servo_ids, *([BOARD_ID] if self.drives_axis else [])]
+        return any(self._read_moving(sid) for sid in ids)
+
+    def _read_moving(self, sid: int) -> bool:
+        moving = self.regs[sid].moving
+        return any(self.link.read(sid, moving.address, moving.size))
 
     # --- motion -----------------------------------------------------------------------
     def request_stop(self) -> None:
@@ -246,21 +255,17 @@ class Arm:
         """
         samples = trajectory.samples()
         q = self.check_goals(samples.q, first_sample=0)
-        if self.legacy and self.map.board_joint is not None:
-            bj = self.map.board_joint
-            if np.ptp(q[:, bj]) > 0:
-                raise UnsupportedError("the legacy board cannot drive the prismatic axis "
-                                       f"({self.model.joints[bj].name}); its firmware has "
-                                       "no command for it")
+        bj = self.map.board_joint
+        if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
+            self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
         t = samples.t - samples.t[0]
         dt = np.diff(samples.t, prepend=samples.t[0] - 1.0)
         speed = np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
-        if not self.torque_on and not self.legacy:
+        if not self.torque_on and self.can.supports(Feature.TORQUE):
             self.torque(True)        # a move means torque: servos power up limp
         ticks = Deadlines(t.tolist(), self.clock)
-        bus_stats = getattr(self.link, "stats", None)
-        retries0 = bus_stats.retries if bus_stats else 0
-        timeouts0 = bus_stats.timeouts if bus_stats else 0
+        stats = self.link.stats
+        retries0, timeouts0 = stats.retries, stats.timeouts
         watch = _Watch([*self.map.servo_ids], self, on_measure, measure_period)
         sent = 0
         start = self.clock.now()
@@ -287,8 +292,7 @@ class Arm:
         return FollowReport(
             samples=len(t), sent=sent, ticks=ticks.stats, duration=self.clock.now() - start,
             final=final, goal=q[-1], arrived=arrived,
-            retries=(bus_stats.retries - retries0) if bus_stats else 0,
-            timeouts=(bus_stats.timeouts - timeouts0) if bus_stats else 0,
+            retries=stats.retries - retries0, timeouts=stats.timeouts - timeouts0,
             missed_reads=watch.missed)
 
     def _tolerance(self) -> FloatArray:
@@ -337,7 +341,7 @@ class Arm:
         ``duration`` None: the shortest move within the servos' limits ("min-time").
         """
         goal = self.check_goals(q_goal)[0]
-        self._check_legacy_axis(goal)
+        self._check_axis_unchanged(goal)
         here = self._joints_retrying()
         here = np.clip(np.where(np.isnan(here), goal, here), self.model.lower, self.model.upper)
         fit = options.pop("fit", False)
@@ -348,15 +352,17 @@ class Arm:
                                   fit=fit)
         return self.follow(plan, **options)
 
-    def _check_legacy_axis(self, goal: FloatArray) -> None:
-        """Behind the legacy board the prismatic axis is neither driven nor read: a goal
-        must leave it at the model's home value (a placeholder), or it would be ignored."""
+    def _check_axis_unchanged(self, goal: FloatArray) -> None:
+        """Behind a link that cannot drive the prismatic axis it is neither driven nor
+        read: a goal must leave it at the model's home value (a placeholder), or it would
+        be ignored."""
         bj = self.map.board_joint
-        if self.legacy and bj is not None and abs(goal[bj] - self.model.home[bj]) > 1e-9:
-            joint = self.model.joints[bj]
-            raise UnsupportedError(
-                f"the legacy board cannot drive the prismatic axis ({joint.name}); give it "
-                f"as {format_joint(float(self.model.home[bj]), True)} (unchanged)")
+        if bj is None or self.drives_axis:
+            return
+        if abs(goal[bj] - self.model.home[bj]) > 1e-9:
+            home = format_joint(float(self.model.home[bj]), True)
+            raise self.can.refusal(Feature.PRISMATIC_AXIS, self.model.joints[bj].name,
+                                   hint=f"give it as {home} (unchanged)")
 
     def home(self, duration: float | None = None) -> FollowReport:
         """The initial position (``home`` pose)."""
@@ -370,23 +376,28 @@ class Arm:
         """Torque on or off for every servo (and the board's motor and gripper PWM). On
         also restores each servo's full torque limit, which an overload drops to 0.
         :meth:`follow` switches it on by itself when this driver has not."""
-        if self.legacy:
-            raise UnsupportedError("the legacy board has no torque command; its servos "
-                                   "keep the torque they have")
+        self.can.require(Feature.TORQUE)
         # one acknowledged WRITE each (retried by the client), not a SYNC_WRITE nobody
         # answers: a lost torque-on would leave a servo limp for the whole move
         for sid in self.map.servo_ids:
-            if on:   # after an overload the torque limit stays 0 until written (manual)
-                self.link.write(sid, TORQUE_LIMIT, FULL_TORQUE.to_bytes(2, "little"))
-            self.link.write(sid, TORQUE_ENABLE, bytes((int(on),)))
+            limit = self.regs[sid].torque_limit
+            if on and limit is not None and limit.hi is not None:
+                # after an overload it stays 0 until written: its maximum, full torque
+                self.link.write(sid, limit.address, limit.encode(limit.hi))
+            self._write(sid, self.regs[sid].torque_enable, int(on))
         if self.board_present:
-            self.link.write(BOARD_ID, TORQUE_ENABLE, bytes((int(on),)))
+            self._write(BOARD_ID, self.regs[BOARD_ID].torque_enable, int(on))
         self.torque_on = on
+
+    def _write(self, sid: int, register: Register, value: int) -> None:
+        self.link.write(sid, register.address, register.encode(value))
 
     def gripper(self, aperture: float) -> None:
         """Open the gripper to ``aperture`` (m; 0 = closed)."""
         degrees = cv.gripper_degrees(self.model, aperture)
-        self.link.write(BOARD_ID, GRIPPER_GOAL, bytes((degrees,)))
+        gripper = self.regs[BOARD_ID].gripper
+        assert gripper is not None       # the board's registers always name it
+        self._write(BOARD_ID, gripper, degrees)
 
 
 class _Watch:
@@ -423,6 +434,16 @@ class _Watch:
                 raise
         else:
             self._in_a_row = 0
+
+
+def _records(regs: Mapping[int, DeviceRegisters], ids: list[int],
+             ) -> list[tuple[int, tuple[int, ...]]]:
+    """The devices whose goal records share an address, one SYNC_WRITE each (one in all
+    when the tables agree, as the shipped ones do)."""
+    groups: dict[int, list[int]] = {}
+    for sid in ids:
+        groups.setdefault(regs[sid].goal.address, []).append(sid)
+    return [(address, tuple(group)) for address, group in groups.items()]
 
 
 def _shipped(source: Any) -> bool:

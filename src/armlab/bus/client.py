@@ -17,7 +17,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from armlab.bus.clock import Clock, RealClock
 from armlab.bus.errors import BusError, BusTimeoutError, PacketError, ServoError
+from armlab.bus.link import BusStats, Capabilities
 from armlab.bus.protocol import (
     BROADCAST_ID,
     MAX_LENGTH,
@@ -46,28 +48,18 @@ from armlab.bus.transport import (
 if TYPE_CHECKING:
     from armlab.bus.legacy import LegacyLink
 
-__all__ = ["Bus", "BusStats", "Found", "open_bus"]
+__all__ = ["Bus", "Found", "open_bus"]
 
 MAX_RETURN_DELAY = 254 * 2e-6     # s, the longest a servo may wait before replying
-STATUS_RETURN_LEVEL = 16          # control-table address (ROBOTIS's Protocol 1.0 manual)
+# read before the client knows a device's model, so not from its control table: every
+# Protocol 1.0 device keeps these two at the same addresses (ROBOTIS's Protocol 1.0 manual)
+STATUS_RETURN_LEVEL = 16
 MODEL_NUMBER = 0
 _CHECKSUM_BIT = int(ErrorBit.CHECKSUM)
 
 
 class _CorruptedError(Exception):
     """A reply arrived but failed its checksum (or the servo saw ours corrupted)."""
-
-
-@dataclass
-class BusStats:
-    """What the client had to do beyond the plain exchanges."""
-
-    transactions: int = 0
-    retries: int = 0
-    timeouts: int = 0
-    corrupted: int = 0
-    stray: int = 0
-    flushes: int = 0
 
 
 @dataclass(frozen=True)
@@ -83,7 +75,10 @@ class Bus:
 
     ``status_return_level`` per ID (default 2 = every instruction answered) decides whether
     a WRITE waits for its status; :meth:`learn_status_return_level` reads it from the servo.
+    A :class:`~armlab.bus.link.Link` that can do everything the driver asks.
     """
+
+    capabilities = Capabilities("the Dynamixel bus")
 
     def __init__(self, transport: Transport, *, retries: int = 2, margin: float | None = None):
         self.transport = transport
@@ -106,6 +101,12 @@ class Bus:
         """The in-process simulated bus behind a ``sim://`` URL, else None."""
         endpoint = getattr(self.transport, "endpoint", None)
         return getattr(endpoint, "bus", endpoint)
+
+    @property
+    def clock(self) -> Clock:
+        """The simulated bus's clock behind a ``sim://`` URL, else real time."""
+        clock: Clock | None = getattr(self.simulator, "clock", None)
+        return RealClock() if clock is None else clock
 
     def close(self) -> None:
         self.transport.close()

@@ -20,6 +20,7 @@ Units the code computes with (SI after loading):
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cache, cached_property
 from importlib import resources
@@ -61,6 +62,10 @@ class Register:
     def end(self) -> int:
         """First address after the register."""
         return self.address + self.size
+
+    def encode(self, value: int) -> bytes:
+        """``value`` as the register's bytes (little-endian)."""
+        return value.to_bytes(self.size, "little")
 
 
 @dataclass(frozen=True)
@@ -219,9 +224,11 @@ def control_tables() -> dict[str, ControlTable]:
         return load_control_tables(p)
 
 
-def control_table(model: str | int) -> ControlTable:
-    """A control table by model name (``"AX-12A"``, case-insensitive) or model number."""
-    tables = control_tables()
+def control_table(model: str | int, tables: Mapping[str, ControlTable] | None = None
+                  ) -> ControlTable:
+    """A control table by model name (``"AX-12A"``, case-insensitive) or model number,
+    from ``tables`` (default: the shipped ones, :func:`control_tables`)."""
+    tables = control_tables() if tables is None else tables
     for t in tables.values():
         if (t.number == model if isinstance(model, int)
                 else t.model.casefold() == str(model).casefold()):
@@ -230,6 +237,6 @@ def control_table(model: str | int) -> ControlTable:
     raise InputError(f"no control table for model {model!r}; known: {known}")
 
 
-def board_table() -> ControlTable:
+def board_table(tables: Mapping[str, ControlTable] | None = None) -> ControlTable:
     """The new controller board's table (ID 100, model number 2816, a project decision)."""
-    return control_table(BOARD_MODEL_NUMBER)
+    return control_table(BOARD_MODEL_NUMBER, tables)

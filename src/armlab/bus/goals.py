@@ -3,8 +3,8 @@
 :meth:`Goals.check` refuses a goal (or any sample of a trajectory) that is not finite or
 lies outside a joint's limits by more than :data:`LIMIT_TOL`, naming the joint, the sample
 and the limit; nothing is sent then. :meth:`Goals.payloads` turns checked goals into the
-4 bytes at address 30 of each device (goal position, moving speed; the board's prismatic
-goal length and speed have the same layout) and rounds raw positions toward the inside of
+4-byte record of each device (goal position, moving speed; the board's prismatic goal
+length and speed have the same layout) and rounds raw positions toward the inside of
 the limits, so not even the half unit of rounding crosses one. A speed that rounds to 0,
 which a servo reads as "maximum", is sent as 1.
 """

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
-from armlab.bus.sim.clock import Clock
+from armlab.bus.clock import Clock
 
 __all__ = ["Deadlines", "TickStats"]
 

@@ -1,7 +1,8 @@
 """The host side of the original PIC board: the bus layer's Link over the legacy commands.
 
-:class:`LegacyLink` offers what the Arm driver asks of a link (``ping``, ``read``,
-``write``, ``sync_write``, ``close``) for the little the old board can do:
+:class:`LegacyLink` offers what the Arm driver asks of a link
+(:class:`armlab.bus.link.Link`) for the little the old board can do, and says what it
+cannot in its :attr:`~LegacyLink.capabilities`:
 
 ====================================  ==================================================
 call                                  sent to the board
@@ -15,7 +16,8 @@ call                                  sent to the board
 ====================================  ==================================================
 
 Everything else raises :class:`~armlab.bus.errors.UnsupportedError` saying what the
-legacy board cannot do: the prismatic axis, IDs outside 1..6, other registers, bulk read.
+legacy board cannot do: the prismatic axis, IDs outside 1..6, other registers (so no
+model numbers, status return levels, torque or moving flag), bulk read.
 
 The 0x08 command always carries all six servos. A servo the call leaves out gets the
 goal and speed last sent to it; one never sent anything is held where it is (goal = its
@@ -34,6 +36,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from armlab.bus.clock import Clock, RealClock
 from armlab.bus.control_table import BOARD_ID
 from armlab.bus.errors import BusTimeoutError, PacketError, ServoError, UnsupportedError
 from armlab.bus.legacy.commands import (
@@ -50,6 +53,7 @@ from armlab.bus.legacy.commands import (
     encode_sync_goals,
 )
 from armlab.bus.legacy.emulator import innermost
+from armlab.bus.link import BusStats, Capabilities, Feature
 from armlab.bus.protocol import Decoder, ErrorBit, Packet, le16
 from armlab.bus.transport import Transport
 
@@ -72,8 +76,9 @@ ABSENT_RECORD = le16(512) + le16(HOLD_SPEED)    # the centre, at the slowest spe
 MAX_RETURN_DELAY = 254 * 2e-6    # s
 SERVO_SIDE = 16 * 10 / 250_000   # s: READ + status at the firmware listing's 250 kbaud
 _SERVO_TEXT = "servos 1..6 only (its commands 'P'..'U' and 0x01..0x06)"
-_PRISMATIC_TEXT = ("the legacy board cannot drive the prismatic axis (its firmware has no "
-                   "command for it)")
+_NO_PRISMATIC = "its firmware has no command for it"
+_PRISMATIC_TEXT = f"the legacy board cannot drive the prismatic axis ({_NO_PRISMATIC})"
+_REQUIRED_LEVEL = 1
 
 
 class LegacyLink:
@@ -84,7 +89,15 @@ class LegacyLink:
     ``timeout`` (s) per attempt, default from the wire and the adapter's latency.
     """
 
-    drives_prismatic = False
+    capabilities = Capabilities(
+        "the legacy board",
+        lacks={Feature.PRISMATIC_AXIS: _NO_PRISMATIC,
+               Feature.MODEL_NUMBER: "its firmware reads present positions only",
+               Feature.TORQUE: "its firmware has no torque command; its servos keep the "
+                               "torque they have",
+               Feature.MOVING_FLAG: "its firmware reads present positions only"},
+        # it forwards replies 8 bytes at a time: a status answering each write shifts them
+        status_return_level=_REQUIRED_LEVEL)
 
     def __init__(self, transport: Transport, *, servo_ids: Iterable[int] | None = None,
                  retries: int = 2, timeout: float | None = None):
@@ -97,6 +110,7 @@ class LegacyLink:
         self.goals: dict[int, bytes] = {}      # last goal + speed sent, per servo
         self.absent: set[int] = set()          # servos that did not answer a hold read
         self.gripper_angle: int | None = None
+        self.stats = BusStats()
         self._decoder = Decoder()
 
     # --- plumbing ---------------------------------------------------------------------
@@ -114,6 +128,12 @@ class LegacyLink:
         """The simulated servo bus (a SimBus) behind the emulated board, else None."""
         endpoint = self.emulator
         return None if endpoint is None else innermost(endpoint)
+
+    @property
+    def clock(self) -> Clock:
+        """The simulated servos' clock behind an emulated board, else real time."""
+        clock: Clock | None = getattr(self.simulator, "clock", None)
+        return RealClock() if clock is None else clock
 
     def default_timeout(self) -> float:
         """Seconds to wait for a position read: the command and the 8 forwarded bytes at
@@ -169,7 +189,7 @@ class LegacyLink:
             return
         self._check_servo(servo_id, "write")
         record = self._merge(servo_id, address, bytes(data), "write")
-        self.transport.write(encode_goal(servo_id, record))
+        self._send(encode_goal(servo_id, record))
         self.goals[servo_id] = record
 
     def sync_write(self, address: int, length: int, data: Mapping[int, bytes]) -> None:
@@ -190,7 +210,7 @@ class LegacyLink:
         for sid in SERVO_IDS:
             if sid not in records:
                 records[sid] = self._filler(sid)
-        self.transport.write(encode_sync_goals(records))
+        self._send(encode_sync_goals(records))
         self.goals.update((sid, records[sid]) for sid in data)
 
     def bulk_read(self, items: Iterable[tuple[int, int, int]]) -> dict[int, bytes]:
@@ -202,6 +222,11 @@ class LegacyLink:
                                "number (its firmware reads present positions only); use "
                                "ping")
 
+    def learn_status_return_level(self, servo_id: int) -> int:
+        raise UnsupportedError(f"the legacy board cannot read servo {servo_id}'s status "
+                               "return level (its firmware reads present positions only); "
+                               f"it needs every servo at level {_REQUIRED_LEVEL}")
+
     def scan(self, ids: Iterable[int] = SERVO_IDS) -> list[int]:
         """The servos of ``ids`` (within 1..6) that answer a position read."""
         found = []
@@ -212,6 +237,11 @@ class LegacyLink:
                 continue
             found.append(sid)
         return found
+
+    def _send(self, command: bytes) -> None:
+        """A command no one answers (servos at status return level 1)."""
+        self.transport.write(command)
+        self.stats.transactions += 1
 
     # --- checks -----------------------------------------------------------------------
     @staticmethod
@@ -259,7 +289,7 @@ class LegacyLink:
                              detail=f"gripper angle {degrees}° is outside "
                              f"0..{GRIPPER_MAX_DEGREES}°; checked by the host, the legacy "
                              "board takes any byte")
-        self.transport.write(encode_gripper(degrees))
+        self._send(encode_gripper(degrees))
         self.gripper_angle = degrees
 
     def _filler(self, servo_id: int) -> bytes:
@@ -282,7 +312,10 @@ class LegacyLink:
         command = encode_read_position(servo_id)
         out_of_step = received = 0
         attempts = self.retries + 1
-        for _ in range(attempts):
+        for attempt in range(attempts):
+            self.stats.transactions += 1
+            if attempt:
+                self.stats.retries += 1
             self._decoder.reset()
             self.transport.reset_input()
             if self.transport.echo:
@@ -295,6 +328,7 @@ class LegacyLink:
                     raise ServoError(servo_id=servo_id, bits=packet.code,
                                      instruction=instruction, address=POSITION_ADDRESS)
                 return packet.params
+            self.stats.timeouts += 1
             # out of step: a write's answer (a status with no data), or a whole chunk
             # that ends inside a packet without a bad checksum (a shifted reply); a late
             # position reply of another servo is no sign of it

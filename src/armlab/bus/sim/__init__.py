@@ -8,8 +8,9 @@ bytes, a clock that can run virtual time, and fault injection.
     'ff ff 01 02 00 fc'
 """
 
+from armlab.bus.clock import Clock, RealClock
 from armlab.bus.sim.bus import Reply, SimBus
-from armlab.bus.sim.clock import Clock, RealClock, VirtualClock
+from armlab.bus.sim.clock import VirtualClock
 from armlab.bus.sim.faults import Faults, FaultyBus
 
 __all__ = ["Clock", "Faults", "FaultyBus", "RealClock", "Reply", "SimBus", "VirtualClock"]

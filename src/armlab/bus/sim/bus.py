@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab.bus.clock import Clock, RealClock
 from armlab.bus.protocol import BROADCAST_ID, Decoder, Instruction, Packet
 from armlab.bus.sim.board import Board, board_axis
-from armlab.bus.sim.clock import Clock, RealClock
 from armlab.bus.sim.device import Device, baud_code
 from armlab.bus.sim.gravity import GravityLoad
 from armlab.bus.sim.servo import Servo

@@ -1,42 +1,16 @@
-"""Clocks for the simulated bus: real time, or a virtual time that jumps.
+"""The simulator's virtual clock: time that jumps.
 
-The simulator never reads the time itself; it asks its clock. With a
-:class:`VirtualClock` a test (or the benchmark's "simulated clock") decides how time
-passes: ``sleep_until`` jumps there at once, so a 2 s move takes no wall time.
+The simulator never reads the time itself; it asks its clock (an
+:class:`armlab.bus.clock.Clock`, by default the real one). With a :class:`VirtualClock` a
+test (or the benchmark's "simulated clock") decides how time passes: ``sleep_until`` jumps
+there at once, so a 2 s move takes no wall time.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Protocol
 
-__all__ = ["Clock", "RealClock", "VirtualClock"]
-
-# time.sleep overshoots by up to a scheduler tick; sleep coarsely until this close to
-# the target, then spin the rest so a paced reply leaves on time
-_SPIN = 0.5e-3    # s
-
-
-class Clock(Protocol):
-    """Seconds as a float, and a way to wait for a time."""
-
-    def now(self) -> float: ...
-
-    def sleep_until(self, t: float) -> None: ...
-
-
-class RealClock:
-    """``time.perf_counter`` (s); ``sleep_until`` sleeps, then spins the last 0.5 ms."""
-
-    def now(self) -> float:
-        return time.perf_counter()
-
-    def sleep_until(self, t: float) -> None:
-        left = t - time.perf_counter()
-        if left > _SPIN:
-            time.sleep(left - _SPIN)
-        while time.perf_counter() < t:
-            pass
+__all__ = ["VirtualClock"]
 
 
 class VirtualClock:

@@ -25,9 +25,9 @@ from typing import Protocol
 
 import numpy as np
 
+from armlab.bus.clock import Clock
 from armlab.bus.protocol import Decoder
 from armlab.bus.sim.bus import STALL_TIMEOUT, Reply
-from armlab.bus.sim.clock import Clock
 from armlab.errors import InputError
 
 __all__ = ["FaultStats", "Faults", "FaultyBus"]

@@ -13,7 +13,7 @@ transports) can then talk to the simulated arm byte for byte:
 The loop reads what arrives (``select`` with a short timeout so a stop request is seen),
 hands it to ``bus.transact`` and writes each reply once the bus's clock reaches its ``at``
 (with wire-time pacing, when the reply's last byte would leave the servo). On a
-:class:`~armlab.bus.sim.clock.RealClock` the server sleeps until 0.2 ms before and spins
+:class:`~armlab.bus.clock.RealClock` the server sleeps until 0.2 ms before and spins
 the rest, so replies leave within a few µs of their time; any other clock is asked to
 ``sleep_until`` (a virtual clock jumps there at once). For :data:`HOT` s after each chunk
 the loop polls for the next one instead of sleeping in ``select``, which saves ~20 µs of
@@ -38,7 +38,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from armlab.bus.sim.clock import Clock, RealClock
+from armlab.bus.clock import Clock, RealClock
 
 __all__ = [
     "DEFAULT_HOST",
