@@ -36,19 +36,17 @@ from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
-from armlab.bus.errors import BusError, BusTimeoutError, DriverError, PacketError, ServoError
+from armlab.bus.errors import BusError, BusTimeoutError, DriverError, PacketError
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
-from armlab.bus.registers import RECORD, DeviceRegisters, device_registers
-from armlab.bus.scheduler import Deadlines, TickStats
+from armlab.bus.registers import RECORD, device_registers, goal_records
+from armlab.bus.scheduler import MAX_MISSED, Deadlines, TickStats, Watch
 from armlab.model import RobotModel
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import Trajectory, point_to_point
 from armlab.units import format_joint
 
 __all__ = ["Arm", "FollowReport"]
-
-MAX_MISSED = 3            # status reads in a row that may fail during a streamed move
 
 FloatArray = NDArray[np.float64]
 
@@ -101,8 +99,8 @@ class Arm:
                             and self.can.supports(Feature.PRISMATIC_AXIS))
         self._stop = threading.Event()
         self.goals = Goals(self.model, board=self.drives_axis)
-        self._records = _records(self.regs, [*self.map.servo_ids,
-                                             *([BOARD_ID] if self.drives_axis else [])])
+        self._records = goal_records(self.regs, [*self.map.servo_ids,
+                                                 *([BOARD_ID] if self.drives_axis else [])])
         self.last_goal: FloatArray | None = None
         self.torque_on = False       # as far as this driver knows
         # the board (ID 100) until :meth:`check` finds it absent
@@ -266,7 +264,9 @@ class Arm:
         ticks = Deadlines(t.tolist(), self.clock)
         stats = self.link.stats
         retries0, timeouts0 = stats.retries, stats.timeouts
-        watch = _Watch([*self.map.servo_ids], self, on_measure, measure_period)
+        measure = None if on_measure is None else (lambda: on_measure(self.joints()))
+        watch = Watch(self.clock, self.map.servo_ids, self._read_device, measure,
+                      measure_period)
         sent = 0
         start = self.clock.now()
         try:
@@ -398,52 +398,6 @@ class Arm:
         gripper = self.regs[BOARD_ID].gripper
         assert gripper is not None       # the board's registers always name it
         self._write(BOARD_ID, gripper, degrees)
-
-
-class _Watch:
-    """What :meth:`Arm.follow` reads between samples: one device a tick (its status carries
-    any error bits), or every joint each ``period`` s for ``on_measure``. A read that fails
-    even after the client's retries is tolerated (the next sample goes out anyway) unless
-    :data:`MAX_MISSED` fail in a row; a servo error is never tolerated."""
-
-    def __init__(self, ids: list[int], arm: Arm,
-                 on_measure: Callable[[FloatArray], None] | None, period: float):
-        self.ids = ids
-        self.arm = arm
-        self.on_measure = on_measure
-        self.period = period
-        self.next_measure = arm.clock.now()
-        self.missed = 0
-        self._in_a_row = 0
-
-    def tick(self, k: int) -> None:
-        try:
-            now = self.arm.clock.now()
-            if self.on_measure is not None and now >= self.next_measure:
-                # never behind by more than one period: a slow bus must not read every tick
-                self.next_measure = max(self.next_measure + self.period, now)
-                self.on_measure(self.arm.joints())
-            elif self.ids:
-                self.arm._read_device(self.ids[k % len(self.ids)])
-        except ServoError:
-            raise
-        except (BusTimeoutError, PacketError):
-            self.missed += 1
-            self._in_a_row += 1
-            if self._in_a_row >= MAX_MISSED:
-                raise
-        else:
-            self._in_a_row = 0
-
-
-def _records(regs: Mapping[int, DeviceRegisters], ids: list[int],
-             ) -> list[tuple[int, tuple[int, ...]]]:
-    """The devices whose goal records share an address, one SYNC_WRITE each (one in all
-    when the tables agree, as the shipped ones do)."""
-    groups: dict[int, list[int]] = {}
-    for sid in ids:
-        groups.setdefault(regs[sid].goal.address, []).append(sid)
-    return [(address, tuple(group)) for address, group in groups.items()]
 
 
 def _shipped(source: Any) -> bool:

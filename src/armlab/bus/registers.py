@@ -19,14 +19,14 @@ device, so a table whose speed does not directly follow its goal is refused.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register, board_table, control_table
 from armlab.bus.conversions import JointMap
 from armlab.errors import InputError
 
-__all__ = ["DeviceRegisters", "device_registers"]
+__all__ = ["RECORD", "DeviceRegisters", "device_registers", "goal_records"]
 
 RECORD = 4        # bytes: goal position and moving speed, 2 each
 
@@ -76,3 +76,14 @@ def device_registers(joints: JointMap, tables: Mapping[str, ControlTable] | None
     if joints.board_joint is not None or joints.model.gripper is not None:
         regs[BOARD_ID] = DeviceRegisters.board(board_table(tables))
     return regs
+
+
+def goal_records(regs: Mapping[int, DeviceRegisters], ids: Iterable[int],
+                 ) -> list[tuple[int, tuple[int, ...]]]:
+    """``[(address, device ids)]``: the devices of ``ids`` whose goal records share an
+    address, one SYNC_WRITE each (one in all when the tables agree, as the shipped ones
+    do)."""
+    groups: dict[int, list[int]] = {}
+    for sid in ids:
+        groups.setdefault(regs[sid].goal.address, []).append(sid)
+    return [(address, tuple(group)) for address, group in groups.items()]

@@ -1,19 +1,26 @@
-"""A deadline scheduler for streaming: tick k is due at ``start + offsets[k]``.
+"""Streaming: a deadline scheduler, and what a stream reads between its samples.
 
-Deadlines are absolute, so a late tick never pushes the next ones back (no drift). A tick
-that starts after its deadline plus ``tolerance`` counts as late; when the loop has fallen
-behind by more than a whole step, the samples already in the past are skipped (sending
-them would only make the arm lag) and counted.
+:class:`Deadlines`: tick k is due at ``start + offsets[k]``. Deadlines are absolute, so a
+late tick never pushes the next ones back (no drift). A tick that starts after its
+deadline plus ``tolerance`` counts as late; when the loop has fallen behind by more than a
+whole step, the samples already in the past are skipped (sending them would only make the
+arm lag) and counted.
+
+:class:`Watch`: one device read a tick, so a servo's error bits stop the stream, while a
+read that fails on a noisy line does not (up to :data:`MAX_MISSED` in a row).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 from armlab.bus.clock import Clock
+from armlab.bus.errors import BusTimeoutError, PacketError, ServoError
 
-__all__ = ["Deadlines", "TickStats"]
+__all__ = ["MAX_MISSED", "Deadlines", "TickStats", "Watch"]
+
+MAX_MISSED = 3            # status reads in a row that may fail during a streamed move
 
 
 @dataclass
@@ -59,3 +66,41 @@ class Deadlines:
             stats.ticks += 1
             yield k
             k += 1
+
+
+class Watch:
+    """What a stream reads between samples: ``read(id)`` of one of ``ids`` a tick, in turn
+    (its status carries any error bits), or, every ``period`` s, ``measure()`` instead (all
+    joints, for a GUI's measured arm). A read that fails even after the link's retries is
+    tolerated (the next sample goes out anyway) unless :data:`MAX_MISSED` fail in a row;
+    a servo error is never tolerated."""
+
+    def __init__(self, clock: Clock, ids: Sequence[int], read: Callable[[int], object],
+                 measure: Callable[[], None] | None = None, period: float = 0.04):
+        self.clock = clock
+        self.ids = ids
+        self.read = read
+        self.measure = measure
+        self.period = period
+        self.next_measure = clock.now()
+        self.missed = 0
+        self._in_a_row = 0
+
+    def tick(self, k: int) -> None:
+        try:
+            now = self.clock.now()
+            if self.measure is not None and now >= self.next_measure:
+                # never behind by more than one period: a slow bus must not read every tick
+                self.next_measure = max(self.next_measure + self.period, now)
+                self.measure()
+            elif self.ids:
+                self.read(self.ids[k % len(self.ids)])
+        except ServoError:
+            raise
+        except (BusTimeoutError, PacketError):
+            self.missed += 1
+            self._in_a_row += 1
+            if self._in_a_row >= MAX_MISSED:
+                raise
+        else:
+            self._in_a_row = 0

@@ -37,7 +37,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from armlab.bus.clock import Clock, RealClock
-from armlab.bus.control_table import BOARD_ID
+from armlab.bus.control_table import BOARD_ID, board_table
 from armlab.bus.errors import BusTimeoutError, PacketError, ServoError, UnsupportedError
 from armlab.bus.legacy.commands import (
     GOAL_ADDRESS,
@@ -68,8 +68,6 @@ LEGACY_NOTICE = (
     "level 2 gives to each write shifts every later reply)."
 )
 
-GRIPPER_GOAL = 34                # the new board's gripper register (the project's register map)
-PRISMATIC = range(30, 34)        # the new board's prismatic goal and speed
 RAW_MAX = 1023                   # goal position and moving speed, AX/RX
 HOLD_SPEED = 1                   # the slowest speed (0 would mean "as fast as possible")
 ABSENT_RECORD = le16(512) + le16(HOLD_SPEED)    # the centre, at the slowest speed
@@ -111,6 +109,13 @@ class LegacyLink:
         self.absent: set[int] = set()          # servos that did not answer a hold read
         self.gripper_angle: int | None = None
         self.stats = BusStats()
+        # the new board's registers the old one stands in for (the gripper) or cannot
+        board = board_table()
+        self._gripper = board.register("gripper_goal")
+        self._axis_writes = range(board.address("prismatic_goal"),
+                                  board.register("prismatic_speed").end)
+        self._axis_reads = range(board.address("prismatic_present"),
+                                 board.register("prismatic_present_speed").end)
         self._decoder = Decoder()
 
     # --- plumbing ---------------------------------------------------------------------
@@ -169,7 +174,7 @@ class LegacyLink:
         if servo_id == BOARD_ID:
             raise UnsupportedError(
                 "the legacy board cannot read the prismatic axis or any board register "
-                "(its firmware reads servo positions only)" if address in range(36, 40)
+                "(its firmware reads servo positions only)" if address in self._axis_reads
                 else f"the legacy board cannot read board address {address} (its firmware "
                 "reads servo positions only)")
         self._check_servo(servo_id, "read")
@@ -198,7 +203,7 @@ class LegacyLink:
         if not data:
             raise PacketError("sync write with no servos")
         if BOARD_ID in data:
-            raise UnsupportedError(_PRISMATIC_TEXT if address in PRISMATIC else
+            raise UnsupportedError(_PRISMATIC_TEXT if address in self._axis_writes else
                                    f"the legacy board cannot write board address {address}")
         for sid, item in data.items():
             self._check_servo(sid, "sync-write")
@@ -276,16 +281,18 @@ class LegacyLink:
         return data
 
     def _write_board(self, address: int, data: bytes) -> None:
-        if address in PRISMATIC:
+        if address in self._axis_writes:
             raise UnsupportedError(_PRISMATIC_TEXT)
-        if address != GRIPPER_GOAL or len(data) != 1:
+        gripper = self._gripper
+        if address != gripper.address or len(data) != gripper.size:
             raise UnsupportedError(
                 f"the legacy board sets only the gripper angle (board address "
-                f"{GRIPPER_GOAL}, 1 byte), not {len(data)} byte(s) at address {address}")
+                f"{gripper.address}, {gripper.size} byte), not {len(data)} byte(s) at address "
+                f"{address}")
         degrees = data[0]
         if degrees > GRIPPER_MAX_DEGREES:
             raise ServoError(servo_id=BOARD_ID, bits=ErrorBit.RANGE, instruction="WRITE",
-                             address=GRIPPER_GOAL,
+                             address=gripper.address,
                              detail=f"gripper angle {degrees}° is outside "
                              f"0..{GRIPPER_MAX_DEGREES}°; checked by the host, the legacy "
                              "board takes any byte")
