@@ -129,7 +129,7 @@ def test_out_of_limit_goal_raises_and_sends_nothing(name: str) -> None:
         goal[1] = arm.model.upper[1] + 0.01
         with pytest.raises(GoalLimitError) as info:
             arm.move_to(goal, 2.0)
-        assert info.value.joint == arm.model.joints[1].name
+        assert info.value.violation.joint == arm.model.joints[1].name
         assert "nothing was sent" in str(info.value)
         assert spy.goals(arm) == []
 
@@ -145,8 +145,10 @@ def test_trajectory_with_one_bad_sample_sends_nothing() -> None:
         spy = Spy(arm)
         with pytest.raises(GoalLimitError) as info:
             arm.follow(bad)
-        assert info.value.sample == 37 and info.value.joint == "theta5"
-        assert "sample 37" in str(info.value)
+        v = info.value.violation
+        assert v.sample == 37 and v.joint == "theta5" and v.index == 4
+        assert "goal theta5 = 150.057° at sample 37 is 0.057° outside its limits" in str(
+            info.value)
         assert spy.goals(arm) == []
 
 

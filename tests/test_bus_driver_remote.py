@@ -227,7 +227,7 @@ def test_out_of_limit_goal_raises_and_nothing_moves(remote: tuple[str, Tcp | Non
         goal[1] = PUMA.upper[1] + np.radians(5)               # theta2 limit: +90°
         with pytest.raises(GoalLimitError) as info:
             arm.move_to(goal, 0.5)
-        assert info.value.joint == "theta2"
+        assert info.value.violation.joint == "theta2"
         text = str(info.value)
         assert "theta2 = 95.000°" in text and "[-90.000, 90.000]°" in text
         assert "nothing was sent" in text
@@ -276,7 +276,7 @@ def test_scara_prismatic_goal_beyond_the_sensor_range_is_refused(tcp_scara: Tcp)
         goal = np.array([0.0, 0.0, 0.210, 0.0])           # l5 limits 20..200 mm
         with pytest.raises(GoalLimitError) as info:
             arm.move_to(goal, 0.5, fit=True)
-    assert info.value.joint == "l5" and "nothing was sent" in str(info.value)
+    assert info.value.violation.joint == "l5" and "nothing was sent" in str(info.value)
     assert tcp_scara.recorder.writes() == []
 
 

@@ -488,7 +488,8 @@ def _anthro_out_of_reach(x: float) -> str:
 
 
 _PUMA_JOINTS = "theta1, theta2, theta3, theta4, theta5, theta6"
-_SCARA_L5 = "l5 = -477.500 mm is 497.500 mm outside [20.000, 200.000] mm"
+_SCARA_L5 = ("l5 = -477.500 mm on branch {} is 497.500 mm outside its limits [20.000, 200.000] "
+             "mm (SRF05 ultrasonic sensor, used between 20 and 200 mm)")
 BAD_INPUT = [
     pytest.param(["fk", "puma", "0", "0", "0"], 2,
                  f"armlab: error: puma has 6 joints ({_PUMA_JOINTS}); got 3 values",
@@ -516,8 +517,9 @@ BAD_INPUT = [
                  "from the shoulder, 45.050 mm inside the minimum reach 55.050 mm",
                  id="ik-puma-inside-inner-limit"),
     pytest.param(["ik", "scara", "300", "0", "700"], 1,
-                 f"armlab: scara: every branch violates a joint limit: right: {_SCARA_L5}; "
-                 f"left: {_SCARA_L5}", id="ik-scara-l5-limit"),
+                 "armlab: scara: every branch violates a joint limit: "
+                 + _SCARA_L5.format("right") + "; " + _SCARA_L5.format("left"),
+                 id="ik-scara-l5-limit"),
 ]
 
 

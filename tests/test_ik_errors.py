@@ -146,11 +146,12 @@ def test_inside_inner_limit(robot: armlab.Robot) -> None:
 
 
 def _describe(v_branch: str, joint: str, value: float, lo: float, hi: float,
-              prismatic: bool) -> str:
+              prismatic: bool, source: str) -> str:
     scale, unit = (1 / MM, " mm") if prismatic else (1 / DEG, "°")
     excess = max(lo - value, value - hi)
-    return (f"{v_branch}: {joint} = {value * scale:.3f}{unit} is {excess * scale:.3f}{unit} "
-            f"outside [{lo * scale:.3f}, {hi * scale:.3f}]{unit}")
+    return (f"{joint} = {value * scale:.3f}{unit} on branch {v_branch} is "
+            f"{excess * scale:.3f}{unit} outside its limits [{lo * scale:.3f}, "
+            f"{hi * scale:.3f}]{unit} ({source})")
 
 
 def test_scara_folded_elbow_violates_theta2() -> None:
@@ -175,11 +176,13 @@ def test_scara_folded_elbow_violates_theta2() -> None:
         assert v.value == pytest.approx(sign * theta2, abs=1e-9)
         assert v.excess == pytest.approx(theta2 - 150 * DEG, abs=1e-9)
         assert not v.prismatic
-        expected_parts.append(_describe(branch, "theta2", v.value, lo, hi, False))
+        expected_parts.append(_describe(branch, "theta2", v.value, lo, hi, False,
+                                        scara.joints[1].limit_source))
     assert str(err) == ("scara: every branch violates a joint limit: "
                         + "; ".join(expected_parts))
     # the text, independently: θ2 in degrees and its excess over 150°
-    assert f"theta2 = {theta2 / DEG:.3f}° is {theta2 / DEG - 150:.3f}° outside" in str(err)
+    assert (f"theta2 = {theta2 / DEG:.3f}° on branch right is {theta2 / DEG - 150:.3f}° "
+            f"outside") in str(err)
     # the same target, all=True, gives both branches flagged out of limits
     sol = scara.ik(T, all=True)
     assert not sol.within_limits.any()
@@ -197,8 +200,9 @@ def test_scara_prismatic_limit_in_millimetres() -> None:
         assert v.prismatic
         assert v.value == pytest.approx(l5, abs=1e-12)
         assert v.excess == pytest.approx(20 * MM - l5, abs=1e-12)
-    assert "right: l5 = -77.500 mm is 97.500 mm outside [20.000, 200.000] mm" in str(err)
-    assert "left: l5 = -77.500 mm is 97.500 mm outside [20.000, 200.000] mm" in str(err)
+    for branch in ("right", "left"):
+        assert (f"l5 = -77.500 mm on branch {branch} is 97.500 mm outside its limits "
+                f"[20.000, 200.000] mm") in str(err)
 
 
 def test_puma_every_branch_violates_a_limit() -> None:
@@ -221,7 +225,9 @@ def test_puma_every_branch_violates_a_limit() -> None:
         assert v.value == pytest.approx(sol.q[b, j], abs=1e-12)
         assert not joint.lower <= v.value <= joint.upper
         assert v.excess > 0
-        assert _describe(v.branch, v.joint, v.value, joint.lower, joint.upper, False) in text
+        assert v.index == j and v.robot == "puma" and v.source == joint.limit_source
+        assert _describe(v.branch, v.joint, v.value, joint.lower, joint.upper, False,
+                         joint.limit_source) in text
 
 
 # ------------------------------------------------------------------ bad input
@@ -305,4 +311,4 @@ def test_batched_joint_limit_names_the_target() -> None:
         scara.ik(scara.target(xyz))
     assert info.value.target_index == 1
     assert str(info.value).startswith("scara: target 1: every branch violates a joint "
-                                      "limit: right: theta2 = ")
+                                      "limit: theta2 = ")

@@ -177,7 +177,8 @@ def test_a_line_across_the_theta1_limit_names_the_sample_and_joint() -> None:
     violation = e.cause.violations[0]
     assert violation.joint == "theta1" and violation.value > math.radians(150)
     assert f"line sample {e.index} of 201 (t = {e.time:.3f} s" in str(e)
-    assert "the branch followed so far leaves its limits: right: theta1 = 150." in str(e)
+    assert re.search(r"the branch followed so far leaves its limits: theta1 = 150\.\d{3}° on "
+                     r"branch right is 0\.\d{3}° outside its limits", str(e))
     # the sample before is still inside: θ1 crosses its limit between them
     s = expected_s(np.array([e.time - 0.01, e.time]), 2.0)
     before, at = (np.array([-0.45, 0.2 - 0.4 * v, 0.1]) for v in s)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -43,7 +44,7 @@ from armlab.trajectory import (
     SpeedLimitError,
     Trajectory,
     TrajectoryError,
-    joint_limits,
+    motion_limits,
     point_to_point,
     sample_times,
 )
@@ -353,7 +354,7 @@ def test_limits_never_exceeded_on_random_moves(robots: dict[str, armlab.Robot],
                                                profile: str) -> None:
     rng = np.random.default_rng(11)
     for robot in robots.values():
-        limits = joint_limits(robot.model)
+        limits = motion_limits(robot.model)
         for _ in range(40):
             w = random_move(robot, rng)
             period = float(rng.uniform(0.05, 3.0))
@@ -374,7 +375,7 @@ def test_shortest_period_touches_a_limit(robots: dict[str, armlab.Robot],
                                          profile: str) -> None:
     rng = np.random.default_rng(12)
     for robot in robots.values():
-        limits = joint_limits(robot.model)
+        limits = motion_limits(robot.model)
         for _ in range(10):
             w = random_move(robot, rng)
             traj = point_to_point(robot, w[0], w[1], profile=profile, fit=True)
@@ -395,7 +396,7 @@ def _alone(d: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
 def test_min_time_is_the_slowest_joint_alone(robots: dict[str, armlab.Robot]) -> None:
     rng = np.random.default_rng(13)
     for robot in robots.values():
-        limits = joint_limits(robot.model)
+        limits = motion_limits(robot.model)
         for _ in range(40):
             w = random_move(robot, rng)
             traj = point_to_point(robot, w[0], w[1], period=123.0, profile="min-time")
@@ -450,7 +451,7 @@ def test_period_too_short_by_acceleration(puma: armlab.Robot) -> None:
 
 def test_prismatic_axis_default_speed_and_overrides(robots: dict[str, armlab.Robot]) -> None:
     scara = robots["scara"]
-    limits = joint_limits(scara.model)
+    limits = motion_limits(scara.model)
     assert limits.velocity[2] == DEFAULT_PRISMATIC_SPEED == 0.05
     assert limits.acceleration[2] == pytest.approx(0.5)
     assert "board-driven prismatic" in limits.velocity_source[2]
@@ -469,18 +470,22 @@ def test_prismatic_axis_default_speed_and_overrides(robots: dict[str, armlab.Rob
 
 
 def test_joint_range_error(puma: armlab.Robot) -> None:
-    with pytest.raises(JointRangeError, match=r"puma: joint theta2 is at 100\.000° at the "
-                       r"goal, outside its limits \[-90\.000, 90\.000\]°"):
+    source = re.escape(puma.joints[1].limit_source)
+    with pytest.raises(JointRangeError, match=r"puma: theta2 = 100\.000° at the goal is "
+                       r"10\.000° outside its limits \[-90\.000, 90\.000\]° \(" + source):
         point_to_point(puma, np.zeros(6), [0, 100 * DEG, 0, 0, 0, 0], period=2.0)
     w = np.array([[0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 3, 0], [0, 0, 0, 0, 0, 0]])
-    with pytest.raises(JointRangeError, match=r"joint theta5 is at 171\.887° at via point 1"):
+    with pytest.raises(JointRangeError, match=r"theta5 = 171\.887° at via point 1 is"):
         point_to_point(puma, w[0], w[1:], period=[1.0, 1.0])
     # a quintic through via points can overshoot between them
     w = np.array([[0, 1.0, 0, 0, 0, 0], [0, 1.5, 0, 0, 0, 0], [0, 1.55, 0, 0, 0, 0]])
-    with pytest.raises(JointRangeError, match=r"joint theta2 is at 9\d\.\d{3}° at t = \d\.\d{3} s, "
-                       r"outside its limits \[-90\.000, 90\.000\]°") as info:
+    with pytest.raises(JointRangeError, match=r"theta2 = 9\d\.\d{3}° at sample \d+ \(t = "
+                       r"\d\.\d{3} s\) is \d\.\d{3}° outside its limits "
+                       r"\[-90\.000, 90\.000\]°") as info:
         point_to_point(puma, w[0], w[1:], period=[1.0, 20.0], profile="quintic")
-    assert info.value.time is not None and info.value.value > math.pi / 2
+    v = info.value.violation
+    assert v.time is not None and v.value > math.pi / 2 and v.joint == "theta2"
+    assert v.index == 1 and v.sample is not None and v.waypoint is None
 
 
 def test_bad_arguments(puma: armlab.Robot) -> None:

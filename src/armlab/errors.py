@@ -26,11 +26,18 @@ quantity, its value and the limit. Low-level errors are translated once, with
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from armlab.units import format_angle, format_interval, format_joint, format_length
+from armlab.units import (
+    format_angle,
+    format_interval,
+    format_joint,
+    format_length,
+    joints_to_user,
+)
 
 __all__ = [
     "ArmlabError",
@@ -113,27 +120,71 @@ class InsideInnerLimitError(IKError):
             robot=robot, target_index=target_index)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LimitViolation:
-    """One branch's worst joint-limit violation, in SI (rad or m)."""
+    """A joint value outside its position limits, and where it happened (SI: rad or m).
 
-    branch: str
+    ``robot``, ``joint`` (name), ``index`` (0-based), ``value``, ``lower``, ``upper``,
+    ``source`` (where the limits come from: the model's ``limit_source``), ``prismatic``.
+    Where, each None when it does not apply: ``branch`` (an IK branch), ``sample`` (an
+    index into a trajectory or a batch), ``time`` (s), ``waypoint`` (``"the start"``,
+    ``"via point 1"``, ``"the goal"``). Every limit error's text comes from
+    :meth:`describe`.
+    """
+
+    robot: str
     joint: str
+    index: int
     value: float
     lower: float
     upper: float
+    source: str
     prismatic: bool
+    branch: str | None = None
+    sample: int | None = None
+    time: float | None = None
+    waypoint: str | None = None
 
     @property
     def excess(self) -> float:
         """How far outside [lower, upper] the value is (positive)."""
         return max(self.lower - self.value, self.value - self.upper)
 
+    def at(self, **where: object) -> LimitViolation:
+        """A copy with ``branch``, ``sample``, ``time`` or ``waypoint`` set."""
+        return replace(self, **where)  # type: ignore[arg-type]
+
+    @property
+    def where(self) -> str:
+        """Where it happened, as words: ``on branch right``, ``at sample 37 (t = 0.370
+        s)``, ``at the goal``; "" when nothing says."""
+        parts = []
+        if self.branch is not None:
+            parts.append(f"on branch {self.branch}")
+        if self.waypoint is not None:
+            parts.append(f"at {self.waypoint}")
+        when = None if self.time is None else f"t = {self.time:.3f} s"
+        if self.sample is not None:
+            parts.append(f"at sample {self.sample}" + (f" ({when})" if when else ""))
+        elif when is not None:
+            parts.append(f"at {when}")
+        return " ".join(parts)
+
     def describe(self) -> str:
-        def f(v: float) -> str:
-            return format_joint(v, self.prismatic)
-        return (f"{self.branch}: {self.joint} = {f(self.value)} is {f(self.excess)} outside "
-                f"{format_interval(self.lower, self.upper, self.prismatic)}")
+        """``theta2 = 100.000° at the goal is 10.000° outside its limits [-90.000,
+        90.000]° (RX-64 with FR05-H1 bracket)``: the one text of a limit violation."""
+        where = f" {self.where}" if self.where else ""
+        source = f" ({self.source})" if self.source else ""
+        return (f"{self.joint} = {format_joint(self.value, self.prismatic)}{where} is "
+                f"{_amount(self.excess, self.prismatic)} outside its limits "
+                f"{format_interval(self.lower, self.upper, self.prismatic)}{source}")
+
+
+def _amount(value: float, prismatic: bool) -> str:
+    """A small positive joint quantity with enough digits to show it is not zero."""
+    user = float(joints_to_user([value], [prismatic])[0])
+    digits = 3 if user >= 5e-4 else min(12, 1 - math.floor(math.log10(max(user, 1e-300))))
+    return format_joint(value, prismatic, digits)
 
 
 class JointLimitError(IKError):

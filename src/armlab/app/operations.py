@@ -99,8 +99,8 @@ def forward(robot: Robot, values: Sequence[float]) -> dict[str, Any]:
     q = joints_from_user(robot, values)
     T = robot.fk(q)
     report = robot.singularities(q)
-    outside = [j.name for j, v in zip(robot.joints, q, strict=True)
-               if not j.lower - 1e-12 <= v <= j.upper + 1e-12]
+    outside = [j.name for j, out in zip(robot.joints, robot.model.limits.outside(q),
+                                        strict=True) if out]
     return {"robot": robot.name, "q": joints_to_user(robot, q), "tool": _pose(T),
             "outside_limits": outside, "singular": report.singular,
             "singularity": _singularity(report)}

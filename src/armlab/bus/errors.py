@@ -21,7 +21,7 @@ Low-level failures (pyserial's, the OS's) are translated once, at the transport,
 
 from __future__ import annotations
 
-from armlab.errors import ArmlabError
+from armlab.errors import ArmlabError, LimitViolation
 
 __all__ = [
     "BusError",
@@ -105,15 +105,10 @@ class ServoError(BusError):
 class GoalLimitError(DriverError):
     """A goal outside a joint's limits; the driver raises instead of sending it.
 
-    Attributes: ``joint`` (name), ``value``, ``lower``, ``upper`` (SI), ``sample`` (index
-    into a trajectory, or None).
+    ``violation``: the :class:`~armlab.errors.LimitViolation` (joint, value, limits and
+    their source; ``sample``: the index into the trajectory, or None for one goal).
     """
 
-    def __init__(self, message: str, *, joint: str, value: float, lower: float,
-                 upper: float, sample: int | None = None):
-        self.joint = joint
-        self.value = value
-        self.lower = lower
-        self.upper = upper
-        self.sample = sample
-        super().__init__(message)
+    def __init__(self, violation: LimitViolation):
+        self.violation = violation
+        super().__init__(f"{violation.robot}: goal {violation.describe()}; nothing was sent")

@@ -1,12 +1,15 @@
 """Joint goals → SYNC_WRITE payloads, never outside a joint's limits.
 
-:meth:`Goals.check` refuses a goal (or any sample of a trajectory) that is not finite or
-lies outside a joint's limits by more than :data:`LIMIT_TOL`, naming the joint, the sample
-and the limit; nothing is sent then. :meth:`Goals.payloads` turns checked goals into the
-4-byte record of each device (goal position, moving speed; the board's prismatic goal
-length and speed have the same layout) and rounds raw positions toward the inside of
-the limits, so not even the half unit of rounding crosses one. A speed that rounds to 0,
-which a servo reads as "maximum", is sent as 1.
+:meth:`Goals.check` refuses a goal (or any sample of a trajectory) outside a joint's limits
+(the model's rule, :class:`armlab.model.JointLimits`) with a
+:class:`~armlab.bus.errors.GoalLimitError` naming the joint, the sample and the limit, and a
+wrong shape or a value that is not finite with an :class:`~armlab.errors.InputError`;
+nothing is sent then. A goal within the tolerance of a limit is sent as the limit itself.
+:meth:`Goals.payloads` turns checked goals into the 4-byte record of each device (goal
+position, moving speed; the board's prismatic goal length and speed have the same layout)
+and rounds raw positions toward the inside of the limits, so not even the half unit of
+rounding crosses one. A speed that rounds to 0, which a servo reads as "maximum", is sent
+as 1.
 """
 
 from __future__ import annotations
@@ -19,12 +22,10 @@ from numpy.typing import ArrayLike, NDArray
 from armlab.bus import conversions as cv
 from armlab.bus.control_table import BOARD_ID, control_table
 from armlab.bus.errors import GoalLimitError
+from armlab.errors import InputError
 from armlab.model import RobotModel
-from armlab.units import format_interval, format_joint
 
-__all__ = ["LIMIT_TOL", "Goals"]
-
-LIMIT_TOL = 1e-9           # rad or m: a goal this close to a limit counts as on it
+__all__ = ["Goals"]
 
 FloatArray = NDArray[np.float64]
 
@@ -58,27 +59,22 @@ class Goals:
         return lo, hi
 
     def check(self, q: ArrayLike, *, first_sample: int | None = None) -> FloatArray:
-        """``q (n,)`` or ``(N, n)`` as ``(N, n)``: finite and inside every joint's limits,
-        or :class:`~armlab.bus.errors.GoalLimitError` for the first that is not."""
-        model = self.model
+        """``q (n,)`` or ``(N, n)`` as ``(N, n)``, inside every joint's limits and snapped
+        onto a limit it is within the tolerance of; :class:`~armlab.bus.errors.GoalLimitError`
+        for the first sample that is not inside (``first_sample``: the index of ``q``'s
+        first row in its trajectory)."""
+        limits = self.model.limits
         qa = np.atleast_2d(np.asarray(q, dtype=float))
-        if qa.shape[-1] != model.n:
-            raise GoalLimitError(f"{model.name}: a goal needs {model.n} joint values, got "
-                                 f"{qa.shape[-1]}", joint="", value=math.nan,
-                                 lower=math.nan, upper=math.nan)
-        bad = ~np.isfinite(qa) | (qa < model.lower - LIMIT_TOL) | (qa > model.upper + LIMIT_TOL)
-        if not bad.any():
-            return qa
-        k, j = (int(x) for x in np.argwhere(bad)[0])
-        joint = model.joints[j]
-        value = float(qa[k, j])
-        sample = None if first_sample is None else first_sample + k
-        at = "" if sample is None else f"sample {sample}: "
-        raise GoalLimitError(
-            f"{model.name}: {at}goal {joint.name} = {format_joint(value, joint.prismatic)} "
-            f"is outside its limits {format_interval(joint.lower, joint.upper, joint.prismatic)}"
-            f" ({joint.limit_source}); nothing was sent",
-            joint=joint.name, value=value, lower=joint.lower, upper=joint.upper, sample=sample)
+        if qa.ndim != 2 or qa.shape[-1] != limits.n:
+            raise InputError(f"{self.model.name}: a goal needs {limits.n} joint values "
+                             f"({', '.join(limits.names)}); got shape {np.shape(q)}")
+        violation = limits.worst_violation(qa)
+        if violation is not None:
+            k = violation.sample
+            assert k is not None
+            raise GoalLimitError(violation.at(
+                sample=None if first_sample is None else first_sample + k))
+        return limits.snap(qa)
 
     def payloads(self, q: FloatArray, speed: FloatArray) -> dict[int, bytes]:
         """``{device id: goal L, H, speed L, H}`` for checked ``q (n,)`` and speeds (SI)."""

@@ -48,7 +48,8 @@ def reach(P: FloatArray) -> tuple[float, float]:
 
 @nb.njit(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
-          lower: FloatArray, upper: FloatArray, q_near: FloatArray, q_out: FloatArray,
+          lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
+          q_out: FloatArray,
           ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
           ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
           best: NDArray[np.int64]) -> None:
@@ -77,7 +78,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
             ok[k, :] = False
             singular[k, :] = False
             ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
             continue
         shoulder_singular = rho < SINGULAR_TOL
@@ -112,7 +113,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
                 ori[k, b] = rotation_angle_of(E)
                 ok[k, b] = True
                 singular[k, b] = shoulder_singular or elbow_singular or plane_singular
-        best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
 
 

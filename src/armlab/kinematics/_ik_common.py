@@ -23,9 +23,6 @@ REACHABLE, BEYOND_REACH, INSIDE_INNER, INVALID_TARGET = 0, 1, 2, 3
 
 # a target this far (m) beyond the outer or inside the inner reach is clipped onto it
 REACH_TOL = 1e-10
-# a joint value this far (rad or m) outside a limit still counts as within it: the
-# solvers' own accuracy at a limit is ~1e-10 (as RobotModel.within_limits)
-LIMIT_TOL = 1e-9
 # |sin| below this marks a singular configuration (the free angle is taken from q_near)
 SINGULAR_TOL = 1e-10
 
@@ -141,12 +138,14 @@ def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
 
 @nb.njit(cache=True, inline="always")
 def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: FloatArray,
-                  upper: FloatArray, inv_range: FloatArray, qn: FloatArray, q_out: FloatArray,
-                  within: NDArray[np.bool_]) -> int:
+                  upper: FloatArray, tol: float, inv_range: FloatArray, qn: FloatArray,
+                  q_out: FloatArray, within: NDArray[np.bool_]) -> int:
     """Convert every valid branch's DH values ``phi (K, n)`` to joint values, wrap revolute
-    joints into their limits where an equivalent angle (±2π) fits, flag the branches
-    within limits and return the one nearest ``qn`` (distance normalised by each joint's
-    range, ``inv_range`` = 1/(upper − lower)), or -1 when none is within limits."""
+    joints into their limits where an equivalent angle (±2π) fits, put a value within
+    ``tol`` of a limit exactly on it (the rule of :class:`armlab.model.JointLimits`),
+    flag the branches within limits and return the one nearest ``qn`` (distance
+    normalised by each joint's range, ``inv_range`` = 1/(upper − lower)), or -1 when none
+    is within limits."""
     K, n = phi.shape
     offset = P[_OFFSET]
     sign = P[_SIGN]
@@ -177,8 +176,12 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
                     v += two_pi
                 elif v > hi and v - two_pi >= lo:
                     v -= two_pi
+            if abs(v - lo) <= tol:
+                v = lo
+            elif abs(v - hi) <= tol:
+                v = hi
             q_out[b, i] = v
-            inside &= (v >= lo - LIMIT_TOL) & (v <= hi + LIMIT_TOL)
+            inside &= (v >= lo) & (v <= hi)     # snapped: within tol is on the limit
             e = (v - qn[i]) * inv_range[i]
             dist += e * e
         within[b] = inside

@@ -45,7 +45,8 @@ def reach(P: FloatArray) -> tuple[float, float]:
 
 @nb.njit(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
-          lower: FloatArray, upper: FloatArray, q_near: FloatArray, q_out: FloatArray,
+          lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
+          q_out: FloatArray,
           ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
           ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
           best: NDArray[np.int64]) -> None:
@@ -69,7 +70,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
             ok[k, :] = False
             singular[k, :] = False
             ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
             continue
         ori[k, :] = 0.0   # a 6-DOF arm honours the whole orientation
@@ -126,7 +127,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
                 if wrist_singular:
                     singular[k, b] = True
                     singular[k, b + 1] = True
-        best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
 
 

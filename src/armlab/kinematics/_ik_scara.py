@@ -42,7 +42,8 @@ def reach(P: FloatArray) -> tuple[float, float]:
 
 @nb.njit(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
-          lower: FloatArray, upper: FloatArray, q_near: FloatArray, q_out: FloatArray,
+          lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
+          q_out: FloatArray,
           ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
           ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
           best: NDArray[np.int64]) -> None:
@@ -65,7 +66,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
             ok[k, :] = False
             singular[k, :] = False
             ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
             continue
         yaw = math.atan2(M[1, 0] - M[0, 1], M[0, 0] + M[1, 1])
@@ -81,7 +82,7 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
             ok[k, e] = True
             singular[k, e] = elbow_singular
             ori[k, e] = residual
-        best[k] = finish_target(phi, ok[k], P, lower, upper, inv_range, qn, q_out[k],
+        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
                                 within[k])
 
 

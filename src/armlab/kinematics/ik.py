@@ -25,7 +25,6 @@ from armlab.errors import (
     InputError,
     InsideInnerLimitError,
     JointLimitError,
-    LimitViolation,
     ModelError,
     OutOfReachError,
 )
@@ -126,8 +125,9 @@ class ClosedFormSolver:
         dist = np.empty(N)
         best = np.empty(N, dtype=np.int64)
         p = self.packed
-        self.kernel.solve(T, p.params, p.base_inv, p.tool_inv, self.lower, self.upper, q_near,
-                          q, ok, within, singular, ori, status, dist, best)
+        self.kernel.solve(T, p.params, p.base_inv, p.tool_inv, self.lower, self.upper,
+                          self.model.limits.tolerance, q_near, q, ok, within, singular, ori,
+                          status, dist, best)
         return KernelOutput(q, ok, within, singular, ori, status, dist, best)
 
 
@@ -306,17 +306,12 @@ def _reach_error(solver: ClosedFormSolver, status: int, distance: float,
 
 
 def limit_error(solver: ClosedFormSolver, q: FloatArray, ok: BoolArray,
-                 index: int | None) -> JointLimitError:
+                index: int | None) -> JointLimitError:
     """For every existing branch, its joint farthest outside its limits."""
     model = solver.model
-    lower, upper = solver.lower, solver.upper
     violations = []
     for b, label in enumerate(solver.branches):
-        if not ok[b]:
-            continue
-        excess = np.maximum(lower - q[b], q[b] - upper) / (upper - lower)
-        j = int(np.argmax(excess))
-        joint = model.joints[j]
-        violations.append(LimitViolation(label, joint.name, float(q[b, j]), joint.lower,
-                                         joint.upper, joint.prismatic))
+        violation = model.limits.worst_violation(q[b]) if ok[b] else None
+        if violation is not None:
+            violations.append(violation.at(branch=label))
     return JointLimitError(robot=model.name, violations=violations, target_index=index)

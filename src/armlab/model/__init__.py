@@ -1,5 +1,6 @@
 """Layer 1, the model: robot descriptions and the servo catalog as validated, frozen data."""
 
+from armlab.model.limits import TOLERANCE, JointLimits
 from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path
 from armlab.model.robot import (
     DHRow,
@@ -15,11 +16,13 @@ from armlab.model.servos import Rating, ServoModel, get_servo, servo_catalog
 
 __all__ = [
     "SHIPPED_ROBOTS",
+    "TOLERANCE",
     "DHRow",
     "DHTable",
     "Gripper",
     "Joint",
     "JointKind",
+    "JointLimits",
     "Link",
     "Rating",
     "RobotModel",

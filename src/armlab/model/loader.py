@@ -35,6 +35,7 @@ import numpy as np
 from armlab import spatial, units
 from armlab.errors import InputError, ModelError
 from armlab.model._fields import Fields, read_toml
+from armlab.model.limits import JointLimits
 from armlab.model.robot import (
     DHRow,
     Gripper,
@@ -244,15 +245,16 @@ def _poses(f: Fields, joints: tuple[Joint, ...], u: _Units) -> MappingProxyType[
     if not f.has("home"):
         raise f.error("home", None, "required pose is missing")
     scales = np.array([u.length if j.prismatic else u.angle for j in joints])
+    limits = JointLimits.of("", joints)
     poses = {}
     for name in f.data:
         q = np.array(f.numbers(name, length=len(joints))) * scales
-        for j, value, scale in zip(joints, q, scales, strict=True):
-            if not j.lower - 1e-12 <= value <= j.upper + 1e-12:
+        for j, value, scale, out in zip(joints, q, scales, limits.outside(q), strict=True):
+            if out:
                 raise f.error(name, f.data[name],
                               f"joint {j.name} = {value / scale:g} is outside its limits "
                               f"[{j.lower / scale:g}, {j.upper / scale:g}]")
-        poses[name] = frozen_array(q)
+        poses[name] = frozen_array(limits.snap(q))
     return MappingProxyType(poses)
 
 

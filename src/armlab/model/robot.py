@@ -19,9 +19,10 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
+from armlab.model.limits import JointLimits
 from armlab.model.servos import ServoModel
 from armlab.units import format_length
 
@@ -178,14 +179,19 @@ class RobotModel:
         )
 
     @cached_property
-    def lower(self) -> FloatArray:
-        """Lower joint limits ``(n,)``, SI."""
-        return frozen_array([j.lower for j in self.joints])
+    def limits(self) -> JointLimits:
+        """The joints' position limits and the one rule for being inside them."""
+        return JointLimits.of(self.name, self.joints)
 
-    @cached_property
+    @property
+    def lower(self) -> FloatArray:
+        """Lower joint limits ``(n,)``, SI (``limits.lower``)."""
+        return self.limits.lower
+
+    @property
     def upper(self) -> FloatArray:
-        """Upper joint limits ``(n,)``, SI."""
-        return frozen_array([j.upper for j in self.joints])
+        """Upper joint limits ``(n,)``, SI (``limits.upper``)."""
+        return self.limits.upper
 
     @cached_property
     def prismatic(self) -> tuple[bool, ...]:
@@ -214,9 +220,7 @@ class RobotModel:
             raise InputError(f"{self.name} has no pose {name!r}; poses: "
                              f"{', '.join(self.poses)}") from None
 
-    def within_limits(self, q: NDArray[np.float64], tol: float = 1e-9) -> NDArray[np.bool_]:
-        """``(...,)`` mask: every joint of ``q (..., n)`` inside its limits (± ``tol``)."""
-        q = np.asarray(q, dtype=float)
-        inside: NDArray[np.bool_] = np.all((q >= self.lower - tol) & (q <= self.upper + tol),
-                                           axis=-1)
-        return inside
+    def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
+        """``(...,)`` mask: every joint of ``q (..., n)`` inside its limits
+        (:meth:`JointLimits.contains <armlab.model.limits.JointLimits.contains>`)."""
+        return self.limits.contains(q)

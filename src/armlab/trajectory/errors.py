@@ -24,8 +24,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Literal
 
-from armlab.errors import ArmlabError
-from armlab.units import format_interval, format_joint
+from armlab.errors import ArmlabError, LimitViolation
+from armlab.units import format_joint
 
 __all__ = ["JointRangeError", "PeriodTooShortError", "SpeedLimitError", "TrajectoryError",
            "format_rate"]
@@ -50,21 +50,14 @@ class TrajectoryError(ArmlabError):
 class JointRangeError(TrajectoryError):
     """A waypoint, or a sample between them (an overshoot), puts a joint outside its limits.
 
-    Attributes: ``joint`` (name), ``index`` (0-based), ``value``, ``lower``, ``upper`` (rad
-    or m), ``prismatic``, and either ``time`` (s, a sample) or ``where`` (a waypoint:
-    ``"the start"``, ``"via point 1"``, ``"the goal"``); the other is None.
+    ``violation``: the :class:`~armlab.errors.LimitViolation` (joint, value, limits and
+    their source; ``waypoint`` ``"the start"``, ``"via point 1"``, ``"the goal"``, or the
+    ``sample`` and its ``time``).
     """
 
-    def __init__(self, *, robot: str, joint: str, index: int, value: float, lower: float,
-                 upper: float, prismatic: bool, time: float | None = None,
-                 where: str | None = None):
-        self.robot, self.joint, self.index = robot, joint, index
-        self.time, self.where, self.value = time, where, value
-        self.lower, self.upper, self.prismatic = lower, upper, prismatic
-        at = where if time is None else f"t = {time:.3f} s"
-        super().__init__(
-            f"{robot}: joint {joint} is at {format_joint(value, prismatic)} at {at}, "
-            f"outside its limits {format_interval(lower, upper, prismatic)}")
+    def __init__(self, violation: LimitViolation):
+        self.violation = violation
+        super().__init__(f"{violation.robot}: {violation.describe()}")
 
 
 class SpeedLimitError(TrajectoryError):

@@ -1,8 +1,9 @@
 """Per-joint limits a trajectory must respect, and the checks on its samples.
 
-:func:`joint_limits` gathers, for every joint of a robot (SI):
+:func:`motion_limits` gathers, for every joint of a robot (SI):
 
-- position: the model's ``[lower, upper]``;
+- position: the model's limits (:class:`armlab.model.JointLimits`: ``[lower, upper]``
+  and the one tolerance every layer uses);
 - speed: the servo's no-load speed at the model's supply voltage
   (``joint.servo.model.rating_at(model.supply_voltage).no_load_speed``). A joint without a
   Dynamixel servo (``actuator = "board"``, e.g. the SCARA's prismatic axis, a micromotor
@@ -29,12 +30,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from armlab.dynamics.samples import SampledTrajectory
 from armlab.errors import InputError
-from armlab.model import RobotModel
+from armlab.model import JointLimits, RobotModel
 from armlab.model.robot import Joint, frozen_array
 from armlab.trajectory.errors import JointRangeError, Quantity, SpeedLimitError
 
 __all__ = ["DEFAULT_ACCELERATION_TIME", "DEFAULT_PRISMATIC_SPEED", "DEFAULT_REVOLUTE_SPEED",
-           "LIMIT_NAMES", "JointLimits", "check_samples", "check_waypoints", "joint_limits"]
+           "LIMIT_NAMES", "RATE_TOLERANCE", "MotionLimits", "check_samples", "check_waypoints",
+           "motion_limits"]
 
 FloatArray = NDArray[np.float64]
 
@@ -42,29 +44,47 @@ DEFAULT_PRISMATIC_SPEED = 0.05        # m/s, board-driven prismatic axis (estima
 DEFAULT_REVOLUTE_SPEED = math.pi / 2  # rad/s, board-driven revolute joint (estimate)
 DEFAULT_ACCELERATION_TIME = 0.1       # s to reach the speed limit at the default acceleration
 LIMIT_NAMES = ("velocity", "acceleration")
-#: relative slack on the checks, for rounding (a profile planned to touch a limit)
-TOLERANCE = 1e-9
+#: relative slack on the speed and acceleration checks, for rounding (a profile planned
+#: to touch a limit); positions follow the model's rule (:class:`armlab.model.JointLimits`)
+RATE_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
-class JointLimits:
-    """Limits of every joint, SI, shapes ``(n,)``: ``lower``/``upper`` (rad or m),
-    ``velocity`` (rad/s or m/s), ``acceleration`` (rad/s² or m/s²); where each speed and
-    acceleration limit comes from (``velocity_source``, ``acceleration_source``)."""
+class MotionLimits:
+    """Limits of every joint, SI, shapes ``(n,)``: ``position`` (the model's
+    :class:`~armlab.model.JointLimits`; ``lower``/``upper``, rad or m), ``velocity``
+    (rad/s or m/s), ``acceleration`` (rad/s² or m/s²); where each speed and acceleration
+    limit comes from (``velocity_source``, ``acceleration_source``)."""
 
-    robot: str
-    names: tuple[str, ...]
-    prismatic: tuple[bool, ...]
-    lower: FloatArray
-    upper: FloatArray
+    position: JointLimits
     velocity: FloatArray
     acceleration: FloatArray
     velocity_source: tuple[str, ...]
     acceleration_source: tuple[str, ...]
 
     @property
+    def robot(self) -> str:
+        return self.position.robot
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.position.names
+
+    @property
+    def prismatic(self) -> tuple[bool, ...]:
+        return self.position.prismatic
+
+    @property
+    def lower(self) -> FloatArray:
+        return self.position.lower
+
+    @property
+    def upper(self) -> FloatArray:
+        return self.position.upper
+
+    @property
     def n(self) -> int:
-        return len(self.names)
+        return self.position.n
 
     def source(self, quantity: str, j: int) -> str:
         """Where joint ``j``'s ``"speed"`` or ``"acceleration"`` limit comes from."""
@@ -105,8 +125,8 @@ def _default_speeds(model: RobotModel) -> tuple[FloatArray, tuple[str, ...]]:
     return frozen_array([d[0] for d in defaults]), tuple(d[1] for d in defaults)
 
 
-def joint_limits(model: RobotModel, velocity: ArrayLike | None = None,
-                 acceleration: ArrayLike | None = None) -> JointLimits:
+def motion_limits(model: RobotModel, velocity: ArrayLike | None = None,
+                  acceleration: ArrayLike | None = None) -> MotionLimits:
     """Every joint's limits (see the module docstring for the defaults), SI."""
     n = model.n
     vel = _override("velocity", velocity, n)
@@ -115,46 +135,36 @@ def joint_limits(model: RobotModel, velocity: ArrayLike | None = None,
     a = v / DEFAULT_ACCELERATION_TIME if acc is None else acc
     a_src = (tuple(f"default: the speed limit reached in {DEFAULT_ACCELERATION_TIME:g} s"
                    for _ in range(n)) if acc is None else ("given",) * n)
-    return JointLimits(model.name, model.joint_names, model.prismatic, model.lower,
-                       model.upper, frozen_array(v), frozen_array(a), v_src, a_src)
+    return MotionLimits(model.limits, frozen_array(v), frozen_array(a), v_src, a_src)
 
 
-def check_waypoints(waypoints: FloatArray, limits: JointLimits) -> None:
+def check_waypoints(waypoints: FloatArray, limits: MotionLimits) -> FloatArray:
     """Raise :class:`JointRangeError` for the first waypoint ``(P + 1, n)`` (start, via
-    points, goal) with a joint outside its range."""
-    out = _outside(waypoints, limits)
-    if np.any(out):
-        k, j = np.unravel_index(int(np.argmax(out)), out.shape)
+    points, goal) with a joint outside its limits; return the waypoints with values
+    within the tolerance of a limit put on it (:meth:`armlab.model.JointLimits.snap`)."""
+    violation = limits.position.worst_violation(waypoints)
+    if violation is not None:
+        k = violation.sample
+        assert k is not None
         where = ("the start" if k == 0 else "the goal" if k == len(waypoints) - 1
                  else f"via point {k}")
-        raise JointRangeError(robot=limits.robot, joint=limits.names[j], index=int(j),
-                              value=float(waypoints[k, j]), lower=float(limits.lower[j]),
-                              upper=float(limits.upper[j]), prismatic=limits.prismatic[j],
-                              where=where)
+        raise JointRangeError(violation.at(sample=None, waypoint=where))
+    return limits.position.snap(waypoints)
 
 
-def _outside(q: FloatArray, limits: JointLimits) -> NDArray[np.bool_]:
-    slack = TOLERANCE * np.maximum(limits.upper - limits.lower, 1.0)
-    out: NDArray[np.bool_] = (q < limits.lower - slack) | (q > limits.upper + slack)
-    return out
-
-
-def check_samples(samples: SampledTrajectory, limits: JointLimits) -> None:
+def check_samples(samples: SampledTrajectory, limits: MotionLimits) -> None:
     """Raise :class:`JointRangeError` at the first sample (in time) that leaves a joint's
-    range, else :class:`SpeedLimitError` for the joint and sample with the largest excess
+    limits, else :class:`SpeedLimitError` for the joint and sample with the largest excess
     of speed or acceleration. ``samples.q, qd, qdd`` are ``(N, n)`` SI."""
-    out = _outside(samples.q, limits)
-    if np.any(out):
-        k, j = np.unravel_index(int(np.argmax(out)), out.shape)   # row-major: earliest first
-        raise JointRangeError(robot=limits.robot, joint=limits.names[j], index=int(j),
-                              time=float(samples.t[k]), value=float(samples.q[k, j]),
-                              lower=float(limits.lower[j]), upper=float(limits.upper[j]),
-                              prismatic=limits.prismatic[j])
+    violation = limits.position.worst_violation(samples.q)
+    if violation is not None:
+        assert violation.sample is not None
+        raise JointRangeError(violation.at(time=float(samples.t[violation.sample])))
     ratio_v = np.abs(samples.qd) / limits.velocity
     ratio_a = np.sqrt(np.abs(samples.qdd) / limits.acceleration)
     stretch = np.maximum(ratio_v, ratio_a)
     k, j = np.unravel_index(int(np.argmax(stretch)), stretch.shape)
-    if stretch[k, j] <= 1.0 + TOLERANCE:
+    if stretch[k, j] <= 1.0 + RATE_TOLERANCE:
         return
     quantity: Quantity = "speed" if ratio_v[k, j] >= ratio_a[k, j] else "acceleration"
     needed, limit = ((samples.qd[k, j], limits.velocity[j]) if quantity == "speed"

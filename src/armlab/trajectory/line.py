@@ -28,7 +28,7 @@ Failures, each naming the sample: ``kind`` "workspace" (OutOfReachError,
 InsideInnerLimitError), "joint limit" (JointLimitError), "singularity" (the chosen
 branch is flagged singular, σ_min/σ_max of J over the arm's full rank is below
 ``singular_tol``, or a joint moves more than ``max_step`` of its range in one sample).
-Speeds and accelerations are reported against :func:`~armlab.trajectory.joint_limits`.
+Speeds and accelerations are reported against :func:`~armlab.trajectory.motion_limits`.
 
 Reach: :func:`reach` (a point with the automatic orientation, or a pose),
 :func:`reach_poses` and :func:`reach_trajectory` (every sample), exact through the IK.
@@ -50,7 +50,6 @@ from armlab.errors import (
     InputError,
     JointLimitError,
     KinematicsError,
-    LimitViolation,
 )
 from armlab.kinematics.ik import ORIENTATION_TOL, IKSolutions, OrientationWarning
 from armlab.kinematics.targets import solve_automatic
@@ -58,9 +57,9 @@ from armlab.model.robot import frozen_array
 from armlab.robot import Robot
 from armlab.spatial import rotation_angle, rpy_from_matrix
 from armlab.trajectory.errors import TrajectoryError
-from armlab.trajectory.limits import JointLimits, joint_limits
+from armlab.trajectory.limits import MotionLimits, motion_limits
 from armlab.trajectory.trajectory import Trajectory, sample_times
-from armlab.units import format_angle, format_interval, format_joint, format_length
+from armlab.units import format_angle, format_joint, format_length
 
 __all__ = ["CartesianLine", "LineError", "PathReach", "ReachResult", "cartesian_line",
            "quintic_scaling", "reach", "reach_poses", "reach_trajectory"]
@@ -95,7 +94,7 @@ class CartesianLine:
     """Samples of a Cartesian line. ``t (N,)`` s; ``q, qd, qdd (N, n)`` SI; ``s (N,)``
     the path parameter; ``T_world_tool (N, 4, 4)`` the requested poses (m);
     ``orientation_error (N,)`` rad the arm did not honour (a 5-DOF arm); ``limits`` the
-    joints' (:func:`~armlab.trajectory.joint_limits`) for the peaks to be read against."""
+    joints' (:func:`~armlab.trajectory.motion_limits`) for the peaks to be read against."""
 
     robot: str
     joint_names: tuple[str, ...]
@@ -107,7 +106,7 @@ class CartesianLine:
     s: FloatArray
     T_world_tool: FloatArray
     orientation_error: FloatArray
-    limits: JointLimits
+    limits: MotionLimits
 
     @property
     def position(self) -> FloatArray:
@@ -168,7 +167,7 @@ def cartesian_line(robot: Robot, start: ArrayLike, goal: ArrayLike, duration: fl
     return CartesianLine(robot.name, m.joint_names, m.prismatic, frozen_array(t),
                          frozen_array(q), frozen_array(qd), frozen_array(qdd),
                          frozen_array(s), frozen_array(T), frozen_array(ori),
-                         joint_limits(m))
+                         motion_limits(m))
 
 
 def _poses(T0: FloatArray, T1: FloatArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -250,13 +249,10 @@ def _kind(exc: IKError) -> str:
 
 def _branch_limit(robot: Robot, solutions: IKSolutions, b: int) -> JointLimitError:
     """The continuous branch's joint farthest outside its limits, as a JointLimitError."""
-    row = solutions.q[b]
-    excess = np.maximum(robot.lower - row, row - robot.upper) / (robot.upper - robot.lower)
-    j = int(np.argmax(excess))
-    joint = robot.joints[j]
-    violation = LimitViolation(solutions.branches[b], joint.name, float(row[j]), joint.lower,
-                               joint.upper, joint.prismatic)
-    return JointLimitError(robot=robot.name, violations=[violation])
+    violation = robot.model.limits.worst_violation(solutions.q[b])
+    assert violation is not None        # the IK flagged the branch outside its limits
+    return JointLimitError(robot=robot.name,
+                           violations=[violation.at(branch=solutions.branches[b])])
 
 
 def _jump_detail(robot: Robot, step: FloatArray, before: FloatArray, after: FloatArray,
@@ -381,14 +377,11 @@ def reach_trajectory(robot: Robot, trajectory: Any) -> PathReach:
     within the joint limits and its tool pose reachable (:func:`reach_poses`)."""
     q = np.asarray(trajectory.q, dtype=float)
     t = np.asarray(trajectory.t, dtype=float)
-    inside = robot.within_limits(q)
-    if not inside.all():
-        k = int(np.argmin(inside))
-        j = int(np.argmax(np.maximum(robot.lower - q[k], q[k] - robot.upper)))
-        joint = robot.joints[j]
-        reason = (f"{robot.name}: {joint.name} = {format_joint(q[k, j], joint.prismatic)} is "
-                  f"outside {format_interval(joint.lower, joint.upper, joint.prismatic)}")
-        return _failure(inside, k, t, reason)
+    violation = robot.model.limits.worst_violation(q)
+    if violation is not None:
+        assert violation.sample is not None
+        reason = f"{robot.name}: {violation.at(sample=None).describe()}"
+        return _failure(robot.within_limits(q), violation.sample, t, reason)
     return reach_poses(robot, robot.fk(q), t)
 
 

@@ -13,8 +13,10 @@ shortest periods (the requested ones times that factor). A period too short rais
 (or acceleration) it needs, its limit and the shortest period; ``fit=True`` plans with
 the shortest period instead. ``period=None``: ``trapezoid`` and ``min-time`` take the
 shortest; ``document`` and ``quintic`` need a period, or ``fit=True`` for the shortest.
-Then every sample (``t = k·dt`` and the end) is checked against the joint ranges and the
-speed and acceleration limits.
+Waypoints and every sample (``t = k·dt`` and the end) are checked against the joint limits
+(the model's rule: :class:`armlab.model.JointLimits`; a waypoint within its tolerance of a
+limit is planned exactly to the limit) and samples against the speed and acceleration
+limits.
 """
 
 from __future__ import annotations
@@ -31,10 +33,10 @@ from armlab.robot import Robot
 from armlab.trajectory.errors import PeriodTooShortError
 from armlab.trajectory.limits import (
     LIMIT_NAMES,
-    TOLERANCE,
-    JointLimits,
+    RATE_TOLERANCE,
+    MotionLimits,
     check_waypoints,
-    joint_limits,
+    motion_limits,
 )
 from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.profiles import (
@@ -66,7 +68,7 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
     :mod:`armlab.trajectory.profiles`. ``period``: s, one per segment. ``dt``: sampling
     step, s. ``fit``: stretch a period that is too short to the shortest one that works
     instead of raising. ``limits``: ``velocity=`` and ``acceleration=`` per joint (or one
-    number), SI, overriding the defaults of :func:`armlab.trajectory.limits.joint_limits`.
+    number), SI, overriding the defaults of :func:`armlab.trajectory.limits.motion_limits`.
 
     Raises :class:`~armlab.errors.InputError` (bad arguments),
     :class:`~armlab.trajectory.errors.PeriodTooShortError`,
@@ -78,9 +80,8 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
     if unknown:
         raise InputError(f"unknown limit {', '.join(map(repr, unknown))}; limits are "
                          f"{', '.join(LIMIT_NAMES)}")
-    lim = joint_limits(model, **limits)
-    waypoints = _waypoints(robot, q_start, q_goal)
-    check_waypoints(waypoints, lim)
+    lim = motion_limits(model, **limits)
+    waypoints = check_waypoints(_waypoints(robot, q_start, q_goal), lim)
     requested = _periods(period, waypoints.shape[0] - 1)
     kind = _profile(profile)
     sample_times(0.0, 1.0, dt)                       # validates dt before any work
@@ -132,7 +133,7 @@ def _periods(period: float | Sequence[float] | None, segments: int) -> FloatArra
     return arr
 
 
-def _natural_periods(kind: Profile, waypoints: FloatArray, lim: JointLimits) -> FloatArray:
+def _natural_periods(kind: Profile, waypoints: FloatArray, lim: MotionLimits) -> FloatArray:
     """The shortest trapezoid period of every segment: where a planner without a requested
     period starts (``document``/``quintic`` with ``fit``, ``trapezoid``)."""
     periods = proportional_periods(waypoints, lim)
@@ -146,7 +147,7 @@ def _natural_periods(kind: Profile, waypoints: FloatArray, lim: JointLimits) -> 
 
 
 def _plan(kind: Profile, waypoints: FloatArray, requested: FloatArray | None,
-          lim: JointLimits, fit: bool) -> tuple[PiecewisePolynomial, FloatArray]:
+          lim: MotionLimits, fit: bool) -> tuple[PiecewisePolynomial, FloatArray]:
     """The curve and its periods, stretched (or shrunk, when no period was asked for) to
     the shortest that fits when needed."""
     if kind == "min-time":
@@ -158,10 +159,10 @@ def _plan(kind: Profile, waypoints: FloatArray, requested: FloatArray | None,
     periods = _natural_periods(kind, waypoints, lim) if requested is None else requested
     curve = BUILDERS[kind](waypoints, periods, lim)
     stretch, binding = _stretch(curve, lim)
-    if requested is None or (stretch > 1.0 + TOLERANCE and fit):
+    if requested is None or (stretch > 1.0 + RATE_TOLERANCE and fit):
         periods = periods * stretch
         return BUILDERS[kind](waypoints, periods, lim), periods
-    if stretch > 1.0 + TOLERANCE:
+    if stretch > 1.0 + RATE_TOLERANCE:
         j, quantity, needed, limit = binding
         raise PeriodTooShortError(
             robot=lim.robot, joint=lim.names[j], index=j, quantity=quantity, needed=needed,
@@ -170,7 +171,7 @@ def _plan(kind: Profile, waypoints: FloatArray, requested: FloatArray | None,
     return curve, periods
 
 
-def _stretch(curve: PiecewisePolynomial, lim: JointLimits
+def _stretch(curve: PiecewisePolynomial, lim: MotionLimits
              ) -> tuple[float, tuple[int, Literal["speed", "acceleration"], float, float]]:
     """The time-stretch factor that brings the curve's exact peaks within every limit
     (max over joints of max(v/v_lim, √(a/a_lim))), and the joint that sets it."""

@@ -29,7 +29,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.trajectory.limits import JointLimits
+from armlab.trajectory.limits import MotionLimits
 from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
 __all__ = ["BUILDERS", "PROFILES", "PROFILE_ALIASES", "document_profile", "min_time_periods",
@@ -37,7 +37,7 @@ __all__ = ["BUILDERS", "PROFILES", "PROFILE_ALIASES", "document_profile", "min_t
            "trapezoid_timing", "via_velocities"]
 
 FloatArray = NDArray[np.float64]
-Builder = Callable[[FloatArray, FloatArray, JointLimits], PiecewisePolynomial]
+Builder = Callable[[FloatArray, FloatArray, MotionLimits], PiecewisePolynomial]
 
 
 def _assemble(pieces: FloatArray, inner: FloatArray, periods: FloatArray,
@@ -72,7 +72,7 @@ def _line(q0: FloatArray, v: FloatArray) -> FloatArray:
 
 
 def document_profile(waypoints: FloatArray, periods: FloatArray,
-                     limits: JointLimits | None = None) -> PiecewisePolynomial:
+                     limits: MotionLimits | None = None) -> PiecewisePolynomial:
     """The document's blend-line-blend profile, segment by segment (see the module)."""
     qi, qf = waypoints[:-1], waypoints[1:]
     T = periods[:, None]
@@ -100,7 +100,7 @@ def via_velocities(waypoints: FloatArray, periods: FloatArray) -> FloatArray:
 
 
 def quintic_profile(waypoints: FloatArray, periods: FloatArray,
-                    limits: JointLimits | None = None) -> PiecewisePolynomial:
+                    limits: MotionLimits | None = None) -> PiecewisePolynomial:
     """One quintic per segment through the waypoints (see the module)."""
     v = via_velocities(waypoints, periods)
     zero = np.zeros_like(waypoints[1:])
@@ -127,7 +127,7 @@ def _lspb(u: FloatArray, w: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.where(cruise, u + blend, 2.0 * blend), blend
 
 
-def _proportional_timing(waypoints: FloatArray, limits: JointLimits
+def _proportional_timing(waypoints: FloatArray, limits: MotionLimits
                          ) -> tuple[FloatArray, FloatArray]:
     """Per segment, the shortest trapezoid with every joint on one shared s(t) ∈ [0, 1]:
     its limits are the tightest of v_j/|ΔQ_j| and a_j/|ΔQ_j|, so u = max_j |ΔQ_j|/v_j and
@@ -156,7 +156,7 @@ def _blend_breaks(T: FloatArray, blend: FloatArray) -> FloatArray:
     return np.stack([blend, T - blend], axis=-1)
 
 
-def trapezoid_profile(waypoints: FloatArray, periods: FloatArray, limits: JointLimits
+def trapezoid_profile(waypoints: FloatArray, periods: FloatArray, limits: MotionLimits
                       ) -> PiecewisePolynomial:
     """Linear segments with parabolic blends, one blend duration for all joints."""
     natural, natural_blend = _proportional_timing(waypoints, limits)
@@ -171,7 +171,7 @@ def trapezoid_profile(waypoints: FloatArray, periods: FloatArray, limits: JointL
                      2.0 * pieces[2][-1, :, 2])
 
 
-def min_time_periods(waypoints: FloatArray, limits: JointLimits
+def min_time_periods(waypoints: FloatArray, limits: MotionLimits
                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Per segment and joint, the shortest trapezoid alone at the joint's limits:
     ``T_j (P, n)``, ``blend_j (P, n)``; and the synchronised period ``T* = max_j T_j (P,)``."""
@@ -180,7 +180,7 @@ def min_time_periods(waypoints: FloatArray, limits: JointLimits
     return T_j, blend_j, T_j.max(axis=1)
 
 
-def min_time_profile(waypoints: FloatArray, periods: FloatArray | None, limits: JointLimits
+def min_time_profile(waypoints: FloatArray, periods: FloatArray | None, limits: MotionLimits
                      ) -> PiecewisePolynomial:
     """Each joint's own shortest trapezoid, stretched in time to the slowest joint's;
     ``periods`` is ignored (the profile sets them)."""
@@ -204,6 +204,6 @@ BUILDERS: dict[str, Builder] = {
 }
 
 
-def proportional_periods(waypoints: FloatArray, limits: JointLimits) -> FloatArray:
+def proportional_periods(waypoints: FloatArray, limits: MotionLimits) -> FloatArray:
     """Per segment ``(P,)``, the shortest ``trapezoid`` period under the limits (s)."""
     return _proportional_timing(waypoints, limits)[0]

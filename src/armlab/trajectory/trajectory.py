@@ -31,7 +31,7 @@ from armlab.errors import InputError
 from armlab.model import RobotModel
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
-from armlab.trajectory.limits import LIMIT_NAMES, JointLimits, check_samples, joint_limits
+from armlab.trajectory.limits import LIMIT_NAMES, MotionLimits, check_samples, motion_limits
 from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
 __all__ = ["JointState", "Trajectory", "sample_times"]
@@ -86,7 +86,7 @@ class Trajectory:
     waypoints: FloatArray | None = None
     periods: tuple[float, ...] = ()
     requested_periods: tuple[float, ...] | None = None
-    limits: JointLimits | None = None
+    limits: MotionLimits | None = None
     given: SampledTrajectory | None = None
 
     # -- description -------------------------------------------------------------------
@@ -180,7 +180,7 @@ class Trajectory:
     def qdd(self) -> FloatArray:
         return self.samples().qdd
 
-    def check(self, limits: JointLimits | None = None, **overrides: ArrayLike | None
+    def check(self, limits: MotionLimits | None = None, **overrides: ArrayLike | None
               ) -> Trajectory:
         """Check every default sample against ``limits`` (default: the plan's, or the
         model's with ``velocity=``/``acceleration=`` overrides); returns ``self``.
@@ -194,7 +194,7 @@ class Trajectory:
                              f"{', '.join(LIMIT_NAMES)}")
         if limits is None:
             limits = (self.limits if self.limits is not None and not overrides
-                      else joint_limits(self.model, **overrides))
+                      else motion_limits(self.model, **overrides))
         check_samples(self.samples(), limits)
         return self
 
@@ -252,7 +252,7 @@ class Trajectory:
     @classmethod
     def from_samples(cls, robot: Robot | RobotModel, t: ArrayLike, q: ArrayLike,
                      qd: ArrayLike, qdd: ArrayLike, *, profile: str = "samples",
-                     limits: JointLimits | None = None) -> Trajectory:
+                     limits: MotionLimits | None = None) -> Trajectory:
         """A trajectory through given samples: ``t (N,)`` s increasing, N ≥ 2, and
         ``q, qd, qdd (N, n)`` SI. Between samples: the quintic matching q, q̇, q̈ at both
         ends (so the curve is C² and passes through every sample). ``samples()`` returns
