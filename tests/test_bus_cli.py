@@ -239,7 +239,8 @@ def test_move_beyond_a_limit_names_the_joint_and_sends_nothing(
         capsys: pytest.CaptureFixture[str], tcp_puma: Tcp) -> None:
     goal = ["10", "100", "-10", "0", "30", "0"]            # theta2 limits: -90..90°
     err = run_error(capsys, "move", "puma", "--to", *goal, "--period", "0.5")
-    assert "puma: goal theta2 = 100.000° is outside its limits [-90.000, 90.000]°" in err
+    assert ("puma: goal theta2 = 100.000° is 10.000° outside its limits [-90.000, 90.000]° "
+            "(RX-64 with FR05-H1 bracket); nothing was sent") in err
     assert "nothing was sent" in err
     err = run_error(capsys, "move", "puma", "--to", *goal, "--bus", tcp_puma.url)
     assert "theta2 = 100.000°" in err and "nothing was sent" in err
@@ -256,7 +257,7 @@ def test_move_the_scara_with_its_prismatic_axis_in_mm(
     assert abs(data["final"][2] - 30.0) <= 1.0              # the driver's 1 mm tolerance
     assert np.max(np.abs(np.subtract(data["final"], goal)[[0, 1, 3]])) <= ARRIVED_DEG
     err = run_error(capsys, "move", "scara", "--to", "0", "0", "250", "0")
-    assert "goal l5 = 250.000 mm is outside its limits [20.000, 200.000] mm" in err
+    assert "goal l5 = 250.000 mm is 50.000 mm outside its limits [20.000, 200.000] mm" in err
 
 
 def test_move_over_tcp_moves_the_servers_arm(capsys: pytest.CaptureFixture[str],

@@ -275,7 +275,7 @@ def test_scara_reach_at_the_inner_radius() -> None:
     assert reach(robot, np.array([scara_r_min_mm() + 1.0, 0, 0]) * 1e-3 + z).ok
     closer = reach(robot, np.array([scara_r_min_mm() - 1.0, 0, 0]) * 1e-3 + z)
     assert not closer.ok and isinstance(closer.error, JointLimitError)
-    assert "theta2" in closer.reason and "outside [-150.000, 150.000]°" in closer.reason
+    assert "theta2" in closer.reason and "outside its limits [-150.000, 150.000]°" in closer.reason
 
 
 def test_reach_of_an_orientation_a_5dof_arm_cannot_take() -> None:
@@ -317,8 +317,9 @@ def test_reach_trajectory() -> None:
     Bent.q[57:, 1] = math.radians(95)
     result = reach_trajectory(robot, Bent())
     assert not result.ok and result.index == 57 and result.time == pytest.approx(0.57)
-    assert result.reason == ("sample 57 (t = 0.570 s): puma: theta2 = 95.000° is outside "
-                             "[-90.000, 90.000]°")
+    assert result.reason == ("sample 57 (t = 0.570 s): puma: theta2 = 95.000° is 5.000° "
+                             "outside its limits [-90.000, 90.000]° (RX-64 with FR05-H1 "
+                             "bracket)")
 
 
 # ------------------------------------------------------------------ CLI
