@@ -199,6 +199,7 @@ def pinocchio_model(
     tool: ArrayLike | None = None,
     *,
     inertias: Sequence[pin.Inertia] | None = None,
+    armature: ArrayLike | None = None,
 ) -> tuple[pin.Model, pin.Data, int]:
     """Build a Pinocchio chain whose ``"tool"`` OP frame follows the DH product.
 
@@ -218,7 +219,9 @@ def pinocchio_model(
     Every joint also gets a frame ``"dh_i"`` equal to DH frame ``i`` (after row ``i``)
     and a body inertia, expressed in that DH frame: ``inertias[i]`` if given, otherwise
     a 10 g sphere of radius 1 cm centred at the DH frame origin, so the model is valid
-    for dynamics (rnea/aba/crba).
+    for dynamics (rnea/aba/crba). ``armature`` (one value per joint, kg·m² or kg) goes
+    into Pinocchio's ``model.armature``, which its rnea, crba and aba add as armlab
+    does (``armature · q̈``, the diagonal of M); default none.
 
     Returns ``(model, data, frame_id)`` where ``frame_id`` is the tool frame.
     """
@@ -245,6 +248,8 @@ def pinocchio_model(
     frame_id = model.addFrame(
         pin.Frame("tool", parent, pin.SE3(post @ E), pin.FrameType.OP_FRAME), False
     )
+    if armature is not None:
+        model.armature = np.array(armature, dtype=float).reshape(len(drows))
     return model, model.createData(), frame_id
 
 

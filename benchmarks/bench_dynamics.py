@@ -4,7 +4,8 @@
     python benchmarks/bench_dynamics.py [--batch N] [--markdown]
 
 Pinocchio's model is built from armlab's DH table with the same link inertias (point
-masses, as the document), and the two are checked equal before anything is timed.
+masses, as the document) and armatures, and the two are checked equal before anything
+is timed.
 Single-threaded; medians of several runs.
 """
 
@@ -41,7 +42,8 @@ def _pinocchio(robot: armlab.Robot) -> tuple[pin.Model, pin.Data]:
     inertias = [pin.Inertia(links.mass[i], links.com[i], links.inertia[i])
                 for i in range(robot.n)]
     model, data, _ = anchors.pinocchio_model(rows, robot.model.base, robot.model.tool,
-                                             inertias=inertias)
+                                             inertias=inertias,
+                                             armature=robot.model.armature)
     model.gravity.linear[:] = [0.0, 0.0, -9.81]
     return model, data
 

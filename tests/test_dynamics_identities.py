@@ -10,6 +10,8 @@
   (the point-mass models), C = τ at rest, H = τ without gravity and q̈, H quadratic in
   q̇, C linear in g, a payload is a point mass at the tool, forward ∘ inverse dynamics =
   identity, energy conserved in free motion.
+- The armature is part of the model in every algorithm (D + diag(armature), τ +
+  armature · q̈), and ``armature=False`` is the links alone in every algorithm.
 - Lagrange-Euler rejects bad input with the same messages as Newton-Euler.
 
 Every comparison is relative to the size of the reference (per state, the norm of the
@@ -225,7 +227,7 @@ def _pinocchio(robot: armlab.Robot, payload: float) -> tuple[Any, Any, Any]:
         inertias[-1] = inertias[-1] + pin.Inertia(payload, np.array(model.tool[:3, 3]),
                                                   np.zeros((3, 3)))
     pmodel, pdata, _ = anchors.pinocchio_model(rows, model.base, model.tool,
-                                               inertias=inertias)
+                                               inertias=inertias, armature=model.armature)
     pmodel.gravity.linear[:] = [0.0, 0.0, -G]
     return pin, pmodel, pdata
 
@@ -262,11 +264,13 @@ def test_mass_matrix_symmetric_and_positive_definite_with_armature(
         name: str, user_models: dict[str, armlab.Robot]) -> None:
     robot = _robot(name, user_models)
     q = random_q(robot, _seed(name, 2), 500)
-    D, _, _ = lagrange_terms(robot.model, q, np.zeros_like(q))
+    D, _, _ = lagrange_terms(robot.model, q, np.zeros_like(q), armature=False)
     np.testing.assert_allclose(D, np.swapaxes(D, -1, -2), rtol=0, atol=1e-15)
-    M = dynamics.mass_matrix(robot.model, q, armature=True)
-    arm = dynamics.armature(robot.model)
+    M = dynamics.mass_matrix(robot.model, q)
+    arm = robot.model.armature
+    assert np.all(arm > 0) or name.startswith("scara")   # the SCARA's board joint has none
     assert_close(M, D + np.diag(arm), matrix=True)
+    assert_close(lagrange_terms(robot.model, q, np.zeros_like(q))[0], M, matrix=True)
     assert np.all(np.linalg.eigvalsh(M) > 0)
 
 
@@ -276,8 +280,8 @@ def test_point_mass_model_is_singular_without_armature(name: str) -> None:
     inertia, so D's last row and column vanish and D is singular."""
     robot = get_robot(name)
     q = random_q(robot, _seed(name, 3), 200)
-    for D in (lagrange_terms(robot.model, q, np.zeros_like(q))[0],
-              dynamics.mass_matrix(robot.model, q)):
+    for D in (lagrange_terms(robot.model, q, np.zeros_like(q), armature=False)[0],
+              dynamics.mass_matrix(robot.model, q, armature=False)):
         scale = np.linalg.norm(D, axis=(-2, -1))
         assert np.all(np.abs(D[:, -1, :]) <= 1e-14 * scale[:, None])
         assert np.all(np.abs(D[:, :, -1]) <= 1e-14 * scale[:, None])
@@ -291,7 +295,7 @@ def test_full_inertia_model_is_positive_definite_without_armature(
         name: str, user_models: dict[str, armlab.Robot]) -> None:
     robot = user_models[name]
     q = random_q(robot, _seed(name, 11), 200)
-    D, _, _ = lagrange_terms(robot.model, q, np.zeros_like(q))
+    D, _, _ = lagrange_terms(robot.model, q, np.zeros_like(q), armature=False)
     assert np.all(np.linalg.eigvalsh(D)[:, 0] > 0)
 
 
@@ -391,29 +395,31 @@ def test_payload_is_a_point_mass_at_the_tool(name: str,
 @pytest.mark.parametrize("name", CASES)
 def test_forward_dynamics_inverts_inverse_dynamics(
         name: str, payload: float, user_models: dict[str, armlab.Robot]) -> None:
-    """τ = (D + diag(armature)) q̈ + H + C from Lagrange-Euler; forward dynamics (which
-    always includes the armature) gives q̈ back."""
+    """τ = D q̈ + H + C from Lagrange-Euler (the armature in D, as the model holds it);
+    forward dynamics gives q̈ back. The full-inertia models also without the armature
+    (their links alone have a positive definite D)."""
     robot = _robot(name, user_models)
     model = robot.model
     q, qd, qdd = random_state(robot, _seed(name, 9), 500)
-    arm = dynamics.armature(model)
-    tau = lagrange_euler(model, q, qd, qdd, payload=payload) + arm * qdd
-    back = dynamics.forward_dynamics(model, q, qd, tau, payload=payload)
-    assert_close(back, qdd)
+    tau = lagrange_euler(model, q, qd, qdd, payload=payload)
+    assert_close(dynamics.forward_dynamics(model, q, qd, tau, payload=payload), qdd)
+    if name in USER_MODELS:
+        bare = lagrange_euler(model, q, qd, qdd, payload=payload, armature=False)
+        back = dynamics.forward_dynamics(model, q, qd, bare, payload=payload, armature=False)
+        assert_close(back, qdd, rtol=1e-7)   # the links alone are less well conditioned
 
 
 def _energy_function(robot: armlab.Robot) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """E(q, q̇) = ½ q̇ᵀ (D + diag(armature)) q̇ + Σ m_i g z_ci, batched ``(N,)``.
+    """E(q, q̇) = ½ q̇ᵀ D q̇ + Σ m_i g z_ci, batched ``(N,)`` (D with the armature).
 
     D from Lagrange-Euler; the COM heights from the FK link frames (link i's frame is
     index i of ``fk(q, frames=True)``)."""
     model = robot.model
     mass = np.array([j.link.mass for j in model.joints])
     com = np.array([[*j.link.com, 1.0] for j in model.joints])          # (n, 4)
-    arm = dynamics.armature(model)
 
     def energy(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        D = lagrange_terms(model, q, qd)[0] + np.diag(arm)
+        D = lagrange_terms(model, q, qd)[0]
         kinetic = 0.5 * np.einsum("ki,kij,kj->k", qd, D, qd)
         frames = robot.fk(q, frames=True)[:, 1:robot.n + 1]               # (N, n, 4, 4)
         z_com = np.einsum("knj,nj->kn", frames[..., 2, :], com)
@@ -441,9 +447,7 @@ def test_energy_is_conserved_in_free_motion(name: str) -> None:
     assert sol.success, sol.message
     q, qd = sol.y[:n].T, sol.y[n:].T
     E = _energy_function(robot)(q, qd)
-    arm = dynamics.armature(model)
-    kinetic = 0.5 * np.einsum("ki,kij,kj->k", qd,
-                              lagrange_terms(model, q, qd)[0] + np.diag(arm), qd)
+    kinetic = 0.5 * np.einsum("ki,kij,kj->k", qd, lagrange_terms(model, q, qd)[0], qd)
     scale = max(abs(E[0]), kinetic.max())
     assert kinetic.max() > 1e-3 * scale, "the arm hardly moved"
     drift = np.max(np.abs(E - E[0])) / scale

@@ -33,9 +33,10 @@ def test_blocked_kernel_equals_the_scalar_one(robot: armlab.Robot, N: int,
     g = np.array([0.0, 0.0, -9.81])
     scalar = np.empty((N, robot.n))
     blocked = np.empty((N, robot.n))
-    assert rnea._rnea(q, qd, qdd, kin.params, kin.base, d.mass, d.com, d.inertia, g, scalar)
-    rnea._rnea_blocked(q, qd, qdd, kin.params, kin.base, d.mass, d.com, d.inertia, g,
-                       blocked)
+    assert rnea._rnea(q, qd, qdd, kin.params, kin.base, d.mass, d.com, d.inertia,
+                      d.armature, g, scalar)
+    rnea._rnea_blocked(q, qd, qdd, kin.params, kin.base, d.mass, d.com, d.inertia,
+                       d.armature, g, blocked)
     np.testing.assert_allclose(blocked, scalar, rtol=0, atol=1e-12 * np.abs(scalar).max())
 
 

@@ -27,7 +27,7 @@ from armlab.app import cmd_equations
 from armlab.dynamics import coriolis_torques, gravity_torques, mass_matrix
 from armlab.dynamics import symbolic as sym
 from armlab.errors import InputError
-from armlab.model import RobotModel, load_model
+from armlab.model import RobotModel, get_servo, load_model
 from armlab_testutils import ARMS, shipped_model_text
 
 STATES = 1000
@@ -291,23 +291,26 @@ def test_random_models_derive_and_match(seed: int, tmp_path: Path) -> None:
 # ----------------------------------------------------------------------- golden values
 def test_scara_written_out_matches_the_two_link_closed_form() -> None:
     """The SCARA's dynamics by hand: point masses m1 at l3 + d1 from axis 1, m2 at
-    l4 + d2 from axis 2, m3 + m4 on axis 2's far end (l4); all axes vertical."""
+    l4 + d2 from axis 2, m3 + m4 on axis 2's far end (l4); all axes vertical. D's
+    diagonal adds the AX-12A's armature at the three servo joints (none at the board's
+    prismatic axis)."""
     result = derived("scara")
+    ax = get_servo("AX-12A").armature
     m1, m2, m34 = 0.4501, 0.3827, 0.2343 + 0.19725
     l3, l4, r1, r2 = 0.25, 0.2475, 0.25 + 0.10185, 0.2475 + 0.0816
     c2, s2 = sp.Symbol("c2", real=True), sp.Symbol("s2", real=True)
     qd1, qd2 = result.qd[0], result.qd[1]
     k = m2 * l3 * r2 + m34 * l3 * l4
     want = {
-        (0, 0): m1 * r1**2 + m2 * (l3**2 + r2**2) + m34 * (l3**2 + l4**2) + 2 * k * c2,
+        (0, 0): m1 * r1**2 + m2 * (l3**2 + r2**2) + m34 * (l3**2 + l4**2) + 2 * k * c2 + ax,
         (0, 1): m2 * r2**2 + m34 * l4**2 + k * c2,
-        (1, 1): m2 * r2**2 + m34 * l4**2,
+        (1, 1): m2 * r2**2 + m34 * l4**2 + ax,
     }
     for (j, kk), expected in want.items():
         got = result.substituted(result.D[j][kk])
         assert got is not None
         assert _poly_close(got, expected), (j, kk, got)
-    assert result.D[2][2] == pytest.approx(m34) and result.D[3][3] == 0
+    assert result.D[2][2] == pytest.approx(m34) and result.D[3][3] == pytest.approx(ax)
     assert _poly_close(result.substituted(result.H[0]), -k * s2 * (2 * qd1 * qd2 + qd2**2))
     assert _poly_close(result.substituted(result.H[1]), k * s2 * qd1**2)
     # the prismatic axis points down (sign −1): holding it up takes −(m3 + m4) g

@@ -321,7 +321,7 @@ def test_massless_link_has_no_inertial_and_same_dynamics(tmp_path: Path) -> None
     model = pin_model(text)
     data = model.createData()
     q, qd, qdd = random_states(robot, seed=7, count=20)
-    tau = robot.inverse_dynamics(q, qd, qdd)
+    tau = robot.inverse_dynamics(q, qd, qdd, armature=False)   # URDF: the links alone
     for k in range(len(q)):
         assert rel_err(pin.rnea(model, data, q[k], qd[k], qdd[k]), tau[k]) < DYN_REL
 
@@ -362,8 +362,9 @@ def test_pinocchio_dynamics_match(robot: armlab.Robot, payload: float) -> None:
     model = pin_model(export(robot, payload))
     data = model.createData()
     q, qd, qdd = random_states(robot, seed=2)
-    tau_ref = robot.inverse_dynamics(q, qd, qdd, payload=payload)
-    M_ref = robot.mass_matrix(q, payload=payload)
+    # URDF has no armature field: the export is the links alone
+    tau_ref = robot.inverse_dynamics(q, qd, qdd, payload=payload, armature=False)
+    M_ref = robot.mass_matrix(q, payload=payload, armature=False)
     for k in range(len(q)):
         tau = pin.rnea(model, data, q[k], qd[k], qdd[k])
         assert rel_err(tau, tau_ref[k]) < DYN_REL, (k, tau, tau_ref[k])

@@ -4,6 +4,11 @@
 (``robot.model``) and calls the kinematics and dynamics functions; it computes nothing
 itself. It sits above dynamics and below everything that
 moves an arm (trajectory, bus, app), which take a Robot.
+
+Dynamics include each joint's armature (``model.armature``, the drive's inertia
+reflected onto the joint) unless called with ``armature=False``, the links alone: D has
+it on its diagonal, τ gets ``armature · q̈``, so forward and inverse dynamics invert each
+other; gravity and Coriolis torques do not involve it.
 """
 
 from __future__ import annotations
@@ -141,14 +146,16 @@ class Robot:
 
     # -- dynamics (τ = D q̈ + H + C; SI; g along −z of the world frame) ---------------------
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                         gravity: float = _dyn.G, payload: float = 0.0) -> FloatArray:
-        """Joint torques ``(..., n)`` (N·m; N for prismatic joints), Newton-Euler."""
+                         gravity: float = _dyn.G, payload: float = 0.0,
+                         armature: bool = True) -> FloatArray:
+        """Joint torques ``(..., n)`` (N·m; N for prismatic joints), Newton-Euler, with
+        the armature's ``armature · q̈`` unless ``armature=False``."""
         return _dyn.inverse_dynamics(self.model, q, qd, qdd, gravity=gravity,
-                                     payload=payload)
+                                     payload=payload, armature=armature)
 
-    def mass_matrix(self, q: ArrayLike, *, payload: float = 0.0, armature: bool = False
+    def mass_matrix(self, q: ArrayLike, *, payload: float = 0.0, armature: bool = True
                     ) -> FloatArray:
-        """D(q) ``(..., n, n)``; ``armature=True`` adds the servos' rotor inertia."""
+        """D(q) ``(..., n, n)``, the armature on the diagonal unless ``armature=False``."""
         return _dyn.mass_matrix(self.model, q, payload=payload, armature=armature)
 
     def gravity_torques(self, q: ArrayLike, *, gravity: float = _dyn.G,
@@ -166,7 +173,9 @@ class Robot:
         return to_urdf(self.model, payload=payload)
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
-                         gravity: float = _dyn.G, payload: float = 0.0) -> FloatArray:
-        """q̈ ``(..., n)`` under torques ``tau``, with the servos' armature."""
+                         gravity: float = _dyn.G, payload: float = 0.0,
+                         armature: bool = True) -> FloatArray:
+        """q̈ ``(..., n)`` under torques ``tau``, with the armature unless
+        ``armature=False`` (then a point-mass model's D is singular)."""
         return _dyn.forward_dynamics(self.model, q, qd, tau, gravity=gravity,
-                                     payload=payload)
+                                     payload=payload, armature=armature)

@@ -19,7 +19,8 @@ FloatArray = NDArray[np.float64]
 
 @nb.njit(cache=True)
 def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: FloatArray,
-                 com: FloatArray, inertia: FloatArray, out: FloatArray) -> bool:
+                       com: FloatArray, inertia: FloatArray, arm: FloatArray,
+                       out: FloatArray) -> bool:
     """D(q) by composite rigid bodies in the world frame (a CRBA).
 
     The links j..n, moved rigidly by a unit acceleration of joint j about (along) its axis
@@ -27,7 +28,8 @@ def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: Flo
     world origin N = I_O·u − h × (u × o) (revolute; F = M·u, N = h × u prismatic), with
     M, h = Σ m c, I_O = Σ (R I Rᵀ + m(|c|²1 − c cᵀ)) the composite's mass, first moment
     and inertia about the origin. D_ij (i ≤ j) is joint i's share: u_i·(N − o_i × F)
-    (revolute) or u_i·F (prismatic), times the joints' signs.
+    (revolute) or u_i·F (prismatic), times the joints' signs; ``arm`` (the armature) is
+    added on the diagonal.
     """
     n = q.shape[1]
     Mf = np.empty((4, 4))
@@ -105,4 +107,5 @@ def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: Flo
                     v = u[i, 0] * F0 + u[i, 1] * F1 + u[i, 2] * F2
                 out[k, i, j] = v
                 out[k, j, i] = v
+            out[k, j, j] += arm[j]
     return finite

@@ -23,13 +23,13 @@ _BLOCK = 64
 # rows of the blocked kernel's scratch array S (rows, _BLOCK): keeping all per-block state in
 # one array with constant row offsets lets LLVM prove the rows disjoint and vectorise
 _R, _W, _AL, _ACC, _FO, _NO, _QV, _V, _QA, _WORK = 0, 12, 15, 18, 21, 24, 27, 28, 29, 30
-_WORK_ROWS = 15
+_WORK_ROWS = 16   # per link: z, r, COM lever, F, N (3 each), armature · q̈
 
 
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
 def rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
-                  base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
-                  g: FloatArray, out: FloatArray) -> bool:
+                 base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
+                 arm: FloatArray, g: FloatArray, out: FloatArray) -> bool:
     """The same recursion as :func:`_rnea_one` over blocks of states in structure-of-arrays
     form: every inner loop runs over the block with no branch (a revolute/prismatic flag
     blends the two cases exactly), so LLVM vectorises it. Returns False on NaN/inf input."""
@@ -51,7 +51,8 @@ def rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
                 S[_FO + j, k] = 0.0
                 S[_NO + j, k] = 0.0
         for i in range(n):
-            finite &= _forward_link(S, q, qd, qdd, k0, m, i, P, mass[i], com[i], inertia[i])
+            finite &= _forward_link(S, q, qd, qdd, k0, m, i, P, mass[i], com[i], inertia[i],
+                                    arm[i])
         for i in range(n - 1, -1, -1):
             _backward_link(S, m, i, P, out[k0:k0 + m, i])
     return finite
@@ -60,7 +61,7 @@ def rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
 def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray, k0: int,
                   m: int, i: int, P: FloatArray, mi: float, com: FloatArray,
-                  inertia: FloatArray) -> bool:
+                  inertia: FloatArray, arm: float) -> bool:
     rv = 1.0 - P[_PRISMATIC, i]
     pr = P[_PRISMATIC, i]
     s = P[_SIGN, i]
@@ -76,6 +77,7 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
         S[_QV, k] = s * q[k0 + k, i] + off
         S[_V, k] = s * qd[k0 + k, i]
         S[_QA, k] = s * qdd[k0 + k, i]
+        S[W + 15, k] = arm * qdd[k0 + k, i]
         finite &= (abs(q[k0 + k, i]) < np.inf) & (abs(qd[k0 + k, i]) < np.inf) & (
             abs(qdd[k0 + k, i]) < np.inf)   # False for NaN too
     for k in range(m):
@@ -181,4 +183,5 @@ def _backward_link(S: FloatArray, m: int, i: int, P: FloatArray, tau: FloatArray
         S[_FO, k], S[_FO + 1, k], S[_FO + 2, k] = fx, fy, fz
         S[_NO, k], S[_NO + 1, k], S[_NO + 2, k] = nx, ny, nz
         tau[k] = s * (rv * (nx * S[W, k] + ny * S[W + 1, k] + nz * S[W + 2, k])
-                      + pr * (fx * S[W, k] + fy * S[W + 1, k] + fz * S[W + 2, k]))
+                      + pr * (fx * S[W, k] + fy * S[W + 1, k] + fz * S[W + 2, k])
+                      ) + S[W + 15, k]

@@ -3,9 +3,9 @@
 Per link i (SI, expressed in link i's own DH frame): mass ``m_i``, centre of mass
 ``c_i (3,)`` and inertia about the COM ``I_i (3, 3)`` (zero for the document's point
 masses). A payload (kg) is a point mass at the tool origin, lumped into the last link
-(combined mass, COM and, by the parallel-axis theorem, inertia). The armature of each
-joint is its servo's reflected rotor inertia from the catalog (0 for a joint without a
-Dynamixel servo), added on the mass matrix's diagonal only where asked.
+(combined mass, COM and, by the parallel-axis theorem, inertia). Each joint's armature
+is the model's (``RobotModel.armature``), which every dynamics function adds unless asked
+not to (see :mod:`armlab.dynamics.rnea`).
 """
 
 from __future__ import annotations
@@ -79,7 +79,6 @@ def pseudo_inertia(links: LinkInertia) -> FloatArray:
 
 
 def armature(model: RobotModel) -> FloatArray:
-    """Each joint's reflected rotor inertia (kg·m²; kg for a prismatic joint), ``(n,)``:
-    the catalog's estimate for its servo, 0 where no Dynamixel servo drives it."""
-    return np.array([j.servo.model.armature if j.servo is not None else 0.0
-                     for j in model.joints])
+    """Each joint's armature ``(n,)``, kg·m² (kg for a prismatic joint): the model's
+    ``RobotModel.armature`` (a writable copy)."""
+    return np.array(model.armature)

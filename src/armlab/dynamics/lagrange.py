@@ -16,6 +16,10 @@ Shapes, with ``n`` joints and any leading shape ``...`` (``q (n,)`` gives none):
 states are flattened to a batch ``N`` and processed in chunks, the largest array being
 ``U_ijk (N, n, n, n, 4, 4)``. It shares nothing with the Newton-Euler kernels but the
 model, the inertial data (:mod:`armlab.dynamics.inertia`) and the default g.
+
+The armature (``RobotModel.armature``) is part of the model here as everywhere: D gets
+``diag(armature)`` and τ ``armature · q̈`` unless called with ``armature=False`` (the
+document's links alone).
 """
 
 from __future__ import annotations
@@ -47,35 +51,38 @@ _Q_PRISMATIC[2, 3] = 1.0
 
 
 def lagrange_euler(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                   gravity: float = G, payload: float = 0.0) -> FloatArray:
+                   gravity: float = G, payload: float = 0.0, armature: bool = True
+                   ) -> FloatArray:
     """Joint torques ``τ = D q̈ + H + C`` (L-E step 10), shape ``(..., n)``.
 
     ``q (..., n)`` rad (m for a prismatic joint), ``qd`` rad/s (m/s), ``qdd`` rad/s²
     (m/s²), broadcast against each other; ``gravity`` m/s² along −z of the world frame;
     ``payload`` kg, a point mass at the tool origin lumped into the last link.
-    Returns N·m (N for a prismatic joint). The links alone, no armature.
+    Returns N·m (N for a prismatic joint); with the armature unless ``armature=False``.
     """
     names = ("q", "qd", "qdd")
     lead, (fq, fqd, fqdd) = joint_states(model, names, q, qd, qdd)
     _check_finite(model, names, fq, fqd, fqdd)
-    D, H, C = _terms(model, fq, fqd, gravity, payload)
+    D, H, C = _terms(model, fq, fqd, gravity, payload, armature)
     tau = np.einsum("kij,kj->ki", D, fqdd) + H + C          # L-E 10
     return np.asarray(tau.reshape(*lead, model.n), dtype=float)
 
 
 def lagrange_terms(model: RobotModel, q: ArrayLike, qd: ArrayLike, *, gravity: float = G,
-                   payload: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
+                   payload: float = 0.0, armature: bool = True
+                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The document's ``(D, H, C)`` at ``(q, q̇)``: shapes ``(..., n, n)``, ``(..., n)``,
     ``(..., n)``.
 
-    ``D`` (L-E 6) the link inertia matrix, kg·m² (kg in a prismatic row and column, kg·m
-    where a revolute and a prismatic joint meet); ``H`` (L-E 7, 8) the centrifugal and
+    ``D`` (L-E 6) the inertia matrix, kg·m² (kg in a prismatic row and column, kg·m
+    where a revolute and a prismatic joint meet), the armature on its diagonal unless
+    ``armature=False``; ``H`` (L-E 7, 8) the centrifugal and
     Coriolis torques and ``C`` (L-E 9) the torques that hold the arm against gravity, both
     N·m (N for a prismatic joint). Units of the inputs as :func:`lagrange_euler`.
     """
     lead, (fq, fqd) = joint_states(model, ("q", "qd"), q, qd)
     _check_finite(model, ("q", "qd"), fq, fqd)
-    D, H, C = _terms(model, fq, fqd, gravity, payload)
+    D, H, C = _terms(model, fq, fqd, gravity, payload, armature)
     n = model.n
     return D.reshape(*lead, n, n), H.reshape(*lead, n), C.reshape(*lead, n)
 
@@ -86,7 +93,7 @@ def _check_finite(model: RobotModel, names: tuple[str, ...], *arrays: FloatArray
 
 
 def _terms(model: RobotModel, q: FloatArray, qd: FloatArray, gravity: float,
-           payload: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+           payload: float, armature: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
     """D ``(N, n, n)``, H ``(N, n)``, C ``(N, n)`` for flat ``q``, ``qd`` ``(N, n)``."""
     if not np.isfinite(gravity):
         raise InputError(f"gravity must be a finite acceleration in m/s², got {gravity!r}")
@@ -104,6 +111,8 @@ def _terms(model: RobotModel, q: FloatArray, qd: FloatArray, gravity: float,
         h = np.einsum("xjkmab,jbc,xjiac->xikm", U3, J, U, optimize=True)        # L-E 7
         H[part] = np.einsum("xikm,xk,xm->xi", h, qd[part], qd[part])            # L-E 8
         C[part] = -np.einsum("a,xjiab,jb->xi", g, U, m_r)                       # L-E 9
+    if armature:
+        D += np.diag(model.armature)
     return D, H, C
 
 

@@ -1,12 +1,18 @@
 """Fast dynamics: recursive Newton-Euler (batched, compiled) and what follows from it.
 
 Conventions (project decisions where the founding document is silent):
-``τ = D(q)·q̈ + H(q, q̇) + C(q)``, C the torque that holds the arm still against gravity
-(C = ∂V/∂q), gravity ``g`` (default 9.81 m/s²) along −z of the world (base) frame.
-Joint values enter the DH rows as ``sign·q + offset``, so every quantity here is per
-unit of the joint variable q. The links alone, as the document, unless the caller asks
-for the servos' armature; forward dynamics always includes it (the document's point-mass
-models have a singular mass matrix).
+``τ = D(q)·q̈ + H(q, q̇) + C(q)``, C the torque that holds the arm still
+against gravity (C = ∂V/∂q), gravity ``g`` (default 9.81 m/s²) along −z of the world
+(base) frame. Joint values enter the DH rows as ``sign·q + offset``, so every quantity
+here is per unit of the joint variable q.
+
+Armature. Each joint's armature (``RobotModel.armature``: its drive's inertia reflected
+onto the joint, kg·m², kg for a prismatic joint) is part of the model: every dynamics
+function includes it, as ``diag(armature)`` in D and ``armature · q̈`` in τ, unless called
+with ``armature=False`` (the links alone, as the founding document's figures). Gravity
+and velocity terms (C, H) do not involve it. So ``forward_dynamics(q, q̇,
+inverse_dynamics(q, q̇, q̈)) = q̈`` either way, as long as both calls agree on the flag
+(the document's point-mass models have a singular D without it).
 
 The recursion works in the world frame: a forward pass carries the angular velocity
 and acceleration and the linear acceleration of each frame origin (gravity enters as an
@@ -29,7 +35,7 @@ from armlab.dynamics._crba import mass_matrix_kernel as _mass_matrix
 from armlab.dynamics._inputs import joint_states, not_finite
 from armlab.dynamics._nea_blocked import rnea_blocked as _rnea_blocked
 from armlab.dynamics._vector import cross as _cross
-from armlab.dynamics.inertia import LinkInertia, armature, link_inertia
+from armlab.dynamics.inertia import LinkInertia, link_inertia
 from armlab.errors import InputError
 from armlab.kinematics._trig import sincos
 from armlab.kinematics.fk import _PRISMATIC, _SIGN, _apply_row, _joint_dh, packed
@@ -51,6 +57,7 @@ class _DynParams:
     com: FloatArray        # (n, 3)
     inertia: FloatArray    # (n, 3, 3)
     armature: FloatArray   # (n,)
+    no_armature: FloatArray   # (n,) zeros, for armature=False
 
 
 _CACHE: weakref.WeakKeyDictionary[RobotModel, dict[float, _DynParams]] = (
@@ -64,7 +71,8 @@ def dyn_params(model: RobotModel, payload: float = 0.0) -> _DynParams:
     if found is None:
         links: LinkInertia = link_inertia(model, payload)
         found = _DynParams(np.ascontiguousarray(links.mass), np.ascontiguousarray(links.com),
-                           np.ascontiguousarray(links.inertia), armature(model))
+                           np.ascontiguousarray(links.inertia),
+                           np.ascontiguousarray(model.armature), np.zeros(model.n))
         per_model[payload] = found
     return found
 
@@ -79,14 +87,17 @@ def _gravity_vector(g: float) -> FloatArray:
 
 
 def inverse_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
-                     gravity: float = G, payload: float = 0.0) -> FloatArray:
-    """``τ (..., n)`` (N·m; N for prismatic joints) that gives ``qdd`` at ``(q, qd)``."""
+                     gravity: float = G, payload: float = 0.0, armature: bool = True
+                     ) -> FloatArray:
+    """``τ (..., n)`` (N·m; N for prismatic joints) that gives ``qdd`` at ``(q, qd)``;
+    ``armature=False``: the links alone (see the module doc)."""
     lead, (fq, fqd, fqdd) = joint_states(model, ("q", "qd", "qdd"), q, qd, qdd)
     out = np.empty_like(fq)
     kin = packed(model)
     d = dyn_params(model, payload)
     kernel = _rnea if fq.shape[0] < _SMALL_BATCH else _rnea_blocked
-    if not kernel(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia,
+    arm = d.armature if armature else d.no_armature
+    if not kernel(fq, fqd, fqdd, kin.params, kin.base, d.mass, d.com, d.inertia, arm,
                   _gravity_vector(gravity), out):
         raise not_finite(model, ("q", "qd", "qdd"), fq, fqd, fqdd)
     return out.reshape(*lead, model.n)
@@ -106,30 +117,31 @@ def coriolis_torques(model: RobotModel, q: ArrayLike, qd: ArrayLike, *,
 
 
 def mass_matrix(model: RobotModel, q: ArrayLike, *, payload: float = 0.0,
-                armature: bool = False) -> FloatArray:
-    """D(q) ``(..., n, n)``, the joint-space inertia matrix; with ``armature=True`` the
-    servos' reflected rotor inertias are added on the diagonal."""
+                armature: bool = True) -> FloatArray:
+    """D(q) ``(..., n, n)``, the joint-space inertia matrix, each joint's armature on the
+    diagonal; ``armature=False``: the links alone (see the module doc)."""
     lead, (fq,) = joint_states(model, ("q",), q)
     n = model.n
     out = np.empty((fq.shape[0], n, n))
     kin = packed(model)
     d = dyn_params(model, payload)
-    if not _mass_matrix(fq, kin.params, kin.base, d.mass, d.com, d.inertia, out):
+    arm = d.armature if armature else d.no_armature
+    if not _mass_matrix(fq, kin.params, kin.base, d.mass, d.com, d.inertia, arm, out):
         raise not_finite(model, ("q",), fq)
-    if armature:
-        out[:, np.arange(n), np.arange(n)] += d.armature
     return out.reshape(*lead, n, n)
 
 
 def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
-                     gravity: float = G, payload: float = 0.0) -> FloatArray:
-    """``q̈ = (D + armature)⁻¹ (τ − H − C)``, shape ``(..., n)``."""
+                     gravity: float = G, payload: float = 0.0, armature: bool = True
+                     ) -> FloatArray:
+    """``q̈ = D⁻¹ (τ − H − C)``, shape ``(..., n)``, D with the armature unless
+    ``armature=False`` (see the module doc; a point-mass model's D is then singular)."""
     lead, (fq, fqd, ftau) = joint_states(model, ("q", "qd", "tau"), q, qd, tau)
     if not np.isfinite(ftau).all():
         raise not_finite(model, ("tau",), ftau)
     bias = inverse_dynamics(model, fq, fqd, np.zeros(model.n), gravity=gravity,
                             payload=payload)
-    D = mass_matrix(model, fq, payload=payload, armature=True)
+    D = mass_matrix(model, fq, payload=payload, armature=armature)
     qdd = np.linalg.solve(D, (ftau - bias)[..., None])[..., 0]
     return np.asarray(qdd.reshape(*lead, model.n), dtype=float)
 
@@ -137,7 +149,8 @@ def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayL
 @nb.njit(cache=True)
 def _rnea_one(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
               base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
-              g: FloatArray, M: FloatArray, work: FloatArray, out: FloatArray) -> None:
+              arm: FloatArray, g: FloatArray, M: FloatArray, work: FloatArray,
+              out: FloatArray) -> None:
     """τ for one state. ``M`` 4×4 and ``work (n, 18)`` are scratch."""
     n = q.shape[0]
     M[:] = base
@@ -212,15 +225,15 @@ def _rnea_one(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
         nx, ny, nz = nx + s0 + c0 + wk[12], ny + s1 + c1 + wk[13], nz + s2 + c2 + wk[14]
         fx, fy, fz = fx + wk[9], fy + wk[10], fz + wk[11]
         if P[_PRISMATIC, i] == 0.0:
-            out[i] = P[_SIGN, i] * (nx * wk[0] + ny * wk[1] + nz * wk[2])
+            out[i] = P[_SIGN, i] * (nx * wk[0] + ny * wk[1] + nz * wk[2]) + arm[i] * qdd[i]
         else:
-            out[i] = P[_SIGN, i] * (fx * wk[0] + fy * wk[1] + fz * wk[2])
+            out[i] = P[_SIGN, i] * (fx * wk[0] + fy * wk[1] + fz * wk[2]) + arm[i] * qdd[i]
 
 
 @nb.njit(cache=True)
 def _rnea(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray, base: FloatArray,
-          mass: FloatArray, com: FloatArray, inertia: FloatArray, g: FloatArray,
-          out: FloatArray) -> bool:
+          mass: FloatArray, com: FloatArray, inertia: FloatArray, arm: FloatArray,
+          g: FloatArray, out: FloatArray) -> bool:
     M = np.empty((4, 4))
     work = np.empty((q.shape[1], 18))
     finite = True
@@ -228,5 +241,5 @@ def _rnea(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray, base: F
         for i in range(q.shape[1]):
             finite &= math.isfinite(q[k, i]) & math.isfinite(qd[k, i]) & math.isfinite(
                 qdd[k, i])
-        _rnea_one(q[k], qd[k], qdd[k], P, base, mass, com, inertia, g, M, work, out[k])
+        _rnea_one(q[k], qd[k], qdd[k], P, base, mass, com, inertia, arm, g, M, work, out[k])
     return finite

@@ -6,7 +6,8 @@ For every joint of a model (SI inside: torques N·m, N for a prismatic joint; sp
   (C = :func:`~armlab.dynamics.gravity_torques`), see :func:`worst_holding_torques`;
 - the torque at the document's horizontal check pose (:func:`check_pose`);
 - along a trajectory (:class:`SampledTrajectory`, from arrays or from the CSV file of
-  :func:`read_trajectory_csv`), the peak |τ| of inverse dynamics and the peak |q̇|;
+  :func:`read_trajectory_csv`), the peak |τ| of inverse dynamics (the joints' armature
+  included, as the model holds it) and the peak |q̇|;
 
 each against the joint's servo at the supply voltage (``ServoModel.rating_at``; a rating
 outside the listed voltages is extrapolated and flagged) with safety factors three ways

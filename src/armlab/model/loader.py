@@ -8,7 +8,8 @@ File layout (see the shipped ``data/*.toml``)::
     [parameters]  named lengths that DH entries may cite ("l1" or "-l1")
     [[joints]]    name, type, dh = {d, theta, a, alpha}, sign, offset, limits,
                   limit_source, servo = {model, id, reversed, zero} | actuator = "board",
-                  link = {mass, com, inertia}
+                  link = {mass, com, inertia},
+                  armature | motor_inertia [+ gear_ratio]  (optional, see below)
     [base]        xyz + rpy, or dh = {...}   (T_world_0)
     [tool]        xyz + rpy                  (T_n_tool)
     [poses]       home = [...], rest = [...] (joint units: angle, length for prismatic)
@@ -18,6 +19,13 @@ A link's ``inertia`` is about its centre of mass, in the link's own DH frame: ei
 array ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` (this order: the diagonal first; the Robotics
 Toolbox orders its 6-vector differently) or the table ``{xx, yy, zz, xy, xz, yz}`` (the
 products default to 0). Products are the tensor's off-diagonal entries, ``Ixy = −∫xy dm``.
+
+Armature (the drive's inertia reflected onto the joint, felt as ``armature · q̈``), per
+joint, in the file's mass·length² (mass for a prismatic joint): ``armature``, or
+``motor_inertia`` (mass·length²) with ``gear_ratio`` (motor turns per joint turn; motor
+radians per length unit for a prismatic joint), giving ``motor_inertia × gear_ratio²``.
+A Dynamixel joint may leave ``gear_ratio`` out (its servo's) or all of it (its servo's
+catalog estimate); any other joint without these fields has none (0).
 
 Every malformed entry raises :class:`~armlab.errors.ModelError` naming the file, the
 field and the bad value; nothing is half-loaded.
@@ -148,7 +156,7 @@ def _dh(f: Fields, u: _Units, params: dict[str, float]) -> DHRow:
 def _joint(f: Fields, u: _Units, params: dict[str, float],
            catalog: dict[str, ServoModel]) -> Joint:
     f.reject_unknown(["name", "type", "dh", "sign", "offset", "limits", "limit_source",
-                      "servo", "actuator", "link"])
+                      "servo", "actuator", "link", "armature", "motor_inertia", "gear_ratio"])
     kind = JointKind(f.string("type", choices=[k.value for k in JointKind]))
     scale = u.length if kind is JointKind.PRISMATIC else u.angle
     sign = f.number("sign", default=1.0)
@@ -171,7 +179,31 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
         link=_link(f.table("link"), u),
         servo=servo,
         actuator=actuator,
+        armature=_armature(f, u, kind, servo),
     )
+
+
+def _armature(f: Fields, u: _Units, kind: JointKind, servo: ServoBinding | None) -> float:
+    """The joint's armature, SI (see the module doc): the file's, else the servo's."""
+    scale = u.mass * (1.0 if kind is JointKind.PRISMATIC else u.length**2)
+    if f.has("armature"):
+        for other in ("motor_inertia", "gear_ratio"):
+            if f.has(other):
+                raise f.error(other, f.data[other], "give either armature or "
+                              "motor_inertia (with gear_ratio), not both")
+        return f.number("armature", nonnegative=True) * scale
+    if f.has("motor_inertia"):
+        inertia = f.number("motor_inertia", nonnegative=True)
+        if f.has("gear_ratio") or servo is None:
+            ratio = f.number("gear_ratio", positive=True)
+        else:
+            ratio = servo.model.gear_ratio
+        # a prismatic joint's ratio is per file length unit: inertia·ratio² is a mass
+        return inertia * ratio**2 * scale
+    if f.has("gear_ratio"):
+        raise f.error("gear_ratio", f.data["gear_ratio"], "needs motor_inertia (the "
+                      "armature is motor_inertia × gear_ratio²)")
+    return servo.model.armature if servo is not None else 0.0
 
 
 def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | None, str]:

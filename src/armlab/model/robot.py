@@ -93,6 +93,7 @@ class Joint:
     link: Link
     servo: ServoBinding | None   # None: driven by the controller board (actuator = "board")
     actuator: str = "servo"
+    armature: float = 0.0        # kg·m² (kg for a prismatic joint), see RobotModel.armature
 
     @property
     def prismatic(self) -> bool:
@@ -192,6 +193,18 @@ class RobotModel:
     def upper(self) -> FloatArray:
         """Upper joint limits ``(n,)``, SI (``limits.upper``)."""
         return self.limits.upper
+
+    @cached_property
+    def armature(self) -> FloatArray:
+        """Each joint's armature ``(n,)``: the drive's inertia reflected onto the joint,
+        kg·m² (kg for a prismatic joint), felt as ``armature · q̈`` on top of the links.
+
+        Part of the model, so every dynamics function includes it unless asked not to
+        (``armature=False``). The model file gives it per joint as ``armature`` or as
+        ``motor_inertia × gear_ratio²``; otherwise a Dynamixel joint takes its servo's
+        catalog estimate (the rotor's inertia times the gear ratio squared) and a joint
+        without one (driven by the board, or a hobby servo) takes 0."""
+        return frozen_array([j.armature for j in self.joints])
 
     @cached_property
     def prismatic(self) -> tuple[bool, ...]:

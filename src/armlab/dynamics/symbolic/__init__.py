@@ -12,6 +12,8 @@ Jacobians, which needs no symbolic differentiation: with ``Jv_ij``, ``Jω_ij`` t
 velocity of link i's COM and its angular velocity per unit q̇_j (world axes),
 
 - ``D_jk = Σ_i m_i Jv_ij·Jv_ik + Jω_ijᵀ I_i Jω_ik`` (L-E step 6, ``I_i`` in world axes),
+  plus joint j's armature on the diagonal (``model.armature``; ``armature=False`` leaves
+  it out, as every dynamics function),
 - ``C_j = g Σ_i m_i Jv_ij,z`` (step 9; C = ∂V/∂q with V = Σ m_i g z_i),
 - ``H_j = Σ_i Jv_ij·m_i a_i + Jω_ij·(I_i α_i + ω_i × I_i ω_i)`` (steps 7-8), with the
   velocity-product accelerations ``a_i``, ``α_i`` (q̈ = 0) from the Newton-Euler forward

@@ -43,27 +43,29 @@ def cache_dir() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "armlab"
 
 
-def cache_key(model: RobotModel, payload: float = 0.0) -> str:
+def cache_key(model: RobotModel, payload: float = 0.0, armature: bool = True) -> str:
     """A hash of everything the derivation reads: DH data, base, inertial data (payload
-    included) and :data:`CODE_VERSION`."""
+    and armature included) and :data:`CODE_VERSION`."""
     dh = model.dh_table
     links = link_inertia(model, payload)
+    arm = model.armature if armature else np.zeros(model.n)
     digest = hashlib.sha256(f"armlab-symbolic {CODE_VERSION} {model.n} {payload!r}".encode())
     for arr in (dh.d, dh.theta, dh.a, dh.cos_alpha, dh.sin_alpha, dh.prismatic, dh.sign,
-                dh.offset, model.base, links.mass, links.com, links.inertia):
+                dh.offset, model.base, links.mass, links.com, links.inertia, arm):
         digest.update(np.ascontiguousarray(arr, dtype=float).tobytes())
     return digest.hexdigest()[:32]
 
 
-def load_or_derive(model: RobotModel, *, payload: float = 0.0,
+def load_or_derive(model: RobotModel, *, payload: float = 0.0, armature: bool = True,
                    progress: Progress | None = None, directory: Path | None = None,
                    use_cache: bool = True) -> SymbolicDynamics:
     """:func:`derive`, through the cache: a repeat loads the stored derivation and its
     generated source (and any text :func:`render` wrote out)."""
     if not use_cache:
-        return derive(model, payload=payload, progress=progress)
+        return derive(model, payload=payload, armature=armature, progress=progress)
     stem = re.sub(r"[^A-Za-z0-9_.-]", "_", model.name)
-    path = (directory or cache_dir()) / f"symbolic-{stem}-{cache_key(model, payload)}.json"
+    key = cache_key(model, payload, armature)
+    path = (directory or cache_dir()) / f"symbolic-{stem}-{key}.json"
     try:
         found = _load(path, model)
     except (OSError, ValueError, KeyError, TypeError):
@@ -72,7 +74,8 @@ def load_or_derive(model: RobotModel, *, payload: float = 0.0,
         if progress is not None:
             progress(1.0, f"loaded from cache {path}")
         return found
-    result = replace(derive(model, payload=payload, progress=progress), cache_path=path)
+    result = replace(derive(model, payload=payload, armature=armature, progress=progress),
+                     cache_path=path)
     with contextlib.suppress(OSError):   # a read-only cache only costs the next run time
         _store(path, result)
     return result
@@ -140,7 +143,7 @@ def _store(path: Path, sd: SymbolicDynamics) -> None:
         renders["python"] = sd.to_python_source()
     data = {"code_version": CODE_VERSION, "name": sd.name, "title": sd.title,
             "joint_names": list(sd.joint_names), "prismatic": list(sd.prismatic),
-            "payload": sd.payload, "seconds": sd.seconds,
+            "payload": sd.payload, "armature": list(sd.armature), "seconds": sd.seconds,
             "assignments": [[str(sym), sd.tex_names[sym], _encode(e)]
                             for sym, e in sd.assignments],
             "D": [[_encode(e) for e in row] for row in sd.D],
@@ -171,7 +174,8 @@ def _load(path: Path, model: RobotModel) -> SymbolicDynamics | None:
     result = SymbolicDynamics(model.name, model.title, model.joint_names, model.prismatic,
                               float(data["payload"]), q, qd, g, tuple(assignments), D, H, C,
                               tex, seconds=float(data["seconds"]), from_cache=True,
-                              cache_path=path)
+                              cache_path=path,
+                              armature=tuple(float(a) for a in data["armature"]))
     renders = {k: str(v) for k, v in data.get("renders", {}).items() if k in FORMATS}
     result._memo["renders"] = renders     # text only: compile() generates its own code
     return result

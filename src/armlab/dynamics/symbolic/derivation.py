@@ -59,11 +59,12 @@ def coordinate_tex(q: Sequence[Expr], qd: Sequence[Expr]) -> dict[Expr, str]:
     return tex
 
 
-def derive(model: RobotModel, *, payload: float = 0.0, progress: Progress | None = None
-           ) -> SymbolicDynamics:
+def derive(model: RobotModel, *, payload: float = 0.0, armature: bool = True,
+           progress: Progress | None = None) -> SymbolicDynamics:
     """D, H and C of ``model`` (with ``payload`` kg at the tool) as formulas; see
-    :mod:`armlab.dynamics.symbolic` for the method. ``progress(fraction, message)`` is
-    called as the work advances."""
+    :mod:`armlab.dynamics.symbolic` for the method. D has each joint's armature
+    (``model.armature``) on its diagonal, as every dynamics function, unless
+    ``armature=False``. ``progress(fraction, message)`` is called as the work advances."""
     if model.n == 0:
         raise InputError(f"{model.name}: a model without joints has no dynamics")
     start = time.perf_counter()
@@ -78,7 +79,9 @@ def derive(model: RobotModel, *, payload: float = 0.0, progress: Progress | None
     Jv, Jw = _jacobians(model, origins, axes, com, s)
     mass = [number(m) for m in links.mass]
     report(0.2, "D (mass matrix)")
-    D = tuple(tuple(_mass_entry(j, k, mass, Jv, Jw, inertia) for k in range(n))
+    arm = tuple(float(a) for a in (model.armature if armature else np.zeros(n)))
+    D = tuple(tuple(_mass_entry(j, k, mass, Jv, Jw, inertia)
+                    + (number(arm[j]) if j == k else sp.S.Zero) for k in range(n))
               for j in range(n))
     C = tuple(g * sp.Add(*(mass[i] * Jv[i][j][2] for i in range(j, n))) for j in range(n))
     H = _velocity_products(model, qd, mass, origins, axes, com, inertia, Jv, Jw, s,
@@ -90,7 +93,7 @@ def derive(model: RobotModel, *, payload: float = 0.0, progress: Progress | None
     tex.update(coordinate_tex(q, qd))
     result = SymbolicDynamics(model.name, model.title, model.joint_names, model.prismatic,
                               float(payload), q, qd, g, tuple(assignments), D, H, C, tex,
-                              seconds=time.perf_counter() - start)
+                              seconds=time.perf_counter() - start, armature=arm)
     report(1.0, f"{len(assignments)} intermediates in {result.seconds:.1f} s")
     return result
 

@@ -19,14 +19,15 @@ __all__ = ["CODE_VERSION", "NumericDynamics", "SymbolicDynamics"]
 NumericDynamics: TypeAlias = Callable[..., tuple[FloatArray, FloatArray, FloatArray]]
 
 #: bump when the derivation or the generated code changes (part of the cache key)
-CODE_VERSION = 1
+CODE_VERSION = 2
 
 
 @dataclass(frozen=True, eq=False)
 class SymbolicDynamics:
     """``τ = D q̈ + H + C`` as formulas in ``q``, ``qd``, ``g`` and the intermediate
     symbols of ``assignments`` (in evaluation order). ``D (n, n)`` symmetric, ``H (n,)``
-    homogeneous quadratic in q̇, ``C (n,)`` linear in g."""
+    homogeneous quadratic in q̇, ``C (n,)`` linear in g. ``armature (n,)``: the constants on D's
+    diagonal (the model's armature, or zeros when derived with ``armature=False``)."""
 
     name: str
     title: str
@@ -44,6 +45,7 @@ class SymbolicDynamics:
     seconds: float = 0.0            # the derivation's wall time (cold)
     from_cache: bool = False
     cache_path: Path | None = None  # the cache entry it was loaded from or stored to
+    armature: tuple[float, ...] = ()
     _memo: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property

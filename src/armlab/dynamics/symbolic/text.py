@@ -47,7 +47,9 @@ def _header(sd: SymbolicDynamics) -> list[str]:
             f"in Jacobian form: D and C from the link Jacobians, H from the Newton-Euler "
             f"velocity products; code version {CODE_VERSION}). SI units. Joints: {joints}; "
             f"qd_i = q̇_i. g is the gravitational acceleration along −z of the base, kept "
-            f"as a symbol (9.81 m/s² in numbers). D is symmetric: D[k,j] = D[j,k]."]
+            f"as a symbol (9.81 m/s² in numbers). D is symmetric: D[k,j] = D[j,k]. D's "
+            f"diagonal includes each joint's armature (the drive's inertia reflected onto "
+            f"the joint): {', '.join(f'{a:.4g}' for a in sd.armature)}."]
 
 
 def markdown(sd: SymbolicDynamics, substituted: bool) -> str:
