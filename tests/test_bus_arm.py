@@ -9,7 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from armlab import load_robot, point_to_point
-from armlab.bus import Arm, Decoder, DriverError, GoalLimitError, Instruction
+from armlab.bus import (
+    Arm,
+    BusError,
+    Decoder,
+    DriverError,
+    GoalLimitError,
+    Instruction,
+    MoveStopped,
+)
 from armlab.bus.control_table import BOARD_ID
 from armlab.bus.conversions import BOARD_LENGTH_UNIT, JointMap, raw_to_joint
 from armlab.bus.sim import VirtualClock
@@ -263,8 +271,11 @@ def test_stop_request_holds() -> None:
 
         arm._send = counting_send  # type: ignore[method-assign]
         plan = point_to_point(arm.robot, arm.joints(), np.zeros(6), 1.0, profile="quintic")
-        with pytest.raises(DriverError, match="stopped on request at sample 20"):
+        with pytest.raises(MoveStopped, match=r"puma: stopped on request at sample 20 "
+                           r"\(t = 0\.200 s\); the arm holds where it is") as info:
             arm.follow(plan)
+        assert info.value.sample == 20 and info.value.time == pytest.approx(0.2)
+        assert not isinstance(info.value, BusError)     # a user's stop is no bus failure
         sim = arm.link.simulator
         held = sim.joint_positions()
         sim.clock.sleep_until(sim.clock.now() + 1.0)

@@ -642,3 +642,48 @@ def test_script_closed_stdout_gives_no_traceback() -> None:
     finally:
         os.close(write_end)
     assert "Traceback" not in proc.stderr
+
+
+# --------------------------------------------------------------------------------------
+# exit status: one table, by error class
+# --------------------------------------------------------------------------------------
+
+def test_every_class_in_the_exit_table_exists_and_is_an_armlab_error() -> None:
+    import importlib
+
+    from armlab.app.cli import EXIT_STATUS
+    for name in EXIT_STATUS:
+        module, _, cls = name.rpartition(".")
+        value = getattr(importlib.import_module(module), cls)
+        assert issubclass(value, armlab.ArmlabError), name
+
+
+def test_exit_status_of_each_situation_comes_from_the_table() -> None:
+    from armlab.app.cli import exit_status
+    from armlab.errors import LimitViolation
+    from armlab.trajectory.errors import LineError
+
+    v = LimitViolation(robot="puma", joint="theta2", index=1, value=2.0, lower=-1.0,
+                       upper=1.0, source="", prismatic=False)
+    line = LineError(robot="puma", index=3, samples=10, time=0.03, position=np.zeros(3),
+                     kind="workspace", detail="out of reach")
+    assert not isinstance(line, armlab.KinematicsError)      # one parent: TrajectoryError
+    cases: list[tuple[armlab.ArmlabError, int]] = [
+        (line, 1),
+        (armlab.JointLimitError(robot="puma", violations=[v.at(branch="lefty")]), 1),
+        (armlab.OutOfReachError(robot="puma", distance=2.0, reach=1.0, point="wrist"), 1),
+        (armlab.JointRangeError(v.at(waypoint="the goal")), 2),
+        (armlab.GoalLimitError(v), 2),
+        (armlab.MoveStopped(robot="puma", sample=3, time=0.03), 2),
+        (armlab.InputError("bad"), 2),
+        (armlab.DriverError("refused"), 2),
+    ]
+    for error, status in cases:
+        assert exit_status(error) == status, type(error).__name__
+
+
+def test_a_line_out_of_reach_exits_1(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "line", "puma", "--from-xyz", "350", "100", "200",
+                         "--to-xyz", "1350", "100", "200")
+    assert (code, out) == (1, "")
+    assert err.startswith("armlab: puma: line sample ") and "workspace: target out of " in err

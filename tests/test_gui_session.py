@@ -137,6 +137,9 @@ def test_stop_halts_a_real_time_move() -> None:
         s.stop()
         wait_for(lambda: not s.moving)
         assert s.worker.wait_idle(5)
+        # the move reports itself stopped (MoveStopped), a warning and no failure
+        assert s.message.kind == "warning"
+        assert s.message.text.startswith("puma: stopped on request at sample ")
         held = s.measured.copy()  # type: ignore[union-attr]
         assert abs(held[0]) < np.radians(85)
         # the arm must stay put: watch the measured pose (read by the worker, which owns

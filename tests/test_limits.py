@@ -243,3 +243,26 @@ def test_an_ik_solution_beyond_the_tolerance_is_outside_as_for_the_model(
     assert solutions.q[b, joint] > robot.upper[joint]
     assert not solutions.within_limits[b]
     np.testing.assert_array_equal(solutions.within_limits, robot.within_limits(solutions.q))
+
+
+# ------------------------------------------------------------------ NaN and shapes: InputError
+
+
+def test_nan_or_a_wrong_shape_is_an_input_error_everywhere_never_a_limit_error() -> None:
+    robot = PUMA
+    nan_goal = goal(robot, 2, math.nan)
+    with Arm.connect(robot, clock=VirtualClock()) as arm:
+        for bad in (nan_goal, goal(robot, 0, math.inf), robot.home[:5]):
+            with pytest.raises(InputError) as info:
+                arm.move_to(bad, 1.0)
+            assert not isinstance(info.value, GoalLimitError)
+        with pytest.raises(InputError, match=r"puma: sample 0: theta3 = nan is not a finite"):
+            arm.check_goals(nan_goal, first_sample=0)
+        with pytest.raises(InputError, match=r"puma: a goal needs 6 joint values"):
+            arm.check_goals(np.zeros((2, 5)))
+    for bad in (nan_goal, robot.home[:5]):
+        with pytest.raises(InputError) as info:
+            point_to_point(robot, robot.home, bad, 1.0)
+        assert not isinstance(info.value, JointRangeError)
+        with pytest.raises(InputError):
+            robot.ik(robot.fk(robot.home), q_near=bad)

@@ -159,7 +159,8 @@ def test_a_puma_line_out_of_reach_names_the_sample() -> None:
     assert (e.index, e.samples, e.kind) == (k, 201, "workspace")
     assert e.time == pytest.approx(t[k]) and np.allclose(e.position, wrist[k] - [0, 0, 0.16221])
     assert isinstance(e.cause, OutOfReachError) and e.__cause__ is e.cause
-    assert isinstance(e, TrajectoryError) and isinstance(e, KinematicsError)
+    assert isinstance(e, TrajectoryError) and not isinstance(e, KinematicsError)
+    assert LineError.__bases__ == (TrajectoryError,)     # one parent; the CLI maps codes
     assert str(e) == (f"puma: line sample {k} of 201 (t = {t[k]:.3f} s, tool at "
                       f"({e.position[0] * 1e3:.1f} mm, 100.0 mm, 200.0 mm)): workspace: "
                       + str(e.cause).removeprefix("puma: "))

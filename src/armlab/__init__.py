@@ -14,6 +14,7 @@ from armlab.bus import (
     BusTimeoutError,
     DriverError,
     GoalLimitError,
+    MoveStopped,
     ServoError,
     open_bus,
 )
@@ -70,6 +71,7 @@ __all__ = [
     "JointRangeError",
     "KinematicsError",
     "ModelError",
+    "MoveStopped",
     "NumericIKError",
     "NumericIKResult",
     "OrientationWarning",

@@ -3,18 +3,27 @@
 ::
 
     ArmlabError
-    ├── InputError (also ValueError)       bad argument: shape, unknown name, non-finite value
+    ├── InputError (also ValueError)       bad argument: shape, unknown name, NaN or infinity
     ├── ModelError (also ValueError)       a robot or servo file is malformed: file, field, value
     └── KinematicsError
         ├── IKError                        a closed-form IK target has no usable solution
         │   ├── OutOfReachError            beyond the outer reach, by how many mm
         │   ├── InsideInnerLimitError      closer than the inner reach, by how many mm
-        │   └── JointLimitError            every branch violates a named joint's limit
+        │   └── JointLimitError            every branch violates a joint's limit (.violations)
         └── NumericIKError                 the numeric solver did not converge (errors reached)
 
-    Other layers add their branches next to their code, e.g. armlab.trajectory.errors:
-    TrajectoryError (also ArmlabError) → JointRangeError, SpeedLimitError →
-    PeriodTooShortError.
+    Other layers add their branches next to their code:
+    armlab.trajectory.errors: TrajectoryError → JointRangeError (.violation),
+    SpeedLimitError → PeriodTooShortError, LineError;
+    armlab.bus.errors: BusError → … DriverError → GoalLimitError (.violation), and
+    MoveStopped (a user's stop, no failure).
+
+Outside a joint's position limits is one record everywhere, :class:`LimitViolation`
+(robot, joint and index, value, limits and their source, where: branch, sample, time or
+waypoint), and its one text, :meth:`LimitViolation.describe`; the rule that decides it is
+:class:`armlab.model.JointLimits`. A wrong shape or a NaN is always an
+:class:`InputError`, never a limit error. Each class has one parent; the CLI's exit status
+for each comes from its own table.
 
 A target on a singularity is not an error for the closed-form solvers: they take the
 free joint from ``q_near`` and flag the solution (``IKSolutions.singular``).
@@ -188,7 +197,8 @@ def _amount(value: float, prismatic: bool) -> str:
 
 
 class JointLimitError(IKError):
-    """Solutions exist but every branch violates at least one joint limit."""
+    """Solutions exist but every branch violates at least one joint limit: ``violations``,
+    each branch's worst joint (:class:`LimitViolation`, ``branch`` set)."""
 
     def __init__(self, *, robot: str, violations: Sequence[LimitViolation],
                  target_index: int | None = None):

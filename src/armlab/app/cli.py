@@ -1,7 +1,8 @@
 """The ``armlab`` command line. Millimetres and degrees, like the founding document.
 
-Every command takes ``--json``. Bad input prints one line (``armlab: error: ...``) and
-exits with status 2; a target that cannot be solved exits with status 1.
+Every command takes ``--json``. An error prints one line and exits with the status
+:data:`EXIT_STATUS` gives its class: 1 (``armlab: ...``) for a target or a line that
+cannot be solved, 2 (``armlab: error: ...``) for bad input and everything else.
 """
 
 from __future__ import annotations
@@ -15,10 +16,18 @@ from typing import Any
 
 from armlab.app import operations
 from armlab.app.text import format_describe, format_forward, format_inverse
-from armlab.errors import ArmlabError, KinematicsError
+from armlab.errors import ArmlabError
 from armlab.robot import load_robot
 
-__all__ = ["add_command", "main"]
+__all__ = ["EXIT_STATUS", "add_command", "exit_status", "main"]
+
+#: the exit status of an error, by the first of its classes (most specific first, along
+#: its MRO) listed here; named, not imported, so that no command loads another's layer
+EXIT_STATUS: dict[str, int] = {
+    "armlab.errors.KinematicsError": 1,         # no IK solution: reach, limits, numeric
+    "armlab.trajectory.errors.LineError": 1,    # a Cartesian line leaves the workspace
+    "armlab.errors.ArmlabError": 2,             # bad input, files, plans, limits, the bus
+}
 
 
 #: a command's handler takes the parsed arguments and returns (JSON-able data, text)
@@ -108,18 +117,25 @@ def _command_modules() -> list[Any]:
             cmd_urdf, cmd_bus, cmd_simbus, cmd_gui]
 
 
+def exit_status(exc: ArmlabError) -> int:
+    """The CLI's exit status for ``exc``, from :data:`EXIT_STATUS`."""
+    for cls in type(exc).__mro__:
+        status = EXIT_STATUS.get(f"{cls.__module__}.{cls.__qualname__}")
+        if status is not None:
+            return status
+    raise AssertionError("unreachable: ArmlabError is in the table")  # pragma: no cover
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
     try:
         data, text = args.handler(args)
-    except KinematicsError as exc:
-        print(f"armlab: {exc}", file=sys.stderr)
-        return 1
     except ArmlabError as exc:
-        print(f"armlab: error: {exc}", file=sys.stderr)
-        return 2
+        status = exit_status(exc)
+        print(f"armlab: {'error: ' if status == 2 else ''}{exc}", file=sys.stderr)
+        return status
     try:
         print(json.dumps(data, indent=2) if args.json else text, flush=True)
     except BrokenPipeError:

@@ -18,7 +18,8 @@ Every goal is checked against the joint's limits before anything is sent: a traj
 with one bad sample raises :class:`~armlab.bus.errors.GoalLimitError` and sends nothing.
 Raw goals are rounded toward the inside of the limits, so even the half unit of rounding
 never crosses one. A servo error stops the move, leaves the arm holding where it is and
-raises :class:`~armlab.bus.errors.DriverError` from it.
+raises :class:`~armlab.bus.errors.DriverError` from it; a stop the user asks for
+(:meth:`Arm.request_stop`) does the same and raises :class:`~armlab.bus.errors.MoveStopped`.
 """
 
 from __future__ import annotations
@@ -36,7 +37,13 @@ from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
-from armlab.bus.errors import BusError, BusTimeoutError, DriverError, PacketError
+from armlab.bus.errors import (
+    BusError,
+    BusTimeoutError,
+    DriverError,
+    MoveStopped,
+    PacketError,
+)
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records
@@ -273,8 +280,7 @@ class Arm:
             for k in ticks:
                 if self._stop.is_set():
                     self.stop()
-                    raise DriverError(f"{self.model.name}: stopped on request at sample {k} "
-                                      f"(t = {t[k]:.3f} s); the arm holds where it is")
+                    raise MoveStopped(robot=self.model.name, sample=k, time=float(t[k]))
                 self._send(q[k], speed[k])
                 sent += 1
                 watch.tick(k)

@@ -13,8 +13,12 @@
         │                                (BULK_READ on AX/RX, the prismatic axis on the
         │                                legacy board)
         └── DriverError                  the arm driver refuses or aborts a command
-            └── GoalLimitError           a goal outside a joint's limits (never sent)
+            └── GoalLimitError           a goal outside a joint's limits (never sent):
+                                         ``.violation``, the shared LimitViolation
+    MoveStopped                          the user stopped a move (Arm.request_stop, the
+                                         GUI's STOP): no failure, the arm holds
 
+A goal of the wrong shape, or NaN, is an :class:`~armlab.errors.InputError`, as everywhere.
 Low-level failures (pyserial's, the OS's) are translated once, at the transport, with
 ``raise ... from exc``.
 """
@@ -28,6 +32,7 @@ __all__ = [
     "BusTimeoutError",
     "DriverError",
     "GoalLimitError",
+    "MoveStopped",
     "PacketError",
     "ServoError",
     "TransportError",
@@ -112,3 +117,17 @@ class GoalLimitError(DriverError):
     def __init__(self, violation: LimitViolation):
         self.violation = violation
         super().__init__(f"{violation.robot}: goal {violation.describe()}; nothing was sent")
+
+
+class MoveStopped(ArmlabError):  # noqa: N818 (a user's stop is no error, hence no suffix)
+    """A streamed move ended because the user asked (:meth:`armlab.bus.Arm.request_stop`);
+    the arm holds where it is. Not a failure, so not a :class:`BusError`.
+
+    Attributes: ``robot``, ``sample`` (the first sample not sent), ``time`` (s, its time
+    from the start of the move).
+    """
+
+    def __init__(self, *, robot: str, sample: int, time: float):
+        self.robot, self.sample, self.time = robot, sample, time
+        super().__init__(f"{robot}: stopped on request at sample {sample} (t = {time:.3f} s); "
+                         f"the arm holds where it is")

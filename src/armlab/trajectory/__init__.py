@@ -9,11 +9,12 @@ table, CSV or JSON. ``Trajectory.from_samples`` wraps samples computed elsewhere
 ``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept);
 ``reach`` tests a pose exactly; ``sample_workspace`` maps the workspace (sections,
 volume, the document's radii); ``armlab.trajectory.plots`` draws both (matplotlib).
-Errors: :mod:`armlab.trajectory.errors` and ``LineError``.
+Errors: :mod:`armlab.trajectory.errors`.
 """
 
 from armlab.trajectory.errors import (
     JointRangeError,
+    LineError,
     PeriodTooShortError,
     SpeedLimitError,
     TrajectoryError,
@@ -28,7 +29,6 @@ from armlab.trajectory.limits import (
 )
 from armlab.trajectory.line import (
     CartesianLine,
-    LineError,
     PathReach,
     ReachResult,
     cartesian_line,

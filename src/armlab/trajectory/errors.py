@@ -4,19 +4,21 @@
 
     ArmlabError
     └── TrajectoryError                    a planned or sampled trajectory cannot be used
-        ├── JointRangeError                a sample leaves a joint's [lower, upper]
-        └── SpeedLimitError                a sample's speed or acceleration exceeds a joint's
-            │                              limit (joint, time, needed, limit, time stretch)
-            └── PeriodTooShortError        a requested period is too short for a joint:
-                                           needed speed, the limit, the shortest period
-        └── LineError (also KinematicsError, in trajectory.line): a Cartesian line leaves
-                                           the workspace, hits a limit or a singularity at
-                                           a named sample
+        ├── JointRangeError                a waypoint or a sample leaves a joint's limits:
+        │                                  ``.violation``, the shared LimitViolation
+        ├── SpeedLimitError                a sample's speed or acceleration exceeds a joint's
+        │   │                              limit (joint, time, needed, limit, time stretch)
+        │   └── PeriodTooShortError        a requested period is too short for a joint:
+        │                                  needed speed, the limit, the shortest period
+        └── LineError                      a Cartesian line leaves the workspace, hits a
+                                           limit or a singularity at a named sample (the
+                                           IK error as ``cause``)
 
-Bad arguments (shapes, unknown profile names, a missing period) are
+Bad arguments (shapes, NaN, unknown profile names, a missing period) are
 :class:`armlab.errors.InputError`, as everywhere else in armlab. Every error carries its
 data as attributes (SI) and its text names the joint, the quantity, its value and the limit
-(degrees and millimetres, through :mod:`armlab.units`).
+(degrees and millimetres, through :mod:`armlab.units`). Each class has one parent; the
+CLI's exit status for each comes from its one table (:mod:`armlab.app.cli`).
 """
 
 from __future__ import annotations
@@ -24,11 +26,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Literal
 
-from armlab.errors import ArmlabError, LimitViolation
-from armlab.units import format_joint
+import numpy as np
+from numpy.typing import NDArray
 
-__all__ = ["JointRangeError", "PeriodTooShortError", "SpeedLimitError", "TrajectoryError",
-           "format_rate"]
+from armlab.errors import ArmlabError, IKError, LimitViolation
+from armlab.units import format_joint, format_length
+
+__all__ = ["JointRangeError", "LineError", "PeriodTooShortError", "SpeedLimitError",
+           "TrajectoryError", "format_rate"]
 
 Quantity = Literal["speed", "acceleration"]
 
@@ -126,3 +131,22 @@ class PeriodTooShortError(SpeedLimitError):
         super().__init__(message, robot=robot, joint=joint, index=index, quantity=quantity,
                          needed=needed, limit=limit, limit_source=limit_source,
                          prismatic=prismatic, stretch=stretch)
+
+
+class LineError(TrajectoryError):
+    """A Cartesian line cannot be followed from sample ``index`` on.
+
+    Attributes: ``robot``, ``index``, ``samples`` (how many the line has), ``time`` (s),
+    ``position (3,)`` (m, the target tool position there), ``kind`` ("workspace",
+    "joint limit" or "singularity") and ``cause`` (the IK error, or None).
+    """
+
+    def __init__(self, *, robot: str, index: int, samples: int, time: float,
+                 position: NDArray[np.float64], kind: str, detail: str,
+                 cause: IKError | None = None):
+        self.robot, self.index, self.samples, self.time = robot, index, samples, time
+        self.position = position
+        self.kind, self.cause = kind, cause
+        where = ", ".join(format_length(float(v), 1) for v in position)
+        super().__init__(f"{robot}: line sample {index} of {samples} (t = {time:.3f} s, "
+                         f"tool at ({where})): {kind}: {detail}")

@@ -2,12 +2,8 @@
 
 :func:`cartesian_line` returns a :class:`CartesianLine` of samples (``t, q, qd, qdd``;
 :meth:`CartesianLine.trajectory` wraps them in a :class:`~armlab.trajectory.Trajectory`)
-or raises :class:`LineError`::
-
-    TrajectoryError (armlab.trajectory.errors), KinematicsError (armlab.errors)
-    └── LineError      sample index, time, tool position, kind, the IK error (``cause``)
-
-(a KinematicsError too: the CLI exits 1 for it, as for an unreachable target).
+or raises :class:`~armlab.trajectory.errors.LineError` (a TrajectoryError: sample index,
+time, tool position, kind, the IK error as ``cause``).
 
 Path, for s in [0, 1]: position ``p(s) = p0 + s·(p1 − p0)``; orientation
 ``R(s) = slerp(R0, R1; s)`` (scipy's Slerp: ``R(s) = exp(s·[φ]×)·R0`` with φ the
@@ -56,10 +52,10 @@ from armlab.kinematics.targets import solve_automatic
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
 from armlab.spatial import rotation_angle, rpy_from_matrix
-from armlab.trajectory.errors import TrajectoryError
+from armlab.trajectory.errors import LineError
 from armlab.trajectory.limits import MotionLimits, motion_limits
 from armlab.trajectory.trajectory import Trajectory, sample_times
-from armlab.units import format_angle, format_joint, format_length
+from armlab.units import format_angle, format_joint
 
 __all__ = ["CartesianLine", "LineError", "PathReach", "ReachResult", "cartesian_line",
            "quintic_scaling", "reach", "reach_poses", "reach_trajectory"]
@@ -68,25 +64,6 @@ FloatArray = NDArray[np.float64]
 
 #: finite-difference step (s) for J̇·qd
 _DT_JDOT = 1e-6
-
-
-class LineError(TrajectoryError, KinematicsError):
-    """A Cartesian line cannot be followed from sample ``index`` on.
-
-    Attributes: ``robot``, ``index``, ``samples`` (how many the line has), ``time`` (s),
-    ``position (3,)`` (m, the target tool position there), ``kind`` ("workspace",
-    "joint limit" or "singularity") and ``cause`` (the IK error, or None).
-    """
-
-    def __init__(self, *, robot: str, index: int, samples: int, time: float,
-                 position: FloatArray, kind: str, detail: str,
-                 cause: IKError | None = None):
-        self.robot, self.index, self.samples, self.time = robot, index, samples, time
-        self.position = position
-        self.kind, self.cause = kind, cause
-        where = ", ".join(format_length(float(v), 1) for v in position)
-        super().__init__(f"{robot}: line sample {index} of {samples} (t = {time:.3f} s, "
-                         f"tool at ({where})): {kind}: {detail}")
 
 
 @dataclass(frozen=True, eq=False)

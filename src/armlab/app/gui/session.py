@@ -95,7 +95,6 @@ class Session:
         self.plan: Trajectory | None = None
         self.connected_url: str | None = None
         self.worker = ArmWorker(robot, self._on_worker, connect_options=self.connect_options)
-        self._stopping = False
         start = START_TARGETS.get(robot.name)
         if start is None:
             start = tuple(self.tool_pose(robot.home)["xyz"])
@@ -187,7 +186,6 @@ class Session:
 
     def stop(self) -> None:
         """The stop button: halt a move now; the arm holds where it is."""
-        self._stopping = self.moving
         self._say("stopped: the arm holds where it is", "warning")
         self.worker.stop()        # may say more: a queued move dropped before it started
 
@@ -420,26 +418,24 @@ class Session:
             self._say("port closed" + (f": {data}" if data else ""),
                       "error" if data else "info")
         elif event == "done":
-            self._stopping = False
             self.moving = False
             self.last_report = data
             self._changed("moving")
             self._say(("arrived: " if data.arrived else "did not arrive: ") + data.summary(),
                       "info" if data.arrived else "warning")
         elif event == "cancelled":
-            self._stopping = False
             self.moving = False
             self._changed("moving")
             self._say("stopped before the move started: the arm holds where it is", "warning")
+        elif event == "stopped":          # the move that STOP ended (MoveStopped): no failure
+            self.moving = False
+            self._changed("moving")
+            self._say(str(data), "warning")
         elif event == "error":
             if data["job"] == "follow":   # other jobs' errors leave a running move alone
-                stopped, self._stopping = self._stopping, False
                 self.moving = False
                 self._changed("moving")
-                # the move that STOP ended reports itself as stopped: that is no failure
-                self._say(data["text"], "warning" if stopped else "error")
-            else:
-                self._say(data["text"], "error")
+            self._say(data["text"], "error")
 
 
 def _fmt(values: Sequence[float]) -> str:

@@ -9,8 +9,9 @@ running move at once (:meth:`armlab.bus.Arm.request_stop`), from any thread.
 Everything the worker learns goes to ``listener(event, data)`` (called on the worker's
 thread): ``"connected"`` (url), ``"disconnected"`` (reason or None), ``"measured"`` ((n,)
 SI joints), ``"moving"`` (the trajectory), ``"done"`` (a FollowReport), ``"cancelled"``
-(a queued move dropped by STOP before it started), ``"error"`` (``{"job": kind, "text":
-message}``).
+(a queued move dropped by STOP before it started), ``"stopped"`` (the text of the
+:class:`~armlab.bus.MoveStopped` that ended a running move), ``"error"`` (``{"job": kind,
+"text": message}``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from armlab.bus import Arm, BusError
+from armlab.bus import Arm, BusError, MoveStopped
 from armlab.errors import ArmlabError
 from armlab.robot import Robot
 from armlab.trajectory import Trajectory
@@ -128,6 +129,8 @@ class ArmWorker:
                     self._closed.set()
                     return
                 self._do(job)
+            except MoveStopped as exc:      # the user's STOP ended the move: no failure
+                self.listener("stopped", str(exc))
             except (ArmlabError, OSError) as exc:
                 self.listener("error", {"job": job.kind, "text": str(exc)})
                 if isinstance(exc, BusError) and job.kind == "connect":
