@@ -167,6 +167,7 @@ def test_pinocchio_fk(name: str) -> None:
         _assert_close(anchors.pinocchio_fk(model, data, fid, q), ref(q), f"{name} pin q={q}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_rtb_fk(name: str) -> None:
     rows, base, tool, qlim, Q, ref = ARMS[name]

@@ -76,6 +76,7 @@ def goal_joint_values(arm: Arm, goals: list[tuple[int, int]]) -> list[tuple[int,
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOTS)
 def test_joints_read_back_the_simulated_pose(name: str) -> None:
     with connect(name) as arm:
@@ -160,6 +161,7 @@ def test_trajectory_with_one_bad_sample_sends_nothing() -> None:
         assert spy.goals(arm) == []
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(name=st.sampled_from(ROBOTS), data=st.data())
 def test_no_goal_outside_the_limits_ever_leaves_the_driver(name: str,
@@ -204,6 +206,7 @@ def test_overload_stops_the_move_and_the_arm_holds() -> None:
         assert np.allclose(sim.joint_positions(), held)
 
 
+@pytest.mark.slow
 def test_streamed_moves_with_faults_arrive_or_say_why() -> None:
     """5 % of packets dropped and 1 % corrupted, each way: a move ends at the goal, or stops
     with an error that names the servo and leaves the arm holding."""

@@ -80,6 +80,7 @@ def tcp_scara() -> Iterator[Tcp]:
 # bus scan / ping
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_scan_lists_every_servo_and_the_board(capsys: pytest.CaptureFixture[str]) -> None:
     out = run_ok(capsys, "bus", "scan", "sim://puma")
     lines = out.splitlines()
@@ -147,6 +148,7 @@ def test_read_by_address(capsys: pytest.CaptureFixture[str]) -> None:
     assert (data["register"], data["size"], data["value"]) == ("present_position", 2, 512)
 
 
+@pytest.mark.slow
 def test_write_then_read_back_over_tcp(capsys: pytest.CaptureFixture[str],
                                        tcp_puma: Tcp) -> None:
     url = tcp_puma.url
@@ -220,6 +222,7 @@ def test_latency_of_a_device_that_is_not_an_ftdi_adapter(
 # move
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_move_the_default_simulated_arm(capsys: pytest.CaptureFixture[str]) -> None:
     out = run_ok(capsys, "move", "puma", "--to", *map(str, PUMA_GOAL), "--period", "0.5")
     first, second = out.splitlines()
@@ -260,6 +263,7 @@ def test_move_the_scara_with_its_prismatic_axis_in_mm(
     assert "goal l5 = 250.000 mm is 50.000 mm outside its limits [20.000, 200.000] mm" in err
 
 
+@pytest.mark.slow
 def test_move_over_tcp_moves_the_servers_arm(capsys: pytest.CaptureFixture[str],
                                             tcp_puma: Tcp) -> None:
     data = run_json(capsys, "move", "puma", "--to", *map(str, PUMA_GOAL), "--period", "0.5",
@@ -296,6 +300,7 @@ def test_move_with_the_wrong_number_of_joint_values(
 # sim-bus as a separate program
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_sim_bus_on_tcp_prints_its_url_and_serves(capsys: pytest.CaptureFixture[str]) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "armlab", "sim-bus", "puma", "--tcp", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

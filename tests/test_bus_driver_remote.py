@@ -33,6 +33,8 @@ from armlab.bus import (
 from armlab.bus.sim import Faults, FaultyBus, VirtualClock
 from bus_testutils import DEADLINE, Tcp, serve_tcp, start_sim_bus, stop_sim_bus
 
+pytestmark = pytest.mark.slow   # sim-bus processes on a pty and TCP
+
 MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # ROBOTIS's Protocol 1.0 manual
 BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
 GOAL_POSITION, PRESENT_POSITION = 30, 36                    # servo and board alike

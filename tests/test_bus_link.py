@@ -237,6 +237,7 @@ def test_a_table_whose_speed_does_not_follow_its_goal_is_refused() -> None:
 # The driver stands on the bus layer alone
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_the_driver_never_imports_the_simulator_or_the_legacy_board() -> None:
     code = ("import sys, armlab.bus.arm\n"
             "print(sorted(m for m in sys.modules if m.startswith(('armlab.bus.sim', "

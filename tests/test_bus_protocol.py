@@ -184,6 +184,7 @@ packets = st.builds(
     st.integers(0, 254), st.integers(0, 255), st.binary(max_size=40))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.lists(packets, min_size=1, max_size=6),
        st.lists(st.lists(st.integers(0, 0xFE), max_size=8).map(bytes), max_size=7), st.data())
@@ -201,6 +202,7 @@ def test_fuzz_valid_packets_survive_garbage(pkts: list[bytes], junk: list[bytes]
     assert all(any(g == p for g in it) for p in pkts)   # in order
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=300))
 def test_fuzz_random_bytes_never_crash(blob: bytes) -> None:

@@ -19,6 +19,8 @@ import pytest
 import armlab
 from bus_testutils import DEADLINE, start_sim_bus, stop_sim_bus
 
+pytestmark = pytest.mark.slow   # sim-bus processes on a pty and TCP
+
 dx: Any = pytest.importorskip("dynamixel_sdk")
 
 MODEL_NUMBERS = {"AX-12A": 12, "RX-28": 28, "RX-64": 64}   # ROBOTIS's Protocol 1.0 manual

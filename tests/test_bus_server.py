@@ -346,6 +346,7 @@ def test_the_bus_with_faults_is_served_with_them() -> None:
         assert recv_exact(sock, 12) == PING_1 + STATUS_1
 
 
+@pytest.mark.slow
 def test_cli_json_first_line_and_quiet_ctrl_c() -> None:
     proc = subprocess.Popen([sys.executable, "-m", "armlab", "sim-bus", "puma", "--tcp",
                              "0", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -399,6 +399,7 @@ def _replies(chunks: list[bytes]) -> list[bytes]:
     return [r.data for c in chunks for r in bus.transact(c)]
 
 
+@pytest.mark.slow
 def test_every_split_in_two_and_three_gives_the_same_replies() -> None:
     stream = b"".join(STREAM)
     whole = _replies([stream])

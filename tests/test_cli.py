@@ -274,6 +274,7 @@ def test_fk_matrix_translation_is_in_mm(capsys: pytest.CaptureFixture[str]) -> N
 # ik
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_ik_scara_automatic(capsys: pytest.CaptureFixture[str]) -> None:
     target = (300.0, 150.0, 150.0)
     d = run_json(capsys, "ik", "scara", *args(target))
@@ -363,6 +364,7 @@ def test_ik_puma_all_lists_eight_exact_branches(capsys: pytest.CaptureFixture[st
     assert d["q"] == pytest.approx(best["q"])
 
 
+@pytest.mark.slow
 def test_ik_near_picks_the_nearest_branch(capsys: pytest.CaptureFixture[str]) -> None:
     xyz, rpy, _ = puma_target()
     solutions = run_json(capsys, "ik", "puma", *args(xyz), "--rpy", *args(rpy), "--all")
@@ -594,6 +596,7 @@ def script(*argv: str, **kwargs: Any) -> subprocess.CompletedProcess[str]:
                           timeout=120, check=False, **kwargs)
 
 
+@pytest.mark.slow
 def test_script_fk_json() -> None:
     proc = script("fk", "puma", "0", "0", "0", "0", "0", "0", "--json")
     assert (proc.returncode, proc.stderr) == (0, "")
@@ -601,6 +604,7 @@ def test_script_fk_json() -> None:
     assert d["tool"]["xyz"] == pytest.approx([0, 0, 829.91], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_script_ik_and_demo() -> None:
     proc = script("ik", "scara", "300", "150", "150", "--all")
     assert (proc.returncode, proc.stderr) == (0, "")
@@ -610,6 +614,7 @@ def test_script_ik_and_demo() -> None:
     assert all(f"\n  {arm} joints: " in proc.stdout for arm in DEMO)
 
 
+@pytest.mark.slow
 def test_script_errors() -> None:
     proc = script("ik", "puma", "2000", "0", "0")
     assert (proc.returncode, proc.stdout) == (1, "")
@@ -620,6 +625,7 @@ def test_script_errors() -> None:
     assert proc.stderr.startswith("armlab: error: no robot 'robotx'")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", ["armlab", "armlab.app.cli"])
 def test_module_entry_points(module: str) -> None:
     proc = subprocess.run([sys.executable, "-m", module, "fk", "scara", "0", "0", "20", "0",
@@ -632,6 +638,7 @@ def test_module_entry_points(module: str) -> None:
     assert proc.stderr.startswith("armlab: error: scara has 4 joints")
 
 
+@pytest.mark.slow
 def test_script_closed_stdout_gives_no_traceback() -> None:
     read_end, write_end = os.pipe()
     os.close(read_end)

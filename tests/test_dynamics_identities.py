@@ -157,6 +157,7 @@ def assert_close(actual: np.ndarray, reference: np.ndarray, rtol: float = RTOL,
 # Lagrange-Euler = Newton-Euler
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("payload", [0.0, PAYLOAD])
 @pytest.mark.parametrize("name", CASES)
 def test_lagrange_euler_equals_newton_euler(name: str, payload: float,
@@ -172,6 +173,7 @@ def test_lagrange_euler_equals_newton_euler(name: str, payload: float,
     assert_close(C, dynamics.gravity_torques(model, q, payload=payload))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", CASES)
 def test_lagrange_euler_equals_newton_euler_on_small_batches(
         name: str, user_models: dict[str, armlab.Robot]) -> None:
@@ -428,6 +430,7 @@ def _energy_function(robot: armlab.Robot) -> Callable[[np.ndarray, np.ndarray], 
     return energy
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 def test_energy_is_conserved_in_free_motion(name: str) -> None:
     """τ = 0 under gravity for 5 s (DOP853, rtol = atol = 1e-12): the drift of E stays

@@ -23,6 +23,7 @@ def _states(robot: armlab.Robot, N: int, seed: int) -> tuple[np.ndarray, ...]:
     return q, rng.normal(size=(N, robot.n)) * 2, rng.normal(size=(N, robot.n)) * 5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("N", [16, 63, 64, 65, 301])
 @pytest.mark.parametrize("payload", [0.0, 0.4])
 def test_blocked_kernel_equals_the_scalar_one(robot: armlab.Robot, N: int,
@@ -61,6 +62,7 @@ def test_mass_matrix_columns_are_newton_euler(robot: armlab.Robot) -> None:
         np.testing.assert_allclose(M[:, :, j], col, rtol=0, atol=1e-13)
 
 
+@pytest.mark.slow
 def test_shapes_broadcast_like_numpy(robot: armlab.Robot) -> None:
     q, qd, _ = _states(robot, 6, 3)
     q3 = q.reshape(2, 3, robot.n)

@@ -29,6 +29,8 @@ import pytest
 
 from armlab.app.gui.view import WATCHING
 
+pytestmark = pytest.mark.slow   # starts Chromium
+
 CHROMIUM = shutil.which("chromium")
 COMPILE_TIMEOUT = 90_000      # ms
 UNDER_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")

@@ -126,6 +126,7 @@ def test_switching_robot_reconnects_to_its_simulated_arm(session: Session) -> No
     assert session.joint_labels == ["theta1 (°)", "theta2 (°)", "l5 (mm)", "theta3 (°)"]
 
 
+@pytest.mark.slow
 def test_stop_halts_a_real_time_move() -> None:
     s = Session("puma")              # real clock: a 3 s move takes 3 s
     try:

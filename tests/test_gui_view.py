@@ -132,6 +132,7 @@ def readout_gap(app: GuiApp, goal: list[float]) -> float:
     return gap
 
 
+@pytest.mark.slow
 def test_serves_on_localhost_and_keeps_stdout_for_the_url(
         make_app: Callable[..., tuple[GuiApp, Waiter]], capfd: pytest.CaptureFixture[str]
 ) -> None:
@@ -251,6 +252,7 @@ def test_fk_inputs_move_the_commanded_arm(
     assert not p.move.disabled
 
 
+@pytest.mark.slow
 def test_clear_initial_rest_period_gripper_and_toggles(
         make_app: Callable[..., tuple[GuiApp, Waiter]]) -> None:
     app, wait = make_app()
@@ -299,6 +301,7 @@ def test_gizmo_drag_previews_the_ik(make_app: Callable[..., tuple[GuiApp, Waiter
         tab.close()
 
 
+@pytest.mark.slow
 def test_stop_during_a_move_halts_the_arm(
         make_app: Callable[..., tuple[GuiApp, Waiter]]) -> None:
     app, wait = make_app(clock="real")

@@ -45,6 +45,7 @@ def far_from_singular(robot: armlab.Robot, q: np.ndarray, margin: float = 1e-3) 
     return all(c.measure > margin for c in report.conditions)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 @SETTINGS
 @given(data=st.data())
@@ -70,6 +71,7 @@ def test_fk_ik_round_trip(name: str, data: st.DataObject) -> None:
         assert rot < 1e-6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 @SETTINGS
 @given(data=st.data())
@@ -83,6 +85,7 @@ def test_nearest_to_itself(name: str, data: st.DataObject) -> None:
     assert robot.within_limits(got)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 @SETTINGS
 @given(data=st.data())
@@ -103,6 +106,7 @@ def test_nearest_reaches_singular_poses_too(name: str, data: st.DataObject) -> N
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(roll=angles, pitch=st.floats(-1.5, 1.5), yaw=angles)
 def test_rpy_matrix_rpy_round_trip(roll: float, pitch: float, yaw: float) -> None:
@@ -115,6 +119,7 @@ def test_rpy_matrix_rpy_round_trip(roll: float, pitch: float, yaw: float) -> Non
     assert np.abs(d).max() < 1e-9
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(xyz=st.tuples(*[st.floats(-2, 2)] * 3), roll=angles, pitch=st.floats(-1.5, 1.5),
        yaw=angles)
@@ -130,6 +135,7 @@ def test_pose_transform_round_trip(xyz, roll: float, pitch: float, yaw: float) -
         float(rotation_error(T[:3, :3], np.eye(3))), abs=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ARMS)
 @SETTINGS
 @given(data=st.data())

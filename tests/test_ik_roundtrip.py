@@ -301,6 +301,7 @@ def test_free_orientation_error_is_reported_exactly(free_orientation) -> None:
     assert np.median(reported) > 0.1      # random orientations are mostly not reachable
 
 
+@pytest.mark.slow
 def test_free_orientation_error_is_minimal_over_the_roll(free_orientation) -> None:
     """No rotation of the reached pose about its own tool z axis comes closer."""
     robot, T, sol = free_orientation

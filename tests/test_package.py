@@ -214,6 +214,7 @@ def test_every_module_has_a_layer() -> None:
     assert unclaimed == []
 
 
+@pytest.mark.slow
 def test_imports_point_down_the_layers() -> None:
     files = _module_files()
     sources = {m: p.read_text(encoding="utf-8") for m, p in files.items()}
@@ -370,12 +371,14 @@ def _require(module: str) -> None:
         f"{module} is not installed (pip install -e '.[test]')")
 
 
+@pytest.mark.slow
 def test_ruff_clean() -> None:
     _require("ruff")
     proc = _tool("ruff", "check", "src", "tests", "examples")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_mypy_clean() -> None:
     _require("mypy")
     proc = _tool("mypy")           # [tool.mypy] in pyproject.toml: strict, files = src/armlab
@@ -393,6 +396,7 @@ def test_there_are_examples() -> None:
     assert EXAMPLES / "quickstart.py" in EXAMPLE_FILES
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.name)
 def test_example_runs(path: Path, tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, capture_output=True,
@@ -465,3 +469,51 @@ def test_nothing_cites_files_outside_the_repository(tree: str) -> None:
              for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
              if SPEC_CITATION.search(line)]
     assert not cites, cites
+
+
+# --------------------------------------------------------------------------------------
+# The quick loop: `pytest -m "not slow"` leaves out every test that starts a process
+# --------------------------------------------------------------------------------------
+
+#: calls that start another process (a Python, the console script, a simulated bus, a
+#: browser); a test that makes one, directly or through a helper of its module, is slow
+PROCESS_CALLS = {"subprocess.run", "subprocess.Popen", "subprocess.check_output",
+                 "start_sim_bus", "sync_playwright"}
+
+
+def _calls(node: ast.AST) -> set[str]:
+    return {ast.unparse(n.func) for n in ast.walk(node) if isinstance(n, ast.Call)}
+
+
+def _is_slow_mark(node: ast.expr) -> bool:
+    return ast.unparse(node).startswith("pytest.mark.slow")
+
+
+def _unmarked_process_tests(tree: ast.Module) -> list[str]:
+    module_slow = any(isinstance(n, ast.Assign) and ast.unparse(n.targets[0]) == "pytestmark"
+                      and "pytest.mark.slow" in ast.unparse(n.value) for n in tree.body)
+    functions = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+    starts: set[str] = set(PROCESS_CALLS)
+    grown = True
+    while grown:              # helpers of the module that (transitively) start a process
+        new = {name for name, f in functions.items() if _calls(f) & starts} - starts
+        starts |= new
+        grown = bool(new)
+    return [name for name, f in functions.items()
+            if name.startswith("test_") and name in starts and not module_slow
+            and not any(_is_slow_mark(d) for d in f.decorator_list)]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "tests").glob("test_*.py")), ids=lambda p: p.name)
+def test_tests_that_start_processes_are_marked_slow(path: Path) -> None:
+    assert _unmarked_process_tests(ast.parse(path.read_text())) == []
+
+
+def test_the_slow_mark_check_sees_helpers_and_module_marks() -> None:
+    code = ("def helper():\n    subprocess.run(['x'])\n"
+            "def test_direct():\n    subprocess.Popen(['x'])\n"
+            "def test_through_helper():\n    helper()\n"
+            "@pytest.mark.slow\ndef test_marked():\n    helper()\n"
+            "def test_quick():\n    assert 1\n")
+    assert _unmarked_process_tests(ast.parse(code)) == ["test_direct", "test_through_helper"]
+    assert _unmarked_process_tests(ast.parse("pytestmark = pytest.mark.slow\n" + code)) == []

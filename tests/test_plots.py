@@ -53,6 +53,7 @@ def scara_line():  # type: ignore[no-untyped-def]
                           np.array([0.1, 0.35, 0.15]), 2.0, rpy=[0, 0, math.radians(30)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_trajectory_plot_is_written(tmp_path: Path, suffix: str) -> None:
     path = plot_trajectory(scara_line(), tmp_path / f"line{suffix}")
@@ -80,6 +81,7 @@ def test_trajectory_figure_has_three_panels_with_units() -> None:
     assert fig.get_suptitle() == "scara: 201 samples over 2.000 s"
 
 
+@pytest.mark.slow
 def test_trajectory_figure_takes_other_trajectories(tmp_path: Path) -> None:
     robot = get_robot("puma")
     traj = point_to_point(robot, robot.home, np.radians([60, 30, -40, 20, 50, 10]), 2.0)
@@ -98,6 +100,7 @@ def test_trajectory_figure_takes_other_trajectories(tmp_path: Path) -> None:
     assert_image(plot_trajectory(traj, tmp_path / "p2p.svg"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["scara", "anthropomorphic", "puma"])
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_workspace_plot_is_written(tmp_path: Path, arm: str, suffix: str) -> None:
@@ -128,6 +131,7 @@ def test_workspace_figure_draws_the_documents_radii() -> None:
     assert np.allclose(np.hypot(x, y - 219.55), 610.36)
 
 
+@pytest.mark.slow
 def test_plot_format_follows_the_extension(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"use one of \.png, \.svg"):
         plot_trajectory(scara_line(), tmp_path / "line.pdf")
@@ -136,6 +140,7 @@ def test_plot_format_follows_the_extension(tmp_path: Path) -> None:
     assert_image(plot_trajectory(scara_line(), tmp_path / "LINE.PNG"))
 
 
+@pytest.mark.slow
 def test_cli_plots(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
                    tmp_path: Path) -> None:
     modules = cli._command_modules()

@@ -199,6 +199,7 @@ def test_the_check_pose_torque_is_in_the_report(anthro_report: sz.SizingReport) 
 # Worst holding torque over the limits
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["scara", "anthropomorphic", "puma"])
 def test_worst_holding_torque_is_at_least_the_check_pose_and_inside_the_limits(
         arm: str) -> None:
@@ -214,6 +215,7 @@ def test_worst_holding_torque_is_at_least_the_check_pose_and_inside_the_limits(
         assert h.torque >= h.sampled - 1e-12, joint.name
 
 
+@pytest.mark.slow
 def test_worst_holding_torque_beats_an_independent_grid() -> None:
     # θ2 of the anthropomorphic arm depends on q2, q3, q4 only (q1 turns about the vertical,
     # q5 spins the gripper's point mass about itself): a 4°/4°/5° grid over them
@@ -230,6 +232,7 @@ def test_worst_holding_torque_beats_an_independent_grid() -> None:
     assert worst.agreeing >= 2                   # several refinements found the same value
 
 
+@pytest.mark.slow
 def test_worst_holding_torque_does_not_depend_on_the_seed() -> None:
     m = model("puma")
     a = sz.worst_holding_torques(m, payload=0.25, seed=0, samples=1024)
@@ -238,6 +241,7 @@ def test_worst_holding_torque_does_not_depend_on_the_seed() -> None:
         assert x.torque == pytest.approx(y.torque, rel=1e-6, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_worst_holding_torque_beats_random_configurations() -> None:
     m = model("puma")
     worst = sz.worst_holding_torques(m, payload=0.25)
@@ -345,6 +349,7 @@ def test_trajectory_peaks_are_the_inverse_dynamics_peaks() -> None:
                                                   + np.abs(qd[:, j]) / r.no_load_speed))
 
 
+@pytest.mark.slow
 def test_trajectory_from_arrays_and_from_csv_agree(tmp_path: Path) -> None:
     m = model("anthropomorphic")
     t, q, qd, qdd = sine_trajectory(m)
@@ -439,6 +444,7 @@ def dynamixels() -> Iterator[armlab.ServoModel]:
     return (s for s in armlab.servo_catalog().values() if s.kind == "dynamixel")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("report_name", ["anthro_report", "puma_report"])
 def test_recommendation_meets_the_factor_and_nothing_lighter_does(
         report_name: str, request: pytest.FixtureRequest) -> None:
@@ -462,6 +468,7 @@ def test_recommendations_for_the_anthropomorphic_arm(anthro_report: sz.SizingRep
     assert picks["theta1"] == "AX-12A"            # nothing to hold: the lightest Dynamixel
 
 
+@pytest.mark.slow
 def test_protocol_filter_and_nominal_basis() -> None:
     m = model("puma")
     anyp = sz.size_actuators(m, payload=0.25, samples=512)
@@ -599,6 +606,7 @@ def test_cli_text_shows_both_figures(capsys: pytest.CaptureFixture[str]) -> None
     assert "1/5" in out
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("size_cli")
 def test_cli_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     m = model("puma")

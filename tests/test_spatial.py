@@ -86,6 +86,7 @@ def _sincos_many(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return s, c
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("scale", "ulps"), [(1.0, 1), (10.0, 1), (1e3, 2),
                                              (SINCOS_MAX_ARG, 2)])
 def test_fast_sincos_within_one_or_two_ulp_of_libm(scale: float, ulps: int) -> None:

@@ -30,6 +30,8 @@ from armlab.errors import InputError
 from armlab.model import RobotModel, get_servo, load_model
 from armlab_testutils import ARMS, shipped_model_text
 
+pytestmark = pytest.mark.slow   # sympy derivations and compiled code
+
 STATES = 1000
 TOL = 1e-9
 PAYLOAD = 0.25          # kg, the document's design payload

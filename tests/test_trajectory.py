@@ -134,6 +134,7 @@ def test_document_blend_is_a_quartic_with_the_hand_coefficients(puma: armlab.Rob
     np.testing.assert_array_equal(line[:, 2:], 0.0)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.floats(-2.5, 2.5), st.floats(-2.5, 2.5), st.floats(0.5, 5.0))
 def test_document_thirds_and_peak_speed_any_move(a: float, b: float, T: float) -> None:
@@ -349,6 +350,7 @@ def _assert_within(traj: Trajectory, limits: Any) -> None:
     assert np.all(amax <= limits.acceleration * (1 + REL))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("profile", PROFILES)
 def test_limits_never_exceeded_on_random_moves(robots: dict[str, armlab.Robot],
                                                profile: str) -> None:
@@ -393,6 +395,7 @@ def _alone(d: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
     return np.where(d > v**2 / a, d / v + v / a, 2 * np.sqrt(d / a))
 
 
+@pytest.mark.slow
 def test_min_time_is_the_slowest_joint_alone(robots: dict[str, armlab.Robot]) -> None:
     rng = np.random.default_rng(13)
     for robot in robots.values():
@@ -513,6 +516,7 @@ def test_bad_arguments(puma: armlab.Robot) -> None:
 # Samples in, samples out: from_samples, CSV, JSON
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_from_samples_keeps_the_samples_and_interpolates(puma: armlab.Robot) -> None:
     ref = point_to_point(puma, np.zeros(6), np.array([1, 0.5, -0.5, 1, 1, 1.0]), period=2.0)
     s = ref.samples()
@@ -632,6 +636,7 @@ def test_cli_period_too_short_and_fit(run_cli: Any) -> None:
     assert "l5" in out and "300.000" in out and "100%" in out
 
 
+@pytest.mark.slow
 def test_cli_plot(run_cli: Any, tmp_path: Path) -> None:
     path = tmp_path / "p.png"
     code, _, err = run_cli(*PUMA_MOVE, "--period", "2", "--plot", str(path))

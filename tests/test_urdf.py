@@ -406,6 +406,7 @@ def _yourdfpy_load(source: Any) -> Any:
                               load_collision_meshes=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("via", ["file", "string"])
 def test_yourdfpy_fk_matches(robot: armlab.Robot, via: str, tmp_path: Path) -> None:
     text = export(robot)

@@ -138,6 +138,7 @@ def test_scara_sampled_radii_within_and_close_to_the_annulus() -> None:
                        atol=0.1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["anthropomorphic", "puma"])
 def test_sphere_arms_reach_within_the_outer_sphere(arm: str) -> None:
     ws = workspace(arm)
@@ -194,6 +195,7 @@ def test_side_section_outline_bounds_the_occupied_cells() -> None:
 
 
 # ------------------------------------------------------------------ volume
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["scara", "anthropomorphic", "puma"])
 def test_volume_converges_between_resolutions(arm: str) -> None:
     fine, coarse = workspace(arm, 0.005).volume, workspace(arm, 0.010).volume
@@ -210,6 +212,7 @@ def test_scara_volume_is_the_annulus_sector_area_times_the_z_range(resolution: f
     assert v.lower <= expected <= v.upper
 
 
+@pytest.mark.slow
 def test_volume_agrees_with_plain_voxel_occupancy() -> None:
     """A plain reference: occupied 10 mm cubes of 4·2²⁰ FK samples, boundary cubes half."""
     robot = get_robot("scara")
