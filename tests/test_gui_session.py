@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable, Iterator
 
@@ -45,7 +46,7 @@ def test_calculate_lists_every_solution_and_plans(session: Session) -> None:
     assert len(session.solutions) == 8
     assert session.selected is not None
     chosen = session.solutions[session.selected]
-    assert chosen["within_limits"]
+    assert chosen.within_limits
     assert session.plan is not None and session.can_move
     # the commanded arm puts the tool on the target
     T = session.robot.fk(session.commanded)
@@ -68,7 +69,7 @@ def test_unreachable_target_says_why(session: Session) -> None:
 def test_a_solution_outside_the_limits_cannot_be_chosen(session: Session) -> None:
     session.set_target([300, 100, 200])
     session.calculate()
-    bad = [i for i, s in enumerate(session.solutions) if not s["within_limits"]]
+    bad = [i for i, s in enumerate(session.solutions) if not s.within_limits]
     assert bad
     before = session.commanded.copy()
     assert not session.select(bad[0])
@@ -176,3 +177,37 @@ def test_stop_before_a_queued_move_starts_frees_the_move_button(session: Session
     assert session.message.kind == "warning"
     assert "stopped before the move started" in session.message.text
     assert worker.wait_idle(5) and session.can_move
+
+
+def _join_all(threads: list[threading.Thread], timeout: float = 20.0) -> list[str]:
+    """Wait (up to ``timeout`` s in all) for ``threads`` to end; the names of those alive."""
+    deadline = time.monotonic() + timeout
+    for t in threads:
+        t.join(max(0.0, deadline - time.monotonic()))
+    return [t.name for t in threads if t.is_alive()]
+
+
+def test_closing_a_session_stops_every_thread_it_started() -> None:
+    before = set(threading.enumerate())
+    s = Session("puma", connect_options={"clock": VirtualClock()})
+    wait_for(lambda: s.connected, 60)
+    s.set_robot("scara")              # a second worker and warm-up
+    wait_for(lambda: s.connected, 60)
+    started = [t for t in threading.enumerate() if t not in before]
+    assert {"armlab-measured", "armlab-bus"} <= {t.name for t in started}
+    s.close()
+    assert _join_all(started) == []
+    assert s.threads == []
+
+
+def test_worker_events_wait_for_the_sessions_lock(session: Session) -> None:
+    """The port closing (the worker's thread) does not change the session while an action
+    holds its lock; it lands once the lock is free."""
+    worker = session.worker
+    with session._lock:
+        session.close_port()
+        wait_for(lambda: not worker.connected)        # the arm is dropped ...
+        assert not worker.wait_idle(0.2)              # ... its event waits for the lock
+        assert session.connected_url == "sim://puma"
+    wait_for(lambda: not session.connected)
+    assert worker.wait_idle(5)

@@ -154,7 +154,7 @@ def test_calculate_lists_every_solution_and_move_reaches_the_goal(
     assert s.message.kind == "info", s.message
     rows = [r for r in p.solutions.content.splitlines()[2:]]
     assert len(rows) == len(s.solutions) == 8
-    valid = [i for i, sol in enumerate(s.solutions) if sol["within_limits"]]
+    valid = [i for i, sol in enumerate(s.solutions) if sol.within_limits]
     assert sum("✓ ok" in r for r in rows) == len(valid) >= 1
     assert len(p.solution.options) == len(valid) and not p.solution.disabled
     assert "▶" in rows[s.selected or 0]
@@ -195,7 +195,7 @@ def test_manual_orientation_enables_roll_pitch_yaw(
     calculate(app, (200.0, 100.0, 50.0))
     assert not s.inputs.automatic and s.inputs.rpy_deg == [180.0, 0.0, 30.0]
     assert s.solutions, s.message
-    if any(sol["orientation_error_deg"] > 0.005 for sol in s.solutions):
+    if any(sol.orientation_error_deg > 0.005 for sol in s.solutions):
         assert "orient. err" in p.solutions.content      # a 5-DOF arm cannot take any
 
 
@@ -244,7 +244,7 @@ def test_fk_inputs_move_the_commanded_arm(
     assign(p.apply_fk, True)
     assert s.commanded_user() == pytest.approx(values)
     tool = s.tool_pose(s.commanded)
-    assert f"**{tool['xyz'][0]:.1f}, " in p.tool_pose.content
+    assert f"**{tool.xyz[0]:.1f}, " in p.tool_pose.content
     frames = s.frames(s.commanded)
     drawn = app.scene.commanded.links.points
     np.testing.assert_allclose(drawn[:, 1], frames[1:, :3, 3], atol=1e-6)
@@ -293,7 +293,7 @@ def test_gizmo_drag_previews_the_ik(make_app: Callable[..., tuple[GuiApp, Waiter
         tab.drag(app.scene.gizmo, (0.3, -0.1, 0.25))
         wait.until(lambda: s.inputs.target_mm == pytest.approx([300.0, -100.0, 250.0])
                    and s.solutions, "the dragged target's IK")
-        assert s.tool_pose(s.commanded)["xyz"] == pytest.approx([300.0, -100.0, 250.0],
+        assert s.tool_pose(s.commanded).xyz == pytest.approx([300.0, -100.0, 250.0],
                                                                 abs=1e-6)
         wait.until(lambda: app.panels.x.value == pytest.approx(300.0)
                    and not app.panels.move.disabled, "the preview shown, ready to move")

@@ -24,6 +24,7 @@ import sympy as sp
 
 import armlab
 from armlab.app import cmd_equations
+from armlab.app.results import to_json
 from armlab.dynamics import coriolis_torques, gravity_torques, mass_matrix
 from armlab.dynamics import symbolic as sym
 from armlab.errors import InputError
@@ -578,8 +579,8 @@ def _command(argv: list[str]) -> tuple[Any, str]:
     sub = parser.add_subparsers(dest="command", required=True)
     cmd_equations.register(sub)
     args = parser.parse_args(["equations", *argv])
-    result: tuple[Any, str] = args.handler(args)
-    return result
+    data, text = args.handler(args)
+    return to_json(data), text            # what --json prints
 
 
 def test_command_json_and_progress(capsys: pytest.CaptureFixture[str]) -> None:

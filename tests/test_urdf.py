@@ -25,6 +25,7 @@ import pytest
 
 import armlab
 from armlab.app import cmd_urdf
+from armlab.app.results import to_json
 from armlab.dynamics import link_inertia
 from armlab.dynamics.urdf import PLACEHOLDER_EFFORT, PLACEHOLDER_VELOCITY, to_urdf
 from armlab.errors import InputError
@@ -441,7 +442,7 @@ def _run_command(argv: list[str]) -> tuple[Any, str, argparse.Namespace]:
     cmd_urdf.register(sub)
     args = parser.parse_args(argv)
     data, text = args.handler(args)
-    return data, text, args
+    return to_json(data), text, args      # what --json prints
 
 
 def test_command_registers_through_add_command() -> None:

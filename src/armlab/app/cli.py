@@ -3,23 +3,28 @@
 Every command takes ``--json``. An error prints one line and exits with the status
 :data:`EXIT_STATUS` gives its class: 1 (``armlab: ...``) for a target or a line that
 cannot be solved, 2 (``armlab: error: ...``) for bad input and everything else.
+
+Each command lives in a module of its own (:data:`COMMANDS`), imported only when that
+command runs: ``armlab fk`` never loads the plotting, symbolic, bus or GUI stacks.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Protocol
 
-from armlab.app import operations
-from armlab.app.text import format_describe, format_forward, format_inverse
+from armlab.app.results import Report, to_json
 from armlab.errors import ArmlabError
-from armlab.robot import load_robot
 
-__all__ = ["EXIT_STATUS", "add_command", "exit_status", "main"]
+__all__ = ["COMMANDS", "EXIT_STATUS", "Command", "Handler", "Subcommands", "add_command",
+           "exit_status", "main"]
 
 #: the exit status of an error, by the first of its classes (most specific first, along
 #: its MRO) listed here; named, not imported, so that no command loads another's layer
@@ -30,91 +35,102 @@ EXIT_STATUS: dict[str, int] = {
 }
 
 
-#: a command's handler takes the parsed arguments and returns (JSON-able data, text)
-Handler = Callable[[argparse.Namespace], tuple[Any, str]]
+#: a command's handler takes the parsed arguments and returns (its result, its text)
+Handler = Callable[[argparse.Namespace], tuple[Report, str]]
 
 
-def add_command(sub: Any, name: str, help_text: str, handler: Handler
-                ) -> argparse.ArgumentParser:
-    """Register a sub-command (every command takes ``--json``); used by the command
-    modules' ``register(sub)``."""
-    p: argparse.ArgumentParser = sub.add_parser(name, help=help_text, description=help_text)
+class Subcommands(Protocol):
+    """What ``ArgumentParser.add_subparsers()`` returns, as the commands use it."""
+
+    def add_parser(self, name: str, *, help: str, description: str
+                   ) -> argparse.ArgumentParser: ...
+
+
+@dataclass(frozen=True)
+class Command:
+    """A top-level command: the module (in :mod:`armlab.app`) whose ``register(sub)``
+    adds it, and its one-line help."""
+    module: str
+    help: str
+
+
+#: every command, in the order ``armlab --help`` lists them
+COMMANDS: dict[str, Command] = {
+    "demo": Command("cmd_kinematics", "print the three arms and solve one IK for each"),
+    "info": Command("cmd_kinematics", "describe an arm: joints, limits, servos, poses"),
+    "fk": Command("cmd_kinematics", "forward kinematics: joint values (deg; mm for "
+                  "prismatic) to tool pose"),
+    "ik": Command("cmd_kinematics", "inverse kinematics: target x y z (mm) to joint values"),
+    "dynamics": Command("cmd_dynamics", "inverse dynamics τ = D·q̈ + H + C at one state "
+                        "(deg, deg/s, deg/s²; N·m out)"),
+    "equations": Command("cmd_equations", "the dynamics τ = D·q̈ + H + C as formulas (g kept "
+                         "as a symbol): Markdown, LaTeX or generated numpy code"),
+    "size": Command("cmd_size", "actuator sizing: holding, check-pose and trajectory "
+                    "torques against each servo, safety factors, lightest servo that fits"),
+    "traj": Command("cmd_traj", "point-to-point joint trajectory (deg; mm for prismatic "
+                    "joints) checked against every servo's speed"),
+    "line": Command("cmd_workspace", "Cartesian straight line (mm, deg) solved by IK at "
+                    "every sample, timed by a quintic"),
+    "workspace": Command("cmd_workspace", "sample the workspace over the joint limits; the "
+                         "document's radii beside the sampled extremes, and the volume"),
+    "reach": Command("cmd_workspace", "exact reachability of a target through the IK: exit "
+                     "0 when reachable, 1 with the reason when not"),
+    "urdf": Command("cmd_urdf", "export an arm as URDF (links, joints, limits, inertials; "
+                    "SI units)"),
+    "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
+    "move": Command("cmd_bus", "move an arm to joint values (default: the simulated arm)"),
+    "sim-bus": Command("cmd_simbus", "serve a simulated arm's Dynamixel bus on a pty or "
+                       "TCP; prints the device path or URL on its first line"),
+    "gui": Command("cmd_gui", "the lab GUI in the browser: IK, FK, planning, moving the "
+                   "arm (the simulated arm unless --bus names a port)"),
+}
+
+
+def add_command(sub: Subcommands, name: str, handler: Handler,
+                help_text: str | None = None) -> argparse.ArgumentParser:
+    """Register a command (every command takes ``--json``); used by the command modules'
+    ``register(sub)``. A top-level command's help comes from :data:`COMMANDS`."""
+    text = COMMANDS[name].help if help_text is None else help_text
+    p = sub.add_parser(name, help=text, description=text)
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(handler=handler)
     return p
 
 
-def _parser() -> argparse.ArgumentParser:
+def _module(name: str) -> ModuleType:
+    return importlib.import_module(f"armlab.app.{name}")
+
+
+def _command_modules() -> list[ModuleType]:
+    """Every command module, in :data:`COMMANDS` order (this imports them all)."""
+    names = dict.fromkeys(c.module for c in COMMANDS.values())
+    return [_module(name) for name in names]
+
+
+def _parser(load: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """The command line with every command's arguments, or only with those of the
+    commands in ``load`` (the others listed by name and help, their modules not
+    imported)."""
     parser = argparse.ArgumentParser(
         prog="armlab", description="Design, analyse and drive small servo-built arms. "
         "ROBOT is scara, anthropomorphic, puma or the path of a model file.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in _command_modules():
-        module.register(sub)
+    wanted = {COMMANDS[n].module for n in (COMMANDS if load is None else load)
+              if n in COMMANDS}
+    done: set[str] = set()
+    for name, command in COMMANDS.items():
+        if command.module not in wanted:
+            sub.add_parser(name, help=command.help, description=command.help)
+        elif command.module not in done:
+            done.add(command.module)
+            register: Callable[[Subcommands], None] = _module(command.module).register
+            register(sub)
     return parser
 
 
-def _register_kinematics(sub: Any) -> None:
-    add_command(sub, "demo", "print the three arms and solve one IK for each", _demo)
-    p = add_command(sub, "info", "describe an arm: joints, limits, servos, poses", _info)
-    p.add_argument("robot", metavar="ROBOT")
-    p = add_command(sub, "fk", "forward kinematics: joint values (deg; mm for prismatic) to "
-                    "tool pose", _fk)
-    p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("q", nargs="+", type=float, metavar="Q")
-    p = add_command(sub, "ik", "inverse kinematics: target x y z (mm) to joint values", _ik)
-    p.add_argument("robot", metavar="ROBOT")
-    for axis in "xyz":
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis} in mm")
-    p.add_argument("--rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
-                   help="orientation in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll); "
-                   "default: the arm's automatic orientation (approach axis down)")
-    p.add_argument("--all", action="store_true", help="list every branch")
-    p.add_argument("--near", nargs="+", type=float, metavar="Q",
-                   help="choose the solution nearest these joint values (default: home)")
-
-
-def _demo(args: argparse.Namespace) -> tuple[Any, str]:
-    from armlab.app.demo import run_demo
-    data = run_demo()
-    return data, str(data.pop("text"))
-
-
-def _info(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.describe(load_robot(args.robot))
-    return data, format_describe(data)
-
-
-def _fk(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.forward(load_robot(args.robot), args.q)
-    return data, format_forward(data)
-
-
-def _ik(args: argparse.Namespace) -> tuple[Any, str]:
-    data = operations.inverse(load_robot(args.robot), (args.x, args.y, args.z), args.rpy,
-                              args.all, args.near)
-    return data, format_inverse(data)
-
-
-class _Kinematics:
-    register = staticmethod(_register_kinematics)
-
-
-def _command_modules() -> list[Any]:
-    """Each layer's commands live in their own module with a ``register(sub)``."""
-    from armlab.app import (
-        cmd_bus,
-        cmd_dynamics,
-        cmd_equations,
-        cmd_gui,
-        cmd_simbus,
-        cmd_size,
-        cmd_traj,
-        cmd_urdf,
-        cmd_workspace,
-    )
-    return [_Kinematics, cmd_dynamics, cmd_equations, cmd_size, cmd_traj, cmd_workspace,
-            cmd_urdf, cmd_bus, cmd_simbus, cmd_gui]
+def _command_of(argv: Sequence[str]) -> str | None:
+    """The command a command line names: its first word that is not an option."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def exit_status(exc: ArmlabError) -> int:
@@ -128,16 +144,18 @@ def exit_status(exc: ArmlabError) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    parser = _parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = _command_of(argv)
+    args = _parser(() if command is None else (command,)).parse_args(argv)
+    handler: Handler = args.handler
     try:
-        data, text = args.handler(args)
+        data, text = handler(args)
     except ArmlabError as exc:
         status = exit_status(exc)
         print(f"armlab: {'error: ' if status == 2 else ''}{exc}", file=sys.stderr)
         return status
     try:
-        print(json.dumps(data, indent=2) if args.json else text, flush=True)
+        print(json.dumps(to_json(data), indent=2) if args.json else text, flush=True)
     except BrokenPipeError:
         # the reader went away (armlab ... | head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from dataclasses import dataclass
 
+import numpy as np
+
+from armlab.app.cli import Subcommands, add_command
 from armlab.bus import Arm, Bus, control_table, open_bus
 from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
 from armlab.bus.errors import BusTimeoutError, TransportError, UnsupportedError
@@ -23,41 +26,106 @@ from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
 from armlab.units import joints_from_user, joints_to_user
 
-__all__ = ["bus_read", "bus_scan", "bus_write", "move", "register"]
+__all__ = ["Found", "Latency", "MoveReport", "Ping", "RegisterRead", "RegisterWrite", "Scan",
+           "bus_read", "bus_scan", "bus_write", "move", "register"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)",
-                    _no_action)
+@dataclass(frozen=True)
+class Found:
+    """A device that answered a scan; ``model`` its name when the catalog knows it."""
+    id: int
+    model_number: int | None
+    model: str | None
+
+
+@dataclass(frozen=True)
+class Scan:
+    url: str
+    found: list[Found]
+
+
+@dataclass(frozen=True)
+class Ping:
+    """``error``: the status packet's error bits, described."""
+    url: str
+    id: int
+    model_number: int | None
+    model: str | None
+    error: str
+
+
+@dataclass(frozen=True)
+class RegisterRead:
+    """``register`` is None when read at a bare address."""
+    url: str
+    id: int
+    register: str | None
+    address: int
+    size: int
+    value: int
+
+
+@dataclass(frozen=True)
+class RegisterWrite:
+    url: str
+    id: int
+    register: str
+    address: int
+    value: int
+
+
+@dataclass(frozen=True)
+class Latency:
+    device: str
+    latency_ms: int
+
+
+@dataclass(frozen=True)
+class MoveReport:
+    """``armlab move``: joint values in degrees (mm), the stream's statistics."""
+    robot: str
+    bus: str
+    start: list[float]
+    goal: list[float]
+    final: list[float]
+    arrived: bool
+    duration_s: float
+    samples: int
+    sent: int
+    skipped: int
+    late_ticks: int
+    summary: str
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "bus", _no_action)
     bus_sub = p.add_subparsers(dest="bus_command", required=True, metavar="ACTION")
-    q = add_command(bus_sub, "scan", "list the IDs that answer, with their model numbers",
-                    _scan)
+    q = add_command(bus_sub, "scan", _scan,
+                    "list the IDs that answer, with their model numbers")
     _url(q)
     q.add_argument("--ids", default="0-253", metavar="A-B",
                    help="range of IDs to try (default 0-253)")
-    q = add_command(bus_sub, "ping", "ping one device", _ping)
+    q = add_command(bus_sub, "ping", _ping, "ping one device")
     _url(q)
     q.add_argument("id", type=int, metavar="ID")
-    q = add_command(bus_sub, "read", "read a register (name or address)", _read)
+    q = add_command(bus_sub, "read", _read, "read a register (name or address)")
     _url(q)
     q.add_argument("id", type=int, metavar="ID")
     q.add_argument("register", metavar="REGISTER")
     q.add_argument("size", type=int, nargs="?", default=None, metavar="SIZE",
                    help="bytes to read at a numeric address (default: the register's size)")
-    q = add_command(bus_sub, "write", "write a register (name or address)", _write)
+    q = add_command(bus_sub, "write", _write, "write a register (name or address)")
     _url(q)
     q.add_argument("id", type=int, metavar="ID")
     q.add_argument("register", metavar="REGISTER")
     q.add_argument("value", type=int, metavar="VALUE")
-    q = add_command(bus_sub, "latency", "show or set a USB adapter's latency timer (Linux)",
-                    _latency)
+    q = add_command(bus_sub, "latency", _latency,
+                    "show or set a USB adapter's latency timer (Linux)")
     q.add_argument("device", metavar="DEVICE")
     q.add_argument("--set", type=int, default=None, metavar="MS", dest="set_ms",
                    help="write the latency timer (1 ms is the useful value)")
 
-    p = add_command(sub, "move", "move an arm to joint values (default: the simulated arm)",
-                    _move)
+    p = add_command(sub, "move", _move)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--to", nargs="+", type=float, required=True, metavar="Q",
                    help="goal joint values, degrees (mm for a prismatic joint)")
@@ -75,7 +143,7 @@ def _url(p: argparse.ArgumentParser) -> None:
     p.add_argument("--baud", type=int, default=None, help="baud rate (default 1000000)")
 
 
-def _no_action(args: argparse.Namespace) -> tuple[Any, str]:  # pragma: no cover
+def _no_action(args: argparse.Namespace) -> tuple[Scan, str]:  # pragma: no cover
     raise InputError("bus: give an action (scan, ping, read, write, latency)")
 
 
@@ -102,13 +170,9 @@ def _id_range(text: str) -> range:
     return range(lo, hi + 1)
 
 
-def bus_scan(bus: Bus, ids: range) -> dict[str, Any]:
-    found = []
-    for f in bus.scan(ids):
-        entry: dict[str, Any] = {"id": f.servo_id, "model_number": f.model_number}
-        entry["model"] = _model_name(f.model_number)
-        found.append(entry)
-    return {"url": bus.url, "found": found}
+def bus_scan(bus: Bus, ids: range) -> Scan:
+    return Scan(bus.url, [Found(f.servo_id, f.model_number, _model_name(f.model_number))
+                          for f in bus.scan(ids)])
 
 
 def _model_name(number: int | None) -> str | None:
@@ -131,18 +195,17 @@ def _register(bus: Bus, servo_id: int, key: str) -> Register:
     return _table_of(bus, servo_id).register(int(key) if key.isdigit() else key)
 
 
-def bus_read(bus: Bus, servo_id: int, key: str, size: int | None = None) -> dict[str, Any]:
+def bus_read(bus: Bus, servo_id: int, key: str, size: int | None = None) -> RegisterRead:
     if key.isdigit() and size is not None:
         address, name = int(key), None
     else:
         reg = _register(bus, servo_id, key)
         address, size, name = reg.address, reg.size, reg.name
     value = bus.read_value(servo_id, address, size)
-    return {"url": bus.url, "id": servo_id, "register": name, "address": address,
-            "size": size, "value": value}
+    return RegisterRead(bus.url, servo_id, name, address, size, value)
 
 
-def bus_write(bus: Bus, servo_id: int, key: str, value: int) -> dict[str, Any]:
+def bus_write(bus: Bus, servo_id: int, key: str, value: int) -> RegisterWrite:
     reg = _register(bus, servo_id, key)
     if "W" not in reg.access:
         raise InputError(f"register {reg.name} (address {reg.address}) is read-only")
@@ -152,59 +215,57 @@ def bus_write(bus: Bus, servo_id: int, key: str, value: int) -> dict[str, Any]:
         raise InputError(f"{reg.name} = {value} is outside its range {lo}..{hi}; nothing "
                          "was sent")
     bus.write_value(servo_id, reg.address, value, reg.size)
-    return {"url": bus.url, "id": servo_id, "register": reg.name, "address": reg.address,
-            "value": value}
+    return RegisterWrite(bus.url, servo_id, reg.name, reg.address, value)
 
 
-def _scan(args: argparse.Namespace) -> tuple[Any, str]:
+def _scan(args: argparse.Namespace) -> tuple[Scan, str]:
     with _open(args.url, args.baud) as bus:
         data = bus_scan(bus, _id_range(args.ids))
-    lines = [f"{data['url']}: {len(data['found'])} device(s)"]
-    lines += [f"  ID {f['id']:3d}  model {f['model_number']}"
-              + (f" ({f['model']})" if f["model"] else "") for f in data["found"]]
+    lines = [f"{data.url}: {len(data.found)} device(s)"]
+    lines += [f"  ID {f.id:3d}  model {f.model_number}" + (f" ({f.model})" if f.model else "")
+              for f in data.found]
     return data, "\n".join(lines)
 
 
-def _ping(args: argparse.Namespace) -> tuple[Any, str]:
+def _ping(args: argparse.Namespace) -> tuple[Ping, str]:
     with _open(args.url, args.baud) as bus:
         bits = bus.ping(args.id)
         try:
             number: int | None = bus.model_number(args.id)
         except BusTimeoutError:
             number = None              # it answers PING only (status return level 0)
-    data = {"url": args.url, "id": args.id, "model_number": number,
-            "model": _model_name(number), "error": bits.describe()}
-    name = f" ({data['model']})" if data["model"] else ""
+    data = Ping(args.url, args.id, number, _model_name(number), bits.describe())
+    name = f" ({data.model})" if data.model else ""
     model = "model not readable (status return level 0?)" if number is None \
         else f"model {number}{name}"
     return data, f"ID {args.id}: {model}, {bits.describe()}"
 
 
-def _read(args: argparse.Namespace) -> tuple[Any, str]:
+def _read(args: argparse.Namespace) -> tuple[RegisterRead, str]:
     with _open(args.url, args.baud) as bus:
         data = bus_read(bus, args.id, args.register, args.size)
-    name = data["register"] or f"address {data['address']}"
-    return data, f"ID {args.id} {name} = {data['value']}"
+    name = data.register or f"address {data.address}"
+    return data, f"ID {args.id} {name} = {data.value}"
 
 
-def _write(args: argparse.Namespace) -> tuple[Any, str]:
+def _write(args: argparse.Namespace) -> tuple[RegisterWrite, str]:
     with _open(args.url, args.baud) as bus:
         data = bus_write(bus, args.id, args.register, args.value)
-    return data, f"ID {args.id} {data['register']} ← {args.value}"
+    return data, f"ID {args.id} {data.register} ← {args.value}"
 
 
-def _latency(args: argparse.Namespace) -> tuple[Any, str]:
+def _latency(args: argparse.Namespace) -> tuple[Latency, str]:
     if args.set_ms is not None:
         set_latency_timer(args.device, args.set_ms)
     ms = latency_timer(args.device)
     if ms is None:
         raise TransportError("not a USB-serial (FTDI) device with a latency timer",
                              url=args.device)
-    return {"device": args.device, "latency_ms": ms}, f"{args.device}: latency timer {ms} ms"
+    return Latency(args.device, ms), f"{args.device}: latency timer {ms} ms"
 
 
 def move(robot: Robot, q_user: list[float], period: float | None = None,
-         url: str | None = None, baud: int | None = None) -> dict[str, Any]:
+         url: str | None = None, baud: int | None = None) -> MoveReport:
     """Move ``robot`` to ``q_user`` (degrees, mm) on ``url`` (default: the simulated arm)."""
     if len(q_user) != robot.n:
         raise InputError(f"{robot.name} has {robot.n} joints, --to gave {len(q_user)} values")
@@ -218,18 +279,15 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
         start = arm.joints()
         report = arm.move_to(goal, period)
     prismatic = robot.model.prismatic
-    return {"robot": robot.name, "bus": arm.link.url,
-            "start": joints_to_user(start, prismatic).tolist(),
-            "goal": joints_to_user(report.goal, prismatic).tolist(),
-            "final": joints_to_user(report.final, prismatic).tolist(),
-            "arrived": report.arrived, "duration_s": report.duration,
-            "samples": report.samples, "sent": report.sent,
-            "skipped": report.ticks.skipped, "late_ticks": report.ticks.late,
-            "summary": report.summary()}
+    def user(q: np.ndarray) -> list[float]:
+        return [float(v) for v in joints_to_user(q, prismatic)]
+    return MoveReport(robot.name, arm.link.url, user(start), user(report.goal),
+                      user(report.final), report.arrived, report.duration, report.samples,
+                      report.sent, report.ticks.skipped, report.ticks.late, report.summary())
 
 
-def _move(args: argparse.Namespace) -> tuple[Any, str]:
+def _move(args: argparse.Namespace) -> tuple[MoveReport, str]:
     robot = load_robot(args.robot)
     data = move(robot, args.to, args.period, args.bus, args.baud)
-    fmt = ", ".join(f"{v:.1f}" for v in data["final"])
-    return data, f"{robot.name} on {data['bus']}: {data['summary']}\nfinal joints: {fmt}"
+    fmt = ", ".join(f"{v:.1f}" for v in data.final)
+    return data, f"{robot.name} on {data.bus}: {data.summary}\nfinal joints: {fmt}"

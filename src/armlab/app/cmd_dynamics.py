@@ -7,20 +7,35 @@ mm/s²); torques out in N·m (N for prismatic joints): τ = D·q̈ + H + C.
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
+from armlab.app.cli import Subcommands, add_command
 from armlab.app.operations import joints_from_user
 from armlab.robot import Robot, load_robot
 
-__all__ = ["dynamics_report", "register"]
+__all__ = ["DynamicsReport", "dynamics_report", "register"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "dynamics", "inverse dynamics τ = D·q̈ + H + C at one state "
-                    "(deg, deg/s, deg/s²; N·m out)", _run)
+@dataclass(frozen=True)
+class DynamicsReport:
+    """τ and its parts at one state, per joint (N·m; N for a prismatic joint): the
+    inertial torque D·q̈, the velocity terms H, gravity C, and the mass matrix D."""
+    robot: str
+    joints: list[str]
+    units: list[str]
+    payload_kg: float
+    gravity: float
+    tau: list[float]
+    inertial: list[float]
+    H: list[float]
+    C: list[float]
+    D: list[list[float]]
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "dynamics", _run)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--q", nargs="+", type=float, required=True, metavar="Q",
                    help="joint values, deg (mm for prismatic joints)")
@@ -36,7 +51,7 @@ def register(sub: Any) -> None:
 
 def dynamics_report(robot: Robot, q_user: list[float], qd_user: list[float] | None,
                     qdd_user: list[float] | None, payload: float = 0.0,
-                    gravity: float = 9.81) -> dict[str, Any]:
+                    gravity: float = 9.81) -> DynamicsReport:
     """τ and its parts at one state given in user units."""
     q = joints_from_user(robot, q_user)
     qd = np.zeros(robot.n) if qd_user is None else joints_from_user(robot, qd_user)
@@ -46,21 +61,20 @@ def dynamics_report(robot: Robot, q_user: list[float], qd_user: list[float] | No
     C = robot.gravity_torques(q, gravity=gravity, payload=payload)
     tau = robot.inverse_dynamics(q, qd, qdd, gravity=gravity, payload=payload)
     units = ["N" if j.prismatic else "N·m" for j in robot.joints]
-    return {"robot": robot.name, "joints": [j.name for j in robot.joints], "units": units,
-            "payload_kg": payload, "gravity": gravity,
-            "tau": tau.tolist(), "inertial": (D @ qdd).tolist(), "H": H.tolist(),
-            "C": C.tolist(), "D": D.tolist()}
+    return DynamicsReport(robot.name, [j.name for j in robot.joints], units, payload, gravity,
+                          tau.tolist(), (D @ qdd).tolist(), H.tolist(), C.tolist(),
+                          D.tolist())
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
-    data = dynamics_report(load_robot(args.robot), args.q, args.qd, args.qdd, args.payload,
-                           args.gravity)
-    lines = [f"{data['robot']}: τ = D·q̈ + H + C (payload {data['payload_kg']:g} kg, "
-             f"g = {data['gravity']:g} m/s²)",
+def _run(args: argparse.Namespace) -> tuple[DynamicsReport, str]:
+    d = dynamics_report(load_robot(args.robot), args.q, args.qd, args.qdd, args.payload,
+                        args.gravity)
+    lines = [f"{d.robot}: τ = D·q̈ + H + C (payload {d.payload_kg:g} kg, "
+             f"g = {d.gravity:g} m/s²)",
              f"  {'joint':<8} {'τ':>12} {'D·q̈':>12} {'H':>12} {'C':>12}"]
-    for i, name in enumerate(data["joints"]):
-        lines.append(f"  {name:<8} {data['tau'][i]:12.6f} {data['inertial'][i]:12.6f} "
-                     f"{data['H'][i]:12.6f} {data['C'][i]:12.6f}  {data['units'][i]}")
+    for i, name in enumerate(d.joints):
+        lines.append(f"  {name:<8} {d.tau[i]:12.6f} {d.inertial[i]:12.6f} "
+                     f"{d.H[i]:12.6f} {d.C[i]:12.6f}  {d.units[i]}")
     lines.append("  D (mass matrix):")
-    lines += ["    " + " ".join(f"{v:11.6f}" for v in row) for row in data["D"]]
-    return data, "\n".join(lines)
+    lines += ["    " + " ".join(f"{v:11.6f}" for v in row) for row in d.D]
+    return d, "\n".join(lines)

@@ -13,21 +13,35 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
+from armlab.app.cli import Subcommands, add_command
 from armlab.app.output import write_output
+from armlab.app.results import OMIT_NONE
 from armlab.dynamics.symbolic import FORMATS, TextProgress, load_or_derive, render
 from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
 
-__all__ = ["FORMATS", "equations_report", "register"]
+__all__ = ["FORMATS", "Equations", "equations_report", "register"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "equations", "the dynamics τ = D·q̈ + H + C as formulas (g kept as a "
-                    "symbol): Markdown, LaTeX or generated numpy code", _run)
+@dataclass(frozen=True)
+class Equations:
+    """The formulas as ``text`` in ``format``; ``path`` when they were written to a file."""
+    robot: str
+    format: str
+    text: str
+    seconds: float
+    payload_kg: float
+    from_cache: bool
+    derive_seconds: float
+    intermediates: int
+    path: str | None = field(default=None, metadata=OMIT_NONE)
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "equations", _run)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--format", choices=FORMATS, default="markdown",
                    help="markdown (default), latex (a standalone document) or python "
@@ -42,7 +56,7 @@ def register(sub: Any) -> None:
 
 def equations_report(robot: Robot, fmt: str = "markdown", payload: float = 0.0,
                      output: Path | None = None, use_cache: bool = True,
-                     progress: bool = True) -> dict[str, Any]:
+                     progress: bool = True) -> Equations:
     """The formulas as text in ``fmt``, with the time taken (s) and where they came from."""
     if fmt not in FORMATS:
         raise InputError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
@@ -50,18 +64,12 @@ def equations_report(robot: Robot, fmt: str = "markdown", payload: float = 0.0,
     bar = TextProgress(sys.stderr) if progress else None
     result = load_or_derive(robot.model, payload=payload, progress=bar, use_cache=use_cache)
     text = render(result, fmt)
-    data: dict[str, Any] = {
-        "robot": robot.name, "format": fmt, "text": text,
-        "seconds": time.perf_counter() - start, "payload_kg": payload,
-        "from_cache": result.from_cache, "derive_seconds": result.seconds,
-        "intermediates": len(result.assignments)}
-    if output is not None:
-        data["path"] = write_output(output, text, "equations")
-    return data
+    path = None if output is None else write_output(output, text, "equations")
+    return Equations(robot.name, fmt, text, time.perf_counter() - start, payload,
+                     result.from_cache, result.seconds, len(result.assignments), path)
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
+def _run(args: argparse.Namespace) -> tuple[Equations, str]:
     data = equations_report(load_robot(args.robot), args.format, args.payload, args.output,
                             use_cache=not args.no_cache)
-    text = data["path"] if "path" in data else data["text"].rstrip("\n")
-    return data, str(text)
+    return data, data.path if data.path is not None else data.text.rstrip("\n")

@@ -10,17 +10,22 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
-from typing import Any
+from dataclasses import dataclass
 
+from armlab.app.cli import Subcommands, add_command
 from armlab.errors import InputError
 
-__all__ = ["register"]
+__all__ = ["Served", "register"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "gui", "the lab GUI in the browser: IK, FK, planning, moving the "
-                    "arm (the simulated arm unless --bus names a port)", _run)
+@dataclass(frozen=True)
+class Served:
+    """Where the GUI was served."""
+    url: str
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "gui", _run)
     p.add_argument("robot", metavar="ROBOT", nargs="?", default="puma",
                    help="scara, anthropomorphic, puma (default) or a model file")
     p.add_argument("--bus", default=None, metavar="URL",
@@ -32,7 +37,7 @@ def register(sub: Any) -> None:
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
+def _run(args: argparse.Namespace) -> tuple[Served, str]:
     from armlab.app.gui.session import Session
     from armlab.app.gui.view import serve_gui
     if not 0 <= args.http_port <= 65535:
@@ -57,4 +62,4 @@ def _run(args: argparse.Namespace) -> tuple[Any, str]:
     finally:
         app.stop()
         session.close()
-    return {"url": app.url}, "armlab gui: stopped"
+    return Served(app.url), "armlab gui: stopped"

@@ -18,25 +18,48 @@ The server is :mod:`armlab.bus.sim.server`.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import signal
 import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING
 
+from armlab.app.cli import Subcommands, add_command
+from armlab.app.results import OMIT_NONE, to_json
 from armlab.errors import InputError
 from armlab.robot import load_robot
 
-__all__ = ["register"]
+if TYPE_CHECKING:
+    from armlab.bus.sim.server import Transactor
+
+__all__ = ["Served", "Serving", "build_bus", "register"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "sim-bus", "serve a simulated arm's Dynamixel bus on a pty or TCP; "
-                    "prints the device path or URL on its first line", _run)
+@dataclass(frozen=True)
+class Serving:
+    """The first line: where the bus is served (``transport`` "pty" or "tcp")."""
+    robot: str
+    transport: str
+    url: str | None = field(default=None, metadata=OMIT_NONE)   # not before it serves
+
+
+@dataclass(frozen=True)
+class Served(Serving):
+    """After shutdown: what was served."""
+    received_bytes: int = 0
+    sent_bytes: int = 0
+    replies: int = 0
+    dropped_bytes: int = 0
+    clients: int = 0
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "sim-bus", _run)
     p.add_argument("robot", metavar="ROBOT",
                    help="a shipped arm (scara, anthropomorphic, puma) or a model file")
     where = p.add_mutually_exclusive_group()
@@ -72,7 +95,8 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def build_bus(robot: str, *, baud: int = 1_000_000, pace: bool = True,
-              faults: str | None = None, seed: int = 0, legacy: bool = False) -> Any:
+              faults: str | None = None, seed: int = 0, legacy: bool = False
+              ) -> Transactor:
     """The simulated bus ``sim-bus`` serves: a SimBus of ``robot`` (a shipped arm's name or
     a model file), wrapped in a FaultyBus when ``faults`` is given; with ``legacy``, the
     emulated original board in front of it."""
@@ -87,7 +111,7 @@ def build_bus(robot: str, *, baud: int = 1_000_000, pace: bool = True,
         gravity_torques(model, model.home)
         return emulated_board(model, clock=RealClock(), pace=pace, servo_baud=baud,
                               wrap=(lambda b: FaultyBus(b, spec)) if spec else None)
-    bus: Any = SimBus(model, baud=baud, pace=pace, seed=seed)
+    bus = SimBus(model, baud=baud, pace=pace, seed=seed)
     # the servos' load comes from the gravity torques, whose first evaluation compiles
     # (~0.2 s): do it now, not on the first torque-on, where it would hold the reply past
     # a client's timeout (the dynamixel-sdk waits 34 ms)
@@ -117,15 +141,15 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
             signal.signal(sig, old)
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
+def _run(args: argparse.Namespace) -> tuple[Serving, str]:
     from armlab.bus.sim.server import DEFAULT_HOST, serve
     _check(args)
-    where: dict[str, Any] = {"robot": args.robot,
-                             "transport": "pty" if args.tcp is None else "tcp"}
+    where = Serving(args.robot, "pty" if args.tcp is None else "tcp")
 
     def ready(url: str) -> None:
-        where["url"] = url
-        print(json.dumps(where) if args.json else url, flush=True)
+        nonlocal where
+        where = dataclasses.replace(where, url=url)
+        print(json.dumps(to_json(where)) if args.json else url, flush=True)
 
     stop = threading.Event()
     with _stop_on_signals(stop):      # from here on Ctrl-C only asks the loop to stop
@@ -140,9 +164,8 @@ def _run(args: argparse.Namespace) -> tuple[Any, str]:
             stats = serve(bus, stop, tcp=args.tcp, host=args.host or DEFAULT_HOST,
                           ready=ready)
         except OSError as exc:
-            raise InputError(f"cannot serve on {where['transport']}: "
+            raise InputError(f"cannot serve on {where.transport}: "
                              f"{exc.strerror or exc}") from exc
-    data = {**where, "received_bytes": stats.received, "sent_bytes": stats.sent,
-            "replies": stats.replies, "dropped_bytes": stats.dropped,
-            "clients": stats.clients}
+    data = Served(where.robot, where.transport, where.url, stats.received, stats.sent,
+                  stats.replies, stats.dropped, stats.clients)
     return data, f"sim-bus: stopped after {stats.replies} replies"

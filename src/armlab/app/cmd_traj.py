@@ -12,22 +12,35 @@ layout ``armlab size --trajectory`` reads, with ``_deg``/``_mm`` columns.
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from armlab import units
+from armlab.app.cli import Subcommands, add_command
 from armlab.app.operations import joints_from_user
+from armlab.app.results import INLINE, JSON
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import PROFILE_ALIASES, PROFILES, Trajectory, point_to_point
 
-__all__ = ["format_trajectory", "register", "trajectory_report"]
+__all__ = ["TrajectoryReport", "format_trajectory", "register", "trajectory_report"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "traj", "point-to-point joint trajectory (deg; mm for prismatic "
-                    "joints) checked against every servo's speed", _run)
+@dataclass(frozen=True)
+class TrajectoryReport:
+    """``armlab traj``: the trajectory's export (:meth:`Trajectory.to_dict`, degrees and
+    mm) and, per joint, its prismatic flag and its peak speed over the limit (``speed_use``);
+    ``csv``/``plot`` the files written."""
+    export: dict[str, JSON] = field(metadata=INLINE)
+    prismatic: list[bool]
+    fitted: bool
+    speed_use: list[float]
+    csv: str | None = None
+    plot: str | None = None
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "traj", _run)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--from", dest="q_from", nargs="+", type=float, required=True,
                    metavar="Q", help="start joint values, deg (mm for prismatic joints)")
@@ -64,7 +77,7 @@ def _limits(robot: Robot, args: argparse.Namespace) -> dict[str, np.ndarray]:
     return out
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
+def _run(args: argparse.Namespace) -> tuple[TrajectoryReport, str]:
     robot = load_robot(args.robot)
     goals = np.array([joints_from_user(robot, q) for q in args.q_to])
     period = None if args.period is None else (
@@ -77,9 +90,8 @@ def _run(args: argparse.Namespace) -> tuple[Any, str]:
         traj.write_csv(args.csv, degrees=True)
     if args.plot:
         _plot(traj, args.plot)
-    data = trajectory_report(traj)
-    data["csv"], data["plot"] = args.csv, args.plot
-    return data, format_trajectory(data)
+    data = trajectory_report(traj, args.csv, args.plot)
+    return data, format_trajectory(traj, data)
 
 
 def _plot(traj: Trajectory, path: str) -> None:
@@ -88,42 +100,47 @@ def _plot(traj: Trajectory, path: str) -> None:
     plot_trajectory(traj, path)
 
 
-def trajectory_report(traj: Trajectory) -> dict[str, Any]:
+def _user(traj: Trajectory, values: np.ndarray) -> np.ndarray:
+    return units.joints_to_user(values, traj.model.prismatic)
+
+
+def trajectory_report(traj: Trajectory, csv: str | None = None, plot: str | None = None
+                      ) -> TrajectoryReport:
     """The trajectory in user units (deg, mm; per second), with its samples and, per
-    joint, its peak speed and acceleration beside the limits."""
-    data = traj.to_dict(degrees=True)
-    prismatic = traj.model.prismatic
-    data["prismatic"] = list(prismatic)
-    data["fitted"] = traj.fitted
-    data["speed_use"] = (np.asarray(data["peak_speed"])
-                         / np.asarray(data["limits"]["speed"])).tolist()
-    return data
+    joint, its peak speed against the limit."""
+    speed_use = ([] if traj.limits is None
+                 else (traj.peaks()[0] / traj.limits.velocity).tolist())
+    return TrajectoryReport(traj.to_dict(degrees=True), list(traj.model.prismatic),
+                            traj.fitted, speed_use, csv, plot)
 
 
 def _unit(prismatic: bool) -> str:
     return units.USER_LENGTH if prismatic else units.USER_ANGLE
 
 
-def format_trajectory(d: dict[str, Any]) -> str:
-    def seconds(values: list[float]) -> str:
+def format_trajectory(traj: Trajectory, d: TrajectoryReport) -> str:
+    def seconds(values: tuple[float, ...]) -> str:
         return ", ".join(f"{p:.3f}" for p in values) + " s"
-    head = f"{d['robot']}: {d['profile']} profile, {d['duration_s']:.3f} s"
-    if len(d["periods_s"]) > 1:
-        head += f" in {len(d['periods_s'])} segments of {seconds(d['periods_s'])}"
-    if d["fitted"]:
-        head += f" (asked {seconds(d['requested_periods_s'])}, stretched to fit)"
-    lines = [f"{head}, {d['samples']} samples every {d['dt_s']:g} s",
+    head = f"{traj.model.name}: {traj.profile} profile, {traj.duration:.3f} s"
+    if len(traj.periods) > 1:
+        head += f" in {len(traj.periods)} segments of {seconds(traj.periods)}"
+    if d.fitted and traj.requested_periods is not None:
+        head += f" (asked {seconds(traj.requested_periods)}, stretched to fit)"
+    lines = [f"{head}, {traj.samples().t.size} samples every {traj.dt:g} s",
              f"  {'joint':<8} {'from':>10} {'to':>10} {'peak speed':>12} {'limit':>10} "
              f"{'use':>5} {'peak accel':>12} {'limit':>10}"]
-    for j, name in enumerate(d["joints"]):
-        u = _unit(d["prismatic"][j])
+    assert traj.waypoints is not None and traj.limits is not None   # point_to_point's
+    ends = _user(traj, traj.waypoints[[0, -1]])
+    vmax, amax = (_user(traj, v) for v in traj.peaks())
+    vlim, alim = _user(traj, traj.limits.velocity), _user(traj, traj.limits.acceleration)
+    for j, name in enumerate(traj.model.joint_names):
+        u = _unit(d.prismatic[j])
         lines.append(
-            f"  {name:<8} {d['waypoints'][0][j]:10.3f} {d['waypoints'][-1][j]:10.3f} "
-            f"{d['peak_speed'][j]:12.3f} {d['limits']['speed'][j]:10.3f} "
-            f"{100 * d['speed_use'][j]:4.0f}% {d['peak_acceleration'][j]:12.3f} "
-            f"{d['limits']['acceleration'][j]:10.3f}  {u}, {u}/s, {u}/s²")
-    if d["csv"]:
-        lines.append(f"  samples written to {d['csv']} (t s; q, qd, qdd in deg and mm)")
-    if d["plot"]:
-        lines.append(f"  plot written to {d['plot']}")
+            f"  {name:<8} {ends[0, j]:10.3f} {ends[1, j]:10.3f} {vmax[j]:12.3f} "
+            f"{vlim[j]:10.3f} {100 * d.speed_use[j]:4.0f}% {amax[j]:12.3f} "
+            f"{alim[j]:10.3f}  {u}, {u}/s, {u}/s²")
+    if d.csv:
+        lines.append(f"  samples written to {d.csv} (t s; q, qd, qdd in deg and mm)")
+    if d.plot:
+        lines.append(f"  plot written to {d.plot}")
     return "\n".join(lines)

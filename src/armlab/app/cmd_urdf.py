@@ -10,20 +10,29 @@ described in :mod:`armlab.dynamics.urdf`.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
+from armlab.app.cli import Subcommands, add_command
 from armlab.app.output import write_output
+from armlab.app.results import OMIT_NONE
 from armlab.dynamics.urdf import to_urdf
 from armlab.robot import Robot, load_robot
 
-__all__ = ["register", "urdf_report"]
+__all__ = ["Urdf", "register", "urdf_report"]
 
 
-def register(sub: Any) -> None:
-    from armlab.app.cli import add_command
-    p = add_command(sub, "urdf", "export an arm as URDF (links, joints, limits, inertials; "
-                    "SI units)", _run)
+@dataclass(frozen=True)
+class Urdf:
+    """The URDF text, or the path it was written to."""
+    robot: str
+    payload_kg: float
+    urdf: str | None = field(default=None, metadata=OMIT_NONE)
+    path: str | None = field(default=None, metadata=OMIT_NONE)
+
+
+def register(sub: Subcommands) -> None:
+    p = add_command(sub, "urdf", _run)
     p.add_argument("robot", metavar="ROBOT")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="point mass at the tool, kg, lumped into the last link (default 0)")
@@ -32,18 +41,14 @@ def register(sub: Any) -> None:
 
 
 def urdf_report(robot: Robot, payload: float = 0.0, output: Path | None = None
-                ) -> dict[str, Any]:
+                ) -> Urdf:
     """The URDF text, or the path it was written to when ``output`` is given."""
     text = to_urdf(robot.model, payload=payload)
-    data: dict[str, Any] = {"robot": robot.name, "payload_kg": payload}
     if output is None:
-        data["urdf"] = text
-        return data
-    data["path"] = write_output(output, text, "URDF")
-    return data
+        return Urdf(robot.name, payload, urdf=text)
+    return Urdf(robot.name, payload, path=write_output(output, text, "URDF"))
 
 
-def _run(args: argparse.Namespace) -> tuple[Any, str]:
+def _run(args: argparse.Namespace) -> tuple[Urdf, str]:
     data = urdf_report(load_robot(args.robot), args.payload, args.output)
-    text = data["path"] if "path" in data else data["urdf"].rstrip("\n")
-    return data, str(text)
+    return data, data.urdf.rstrip("\n") if data.urdf is not None else str(data.path)

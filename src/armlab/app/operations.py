@@ -1,26 +1,134 @@
-"""What the CLI and the GUI do, in user units (mm, degrees), as plain JSON-able data.
+"""What the CLI and the GUI do, in user units (mm, degrees), as typed results.
 
 Each function converts at the edge with :mod:`armlab.units`, calls the library, and
-returns dicts; the CLI prints them (text or ``--json``) and the GUI shows them. No
-robotics maths lives here.
+returns a frozen result (:class:`Description`, :class:`Forward`, :class:`Inverse`); the
+CLI prints it (text, or ``--json`` through :func:`armlab.app.results.to_json`) and the GUI
+shows it. No robotics maths lives here.
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from armlab import units
+from armlab.app.results import OMIT_NONE
 from armlab.errors import InputError
 from armlab.kinematics import OrientationWarning, SingularityReport
 from armlab.kinematics.targets import solve_automatic
+from armlab.model import Joint
 from armlab.robot import Robot
 from armlab.spatial import pose_from_transform, rotation_angle
 
-__all__ = ["describe", "forward", "inverse", "joints_from_user", "joints_to_user"]
+__all__ = ["DH", "Condition", "Description", "Forward", "Inverse", "JointInfo", "Pose",
+           "Singularity", "Solution", "describe", "forward", "inverse", "joints_from_user",
+           "joints_to_user", "pose"]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A tool pose: position (mm), roll-pitch-yaw (degrees), the 4×4 matrix (its
+    translation column in mm)."""
+    xyz: list[float]
+    rpy: list[float]
+    matrix: list[list[float]]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One singularity condition and its measure (lengths in mm)."""
+    name: str
+    singular: bool
+    meaning: str
+    measure: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class Singularity:
+    singular: bool
+    rank: int
+    full_rank: int
+    condition_number: float
+    translational_manipulability: float
+    conditions: list[Condition]
+
+
+@dataclass(frozen=True)
+class DH:
+    """A joint's DH row in user units; ``variable`` is "theta" or "d"."""
+    d_mm: float
+    theta_deg: float
+    a_mm: float
+    alpha_deg: float
+    variable: str
+    sign: float
+    offset: float
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    name: str
+    type: str
+    unit: str
+    limits: list[float]
+    limit_source: str
+    dh: DH
+    actuator: str
+    link_mass_g: float
+
+
+@dataclass(frozen=True)
+class Description:
+    """``armlab info``: the arm's joints, limits, servos, links, poses, reach."""
+    name: str
+    title: str
+    dof: int
+    ik: str
+    source: str | None
+    joints: list[JointInfo]
+    poses: dict[str, list[float]]
+    placeholders: dict[str, float]
+    home_tool_pose: Pose
+
+
+@dataclass(frozen=True)
+class Forward:
+    """``armlab fk``: the tool pose at joint values, the joints outside their limits, and
+    the singularity report."""
+    robot: str
+    q: list[float]
+    tool: Pose
+    outside_limits: list[str]
+    singular: bool
+    singularity: Singularity
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One IK branch: its joint values and whether they respect the limits."""
+    branch: str
+    q: list[float]
+    within_limits: bool
+    orientation_error_deg: float
+    singular: bool
+
+
+@dataclass(frozen=True)
+class Inverse:
+    """``armlab ik``: the chosen joint values, the pose they reach and, when asked, every
+    branch. ``orientation`` is "automatic" or "manual" (then ``target_rpy_deg``)."""
+    robot: str
+    target_mm: list[float]
+    orientation: str
+    q: list[float]
+    reached: Pose
+    orientation_error_deg: float
+    target_rpy_deg: list[float] | None = field(default=None, metadata=OMIT_NONE)
+    solutions: list[Solution] | None = field(default=None, metadata=OMIT_NONE)
 
 
 def joints_from_user(robot: Robot, values: Sequence[float]) -> np.ndarray:
@@ -40,104 +148,100 @@ def _joint_unit(prismatic: bool) -> str:
     return units.USER_LENGTH if prismatic else units.USER_ANGLE
 
 
-def _pose(T: np.ndarray) -> dict[str, Any]:
+def _floats(values: np.ndarray) -> list[float]:
+    return [float(v) for v in values]
+
+
+def pose(T: np.ndarray) -> Pose:
     """A pose in user units; the matrix's translation column in mm too."""
     xyz, rpy = pose_from_transform(T)
     matrix = np.array(T, dtype=float)
     matrix[:3, 3] = units.length_to_user(matrix[:3, 3])
-    return {"xyz": [float(v) for v in units.length_to_user(xyz)],
-            "rpy": [float(v) for v in units.angle_to_user(rpy)],
-            "matrix": [[float(v) for v in row] for row in matrix]}
+    return Pose(_floats(units.length_to_user(xyz)), _floats(units.angle_to_user(rpy)),
+                [_floats(row) for row in matrix])
 
 
-def _singularity(report: SingularityReport) -> dict[str, Any]:
+def _singularity(report: SingularityReport) -> Singularity:
     conditions = []
     for c in report.conditions:
         metres = c.unit == "m"
-        conditions.append({
-            "name": c.name, "singular": c.singular, "meaning": c.meaning,
-            "measure": float(units.length_to_user(c.measure)) if metres else c.measure,
-            "unit": units.USER_LENGTH if metres else c.unit})
-    return {"singular": report.singular, "rank": report.rank, "full_rank": report.full_rank,
-            "condition_number": report.condition_number,
-            "translational_manipulability": report.manipulability,
-            "conditions": conditions}
+        conditions.append(Condition(
+            c.name, c.singular, c.meaning,
+            float(units.length_to_user(c.measure)) if metres else c.measure,
+            units.USER_LENGTH if metres else c.unit))
+    return Singularity(report.singular, report.rank, report.full_rank,
+                       report.condition_number, report.manipulability, conditions)
 
 
-def describe(robot: Robot) -> dict[str, Any]:
+def _dh(j: Joint) -> DH:
+    return DH(float(units.length_to_user(j.dh.d)), float(units.angle_to_user(j.dh.theta)),
+              float(units.length_to_user(j.dh.a)), float(units.angle_to_user(j.dh.alpha)),
+              "d" if j.prismatic else "theta", j.sign,
+              float(units.joints_to_user([j.offset], [j.prismatic])[0]))
+
+
+def _joint(j: Joint) -> JointInfo:
+    lo, hi = units.joints_to_user([j.lower, j.upper], [j.prismatic] * 2)
+    actuator = (f"{j.servo.model.model} (bus ID {j.servo.bus_id}"
+                f"{', reversed' if j.servo.reversed else ''})" if j.servo
+                else "controller board")
+    return JointInfo(j.name, j.kind.value, _joint_unit(j.prismatic), [float(lo), float(hi)],
+                     j.limit_source, _dh(j), actuator,
+                     units.from_si(j.link.mass, "g", units.MASS_UNITS, "mass"))
+
+
+def describe(robot: Robot) -> Description:
     """The arm's description: joints, limits, servos, links, poses, reach."""
     m = robot.model
-    joints = []
-    for j in m.joints:
-        unit = _joint_unit(j.prismatic)
-        lo, hi = units.joints_to_user([j.lower, j.upper], [j.prismatic] * 2)
-        joints.append({
-            "name": j.name, "type": j.kind.value, "unit": unit,
-            "limits": [float(lo), float(hi)], "limit_source": j.limit_source,
-            "dh": {"d_mm": float(units.length_to_user(j.dh.d)),
-                   "theta_deg": float(units.angle_to_user(j.dh.theta)),
-                   "a_mm": float(units.length_to_user(j.dh.a)),
-                   "alpha_deg": float(units.angle_to_user(j.dh.alpha)),
-                   "variable": "d" if j.prismatic else "theta",
-                   "sign": j.sign,
-                   "offset": float(units.joints_to_user([j.offset], [j.prismatic])[0])},
-            "actuator": (f"{j.servo.model.model} (bus ID {j.servo.bus_id}"
-                         f"{', reversed' if j.servo.reversed else ''})"
-                         if j.servo else "controller board"),
-            "link_mass_g": units.from_si(j.link.mass, "g", units.MASS_UNITS, "mass"),
-        })
-    poses = {name: joints_to_user(robot, q) for name, q in m.poses.items()}
-    return {"name": m.name, "title": m.title, "dof": m.n, "ik": m.ik_family or "numeric",
-            "source": str(m.source) if m.source else None, "joints": joints, "poses": poses,
-            "placeholders": {p: float(units.length_to_user(m.parameters[p]))
-                             for p in m.placeholders},
-            "home_tool_pose": _pose(robot.fk(robot.home))}
+    return Description(
+        m.name, m.title, m.n, m.ik_family or "numeric", str(m.source) if m.source else None,
+        [_joint(j) for j in m.joints],
+        {name: joints_to_user(robot, q) for name, q in m.poses.items()},
+        {p: float(units.length_to_user(m.parameters[p])) for p in m.placeholders},
+        pose(robot.fk(robot.home)))
 
 
-def forward(robot: Robot, values: Sequence[float]) -> dict[str, Any]:
+def forward(robot: Robot, values: Sequence[float]) -> Forward:
     """Forward kinematics of typed joint values."""
     q = joints_from_user(robot, values)
-    T = robot.fk(q)
     report = robot.singularities(q)
     outside = [j.name for j, out in zip(robot.joints, robot.model.limits.outside(q),
                                         strict=True) if out]
-    return {"robot": robot.name, "q": joints_to_user(robot, q), "tool": _pose(T),
-            "outside_limits": outside, "singular": report.singular,
-            "singularity": _singularity(report)}
+    return Forward(robot.name, joints_to_user(robot, q), pose(robot.fk(q)), outside,
+                   report.singular, _singularity(report))
 
 
 def inverse(robot: Robot, xyz_user: Sequence[float], rpy_user: Sequence[float] | None = None,
             all_branches: bool = False, near_user: Sequence[float] | None = None
-            ) -> dict[str, Any]:
+            ) -> Inverse:
     """Inverse kinematics of a typed target (mm; roll-pitch-yaw in degrees, or the
     automatic orientation when ``rpy_user`` is None). Raises the kinematics errors."""
     if len(xyz_user) != 3 or (rpy_user is not None and len(rpy_user) != 3):
         raise InputError("a target is x y z in mm and, optionally, roll pitch yaw in degrees")
     xyz = units.length_from_user(xyz_user)
     near = None if near_user is None else joints_from_user(robot, near_user)
-    out: dict[str, Any] = {"robot": robot.name, "target_mm": [float(v) for v in xyz_user],
-                           "orientation": "automatic" if rpy_user is None else "manual"}
     if rpy_user is None:
         q = solve_automatic(robot.model, xyz, near)
         T = robot.fk(q)   # the orientation the automatic mode settled on
     else:
         T = robot.target(xyz, units.angle_from_user(rpy_user))
-        out["target_rpy_deg"] = [float(v) for v in rpy_user]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", OrientationWarning)
             q = np.asarray(robot.ik(T, q_near=near))
     reached = robot.fk(q)
-    out["q"] = joints_to_user(robot, q)
-    out["reached"] = _pose(reached)
-    out["orientation_error_deg"] = (0.0 if rpy_user is None else float(
+    error = (0.0 if rpy_user is None else float(
         units.angle_to_user(rotation_angle(T[:3, :3], reached[:3, :3]))))
-    if all_branches:
-        solutions = robot.ik(T, all=True)
-        out["solutions"] = [
-            {"branch": label, "q": joints_to_user(robot, row), "within_limits": bool(ok),
-             "orientation_error_deg": float(units.angle_to_user(err)),
-             "singular": bool(sing)}
+    return Inverse(robot.name, [float(v) for v in xyz_user],
+                   "automatic" if rpy_user is None else "manual",
+                   joints_to_user(robot, q), pose(reached), error,
+                   None if rpy_user is None else [float(v) for v in rpy_user],
+                   _solutions(robot, T) if all_branches else None)
+
+
+def _solutions(robot: Robot, T: np.ndarray) -> list[Solution]:
+    found = robot.ik(T, all=True)
+    return [Solution(label, joints_to_user(robot, row), bool(ok),
+                     float(units.angle_to_user(err)), bool(sing))
             for label, row, ok, err, sing in zip(
-                solutions.branches, solutions.q, solutions.within_limits,
-                solutions.orientation_error, solutions.singular, strict=True)]
-    return out
+                found.branches, found.q, found.within_limits, found.orientation_error,
+                found.singular, strict=True)]

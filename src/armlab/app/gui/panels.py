@@ -19,6 +19,7 @@ import viser.uplot
 
 from armlab import units
 from armlab.app.gui.session import Message, Session
+from armlab.app.operations import Solution
 
 __all__ = ["ORIENTATIONS", "PORT_ACTIONS", "POSES", "ROBOTS", "Panels", "assign",
            "solution_option"]
@@ -38,13 +39,13 @@ _MESSAGE_STYLE = {
 
 def assign(handle: Any, value: object) -> None:
     """``handle.value = value``: viser's setter takes more than its getter gives (arrays
-    too), which mypy reads as a read-only property."""
+    too), which mypy reads as a read-only property: the one untyped parameter left."""
     handle.value = value
 
 
-def solution_option(index: int, solution: dict[str, Any]) -> str:
+def solution_option(index: int, solution: Solution) -> str:
     """The solution dropdown's label for solution ``index`` (0-based)."""
-    return f"{index + 1} · {solution['branch']}"
+    return f"{index + 1} · {solution.branch}"
 
 
 def _num(value: float) -> str:
@@ -223,21 +224,21 @@ class Panels:
             self.solution.disabled = True
             return
         unit = "mm, °" if any(session.robot.model.prismatic) else "°"
-        errors = any(s["orientation_error_deg"] > 0.005 for s in solutions)
+        errors = any(s.orientation_error_deg > 0.005 for s in solutions)
         rows = ["| # | branch | joints (" + unit + ") | limits |" + (" orient. err |" if errors
                                                                       else ""),
                 "|:-:|:--|:--|:--|" + ("--:|" if errors else "")]
         for i, s in enumerate(solutions):
             mark = "▶ " if i == session.selected else ""
-            ok = "✓ ok" if s["within_limits"] else "✗ outside"
-            note = ", singular" if s["singular"] else ""
-            err = f" {s['orientation_error_deg']:.2f}° |" if errors else ""
-            rows.append(f"| {mark}{i + 1} | {s['branch']} | {_fmt(s['q'])} | {ok}{note} |{err}")
+            ok = "✓ ok" if s.within_limits else "✗ outside"
+            note = ", singular" if s.singular else ""
+            err = f" {s.orientation_error_deg:.2f}° |" if errors else ""
+            rows.append(f"| {mark}{i + 1} | {s.branch} | {_fmt(s.q)} | {ok}{note} |{err}")
         self.solutions.content = "\n".join(rows)
-        valid = [solution_option(i, s) for i, s in enumerate(solutions) if s["within_limits"]]
+        valid = [solution_option(i, s) for i, s in enumerate(solutions) if s.within_limits]
         self.solution.options = valid or (NO_SOLUTION,)
         self.solution.disabled = not valid
-        if session.selected is not None and solutions[session.selected]["within_limits"]:
+        if session.selected is not None and solutions[session.selected].within_limits:
             assign(self.solution, solution_option(session.selected,
                                                   solutions[session.selected]))
 
@@ -245,20 +246,20 @@ class Panels:
         for handle, value in zip(self.joints, session.commanded_user(), strict=True):
             assign(handle, round(value, 3))
         pose = session.tool_pose(session.commanded)
-        self.tool_pose.content = (f"Tool at **{_fmt(pose['xyz'])}** mm,  \n"
-                                  f"roll-pitch-yaw **{_fmt(pose['rpy'])}**°")
+        self.tool_pose.content = (f"Tool at **{_fmt(pose.xyz)}** mm,  \n"
+                                  f"roll-pitch-yaw **{_fmt(pose.rpy)}**°")
         self.show_measured(session)
 
     def show_plan(self, session: Session) -> None:
         self.move.disabled = not session.can_move
         data = session.plot_data()
         self.plots_note.visible = data is None
-        for plot, key in zip(self.plots, ("q", "qd", "qdd"), strict=True):
-            if data is None:
+        series = (None,) * 3 if data is None else (data.q, data.qd, data.qdd)
+        for plot, values in zip(self.plots, series, strict=True):
+            if data is None or values is None:
                 plot.visible = False
                 continue
-            values = np.asarray(data[key], dtype=float)
-            plot.data = (np.asarray(data["t"], dtype=float),
+            plot.data = (np.asarray(data.t, dtype=float),
                          *(values[:, j] for j in range(values.shape[1])))
             plot.visible = True
 

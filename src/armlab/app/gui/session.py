@@ -12,7 +12,14 @@ stop here; the rest is SI.
 The view (:mod:`armlab.app.gui.view`) calls the actions and listens to ``on_change(what)``
 with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``,
 ``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``; listeners run
-on the caller's thread or on the bus worker's.
+on the caller's thread, on the bus worker's or on the session's publisher.
+
+Threads. Every write to the session's state happens under its lock (the actions, and the
+worker's events); a listener is called with the lock held, so it sees one consistent
+state, and reads fields without taking it. The measured pose alone has a lock of its own:
+the bus thread drops it off during a move and must never wait for an IK. The session
+starts a publisher thread (the measured pose, off the bus thread) and a warm-up thread per
+arm; :meth:`Session.close` stops them and the worker, and waits for them.
 """
 
 from __future__ import annotations
@@ -20,20 +27,31 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab import units
 from armlab.app import operations
-from armlab.app.gui.worker import ArmWorker
+from armlab.app.gui.worker import (
+    ArmWorker,
+    Cancelled,
+    Connected,
+    ConnectOptions,
+    Disconnected,
+    Done,
+    Event,
+    JobFailed,
+    Measured,
+    Stopped,
+)
+from armlab.bus.arm import FollowReport
 from armlab.bus.transport import latency_warning
 from armlab.errors import ArmlabError
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import Trajectory, point_to_point
 
-__all__ = ["Message", "Session"]
+__all__ = ["Message", "PlotData", "Session"]
 
 FloatArray = NDArray[np.float64]
 Listener = Callable[[str], None]
@@ -43,6 +61,17 @@ Listener = Callable[[str], None]
 class Message:
     text: str
     kind: str = "info"          # "info", "warning" or "error"
+
+
+@dataclass(frozen=True)
+class PlotData:
+    """The planned move's samples in user units: ``t (N,)`` s and ``q, qd, qdd (N, n)``
+    in degrees or mm (per s, per s²), one ``label`` per joint."""
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    labels: list[str]
 
 
 #: a first target each shipped arm reaches with its automatic orientation (mm); another
@@ -69,47 +98,66 @@ class Session:
     """
 
     def __init__(self, robot: str | Robot = "puma", bus: str | None = None, *,
-                 connect: bool = True, connect_options: dict[str, Any] | None = None):
+                 connect: bool = True, connect_options: ConnectOptions | None = None):
         self._lock = threading.RLock()
+        self._measured_lock = threading.Lock()
         self._listeners: list[Listener] = []
         self.bus_url = bus
-        self.connect_options = dict(connect_options or {})
+        self.connect_options: ConnectOptions = {**(connect_options or {})}
         self.inputs = _Inputs()
         self.message = Message("")
         self.moving = False
-        self.last_report: Any = None
+        self.last_report: FollowReport | None = None
         self._measured_ready = threading.Event()
-        threading.Thread(target=self._publish_measured, name="armlab-measured",
-                         daemon=True).start()
-        self._setup(load_robot(robot) if isinstance(robot, str) else robot)
+        self._closed = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._generation = 0
+        self._start_thread(self._publish_measured, "armlab-measured")
+        with self._lock:
+            self._setup(load_robot(robot) if isinstance(robot, str) else robot)
         if connect:
             self.open_port()
 
+    def _start_thread(self, target: Callable[[], None], name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)
+        self._threads = [t for t in self._threads if t.is_alive()] + [thread]
+        thread.start()
+
     def _setup(self, robot: Robot) -> None:
+        """A new arm's state and its worker (under the lock); the previous worker's events
+        are ignored from here on."""
         self.robot = robot
-        self.solutions: list[dict[str, Any]] = []
+        self.solutions: list[operations.Solution] = []
         self.selected: int | None = None
         self.commanded: FloatArray = robot.home.copy()
         self._plan_note: Message | None = None
-        self.measured: FloatArray | None = None
+        with self._measured_lock:
+            self.measured: FloatArray | None = None
         self.plan: Trajectory | None = None
         self.connected_url: str | None = None
-        self.worker = ArmWorker(robot, self._on_worker, connect_options=self.connect_options)
+        self._generation += 1
+        generation = self._generation
+        self.worker = ArmWorker(robot, lambda event: self._on_worker(generation, event),
+                                connect_options=self.connect_options)
         start = START_TARGETS.get(robot.name)
-        if start is None:
-            start = tuple(self.tool_pose(robot.home)["xyz"])
-        self.inputs.target_mm = [float(v) for v in start]
+        self.inputs.target_mm = (self.tool_pose(robot.home).xyz if start is None
+                                 else [float(v) for v in start])
         # numba compiles each kernel on its first call (seconds, in a fresh checkout): do
         # that now in the background, not when the user first presses Calculate
-        threading.Thread(target=self._warm_up, name="armlab-warm-up", daemon=True).start()
+        target = list(self.inputs.target_mm)
+        self._start_thread(lambda: self._warm_up(robot, target), "armlab-warm-up")
 
-    def _warm_up(self) -> None:
-        robot = self.robot
-        try:
-            operations.inverse(robot, self.inputs.target_mm, None, True)
-            point_to_point(robot, robot.home, robot.home, 1.0, profile="quartic-blend")
-        except ArmlabError:
-            pass               # a model whose start target is unreachable: nothing to warm
+    def _warm_up(self, robot: Robot, target: list[float]) -> None:
+        steps: list[Callable[[], object]] = [
+            lambda: operations.inverse(robot, target, None, True),
+            lambda: point_to_point(robot, robot.home, robot.home, 1.0, profile="quartic-blend")]
+        for step in steps:
+            if self._closed.is_set():
+                return
+            try:
+                step()
+            except ArmlabError:
+                return         # a model whose start target is unreachable: nothing to warm
 
     # --- listeners ----------------------------------------------------------------------
     def subscribe(self, listener: Listener) -> None:
@@ -149,9 +197,9 @@ class Session:
         """``(n + 2, 4, 4)`` world transforms: base frame, link frames 1..n, tool (m)."""
         return np.asarray(self.robot.fk(q, frames=True))
 
-    def tool_pose(self, q: FloatArray) -> dict[str, Any]:
+    def tool_pose(self, q: FloatArray) -> operations.Pose:
         """The tool's position (mm) and roll-pitch-yaw (degrees) at ``q``."""
-        return operations.forward(self.robot, self._user(q))["tool"]  # type: ignore[no-any-return]
+        return operations.pose(self.robot.fk(q))
 
     def _user(self, q: FloatArray) -> list[float]:
         return operations.joints_to_user(self.robot, q)
@@ -165,20 +213,22 @@ class Session:
                 return
             robot = load_robot(name)
             was_connected = self.connected
-            self.worker.close()
+            old = self.worker
             self._setup(robot)
             self._changed("robot", "target", "solutions", "commanded", "plan", "connection")
-            if was_connected:
-                self.open_port()
-            self._say(f"{robot.model.title}")
+        old.close()        # outside the lock: its thread may be waiting for it
+        if was_connected:
+            self.open_port()
+        self._say(f"{robot.model.title}")
 
     def open_port(self, url: str | None = None) -> None:
         """Connect (default: this session's bus, or the simulated arm; "" = simulated)."""
-        if url is not None:
-            self.bus_url = url or None
-        target = self.bus_url or f"sim://{self.robot.name}"
-        self._say(f"opening {target} …")
-        self.worker.connect(self.bus_url)
+        with self._lock:
+            if url is not None:
+                self.bus_url = url or None
+            target = self.bus_url or f"sim://{self.robot.name}"
+            self._say(f"opening {target} …")
+            self.worker.connect(self.bus_url)
 
     def close_port(self) -> None:
         self.worker.stop()
@@ -186,11 +236,28 @@ class Session:
 
     def stop(self) -> None:
         """The stop button: halt a move now; the arm holds where it is."""
-        self._say("stopped: the arm holds where it is", "warning")
-        self.worker.stop()        # may say more: a queued move dropped before it started
+        with self._lock:
+            self._say("stopped: the arm holds where it is", "warning")
+            worker = self.worker
+        worker.stop()        # may say more: a queued move dropped before it started
 
-    def close(self) -> None:
-        self.worker.close()
+    def close(self, timeout: float = 10.0) -> None:
+        """Stop the worker (closing the port), the publisher and the warm-up, and wait for
+        them (each up to ``timeout`` s: a warm-up finishes the kernel it is compiling)."""
+        self._closed.set()
+        self._measured_ready.set()
+        with self._lock:
+            worker = self.worker
+        worker.close(timeout)
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(timeout)
+
+    @property
+    def threads(self) -> list[threading.Thread]:
+        """The threads this session started that are still alive (its worker's too)."""
+        found = [*self._threads, self.worker.thread]
+        return [t for t in found if t.is_alive()]
 
     # --- actions: targets ---------------------------------------------------------------
     def set_target(self, xyz_mm: Sequence[float], rpy_deg: Sequence[float] | None = None,
@@ -216,14 +283,14 @@ class Session:
                 self._changed("solutions", "plan")
                 self._say(str(exc), "error")
                 return False
-            self.solutions = result.get("solutions", [])
-            best = operations.joints_from_user(self.robot, result["q"])
+            self.solutions = result.solutions or []
+            best = operations.joints_from_user(self.robot, result.q)
             self.selected = self._index_of(best)
             self._command(best)
-            err = result["orientation_error_deg"]
+            err = result.orientation_error_deg
             note = f" (orientation off by {err:.2f}°: this arm cannot take it)" if err > 0.01 \
                 else ""
-            valid = sum(1 for s in self.solutions if s["within_limits"])
+            valid = sum(1 for s in self.solutions if s.within_limits)
             self._say_with_plan(f"{valid} of {len(self.solutions)} solutions respect the "
                                 f"limits; selected {self._branch()}{note}")
         self._changed("solutions")
@@ -231,14 +298,14 @@ class Session:
 
     def _index_of(self, q: FloatArray) -> int | None:
         for i, s in enumerate(self.solutions):
-            if np.allclose(operations.joints_from_user(self.robot, s["q"]), q, atol=1e-9):
+            if np.allclose(operations.joints_from_user(self.robot, s.q), q, atol=1e-9):
                 return i
         return None
 
     def _branch(self) -> str:
         if self.selected is None:
             return "the nearest solution"
-        return f"solution {self.selected + 1} ({self.solutions[self.selected]['branch']})"
+        return f"solution {self.selected + 1} ({self.solutions[self.selected].branch})"
 
     def select(self, index: int) -> bool:
         """Choose solution ``index``; one outside the limits is refused with a message."""
@@ -247,12 +314,12 @@ class Session:
                 self._say(f"no solution {index + 1}", "error")
                 return False
             s = self.solutions[index]
-            if not s["within_limits"]:
-                self._say(f"solution {index + 1} ({s['branch']}) is outside the joint "
+            if not s.within_limits:
+                self._say(f"solution {index + 1} ({s.branch}) is outside the joint "
                           "limits; choose one marked ok", "error")
                 return False
             self.selected = index
-            self._command(operations.joints_from_user(self.robot, s["q"]))
+            self._command(operations.joints_from_user(self.robot, s.q))
             self._say_with_plan(f"selected {self._branch()}")
         self._changed("solutions")
         return True
@@ -265,14 +332,14 @@ class Session:
             except ArmlabError as exc:
                 self._say(str(exc), "error")
                 return False
-            if report["outside_limits"]:
-                self._say(f"outside the limits: {', '.join(report['outside_limits'])}",
+            if report.outside_limits:
+                self._say(f"outside the limits: {', '.join(report.outside_limits)}",
                           "error")
                 return False
             self.solutions, self.selected = [], None
             self._command(operations.joints_from_user(self.robot, values_user))
-            p = report["tool"]
-            self._say_with_plan(f"tool at {_fmt(p['xyz'])} mm, rpy {_fmt(p['rpy'])}°")
+            p = report.tool
+            self._say_with_plan(f"tool at {_fmt(p.xyz)} mm, rpy {_fmt(p.rpy)}°")
         self._changed("solutions")
         return True
 
@@ -347,7 +414,8 @@ class Session:
 
     # --- planning -----------------------------------------------------------------------
     def _start(self) -> FloatArray:
-        q = self.measured if self.measured is not None else self.robot.home
+        measured = self.measured
+        q = measured if measured is not None else self.robot.home
         return np.asarray(np.clip(np.where(np.isnan(q), self.commanded, q),
                                   self.robot.lower, self.robot.upper))
 
@@ -377,65 +445,78 @@ class Session:
         else:
             self._say(f"{text}; {note.text}", note.kind)
 
-    def plot_data(self) -> dict[str, Any] | None:
-        """The planned move's samples in user units: t (s) and, per joint, position,
-        velocity and acceleration (degrees or mm, per s, per s²)."""
+    def plot_data(self) -> PlotData | None:
+        """The planned move's samples in user units (None: no plan)."""
         plan = self.plan
         if plan is None:
             return None
         s = plan.samples()
         prismatic = self.robot.model.prismatic
-        return {"t": s.t, "q": units.joints_to_user(s.q, prismatic),
-                "qd": units.joints_to_user(s.qd, prismatic),
-                "qdd": units.joints_to_user(s.qdd, prismatic),
-                "labels": self.joint_labels}
+        return PlotData(s.t, units.joints_to_user(s.q, prismatic),
+                        units.joints_to_user(s.qd, prismatic),
+                        units.joints_to_user(s.qdd, prismatic), self.joint_labels)
 
     def _publish_measured(self) -> None:
-        """Tell the listeners about the latest measured pose, on a thread of its own."""
+        """Tell the listeners about the latest measured pose, on a thread of its own,
+        until the session closes."""
         while True:
             self._measured_ready.wait()
+            if self._closed.is_set():
+                return
             self._measured_ready.clear()
-            self._changed("measured")
+            with self._lock:
+                self._changed("measured")
 
     # --- the worker's events (its thread) -----------------------------------------------
-    def _on_worker(self, event: str, data: Any) -> None:
-        if event == "measured":
+    def _on_worker(self, generation: int, event: Event) -> None:
+        if generation != self._generation:
+            return                              # a replaced worker's farewell
+        if isinstance(event, Measured):
             # the bus thread only drops the pose off: drawing it is not its business
-            self.measured = np.array(data, dtype=float)
+            with self._measured_lock:
+                self.measured = np.array(event.q, dtype=float)
             self._measured_ready.set()
-        elif event == "connected":
-            self.connected_url = str(data)
-            self._changed("connection")
-            note = latency_warning(str(data))     # a 16 ms FTDI latency timer: say so
-            if note:
-                self._say(note, "warning")
-            elif self.message.text.startswith("opening "):   # never over a newer result
-                self._say(f"port open: {data}")
-        elif event == "disconnected":
-            self.connected_url = None
-            self.moving = False
-            self._changed("connection", "moving")
-            self._say("port closed" + (f": {data}" if data else ""),
-                      "error" if data else "info")
-        elif event == "done":
-            self.moving = False
-            self.last_report = data
-            self._changed("moving")
-            self._say(("arrived: " if data.arrived else "did not arrive: ") + data.summary(),
-                      "info" if data.arrived else "warning")
-        elif event == "cancelled":
-            self.moving = False
-            self._changed("moving")
-            self._say("stopped before the move started: the arm holds where it is", "warning")
-        elif event == "stopped":          # the move that STOP ended (MoveStopped): no failure
-            self.moving = False
-            self._changed("moving")
-            self._say(str(data), "warning")
-        elif event == "error":
-            if data["job"] == "follow":   # other jobs' errors leave a running move alone
+            return
+        with self._lock:
+            if generation == self._generation:      # checked again: set_robot may have run
+                self._on_event(event)
+
+    def _on_event(self, event: Event) -> None:
+        match event:
+            case Connected(url=url):
+                self.connected_url = url
+                self._changed("connection")
+                note = latency_warning(url)     # a 16 ms FTDI latency timer: say so
+                if note:
+                    self._say(note, "warning")
+                elif self.message.text.startswith("opening "):   # never over a newer result
+                    self._say(f"port open: {url}")
+            case Disconnected(reason=reason):
+                self.connected_url = None
+                self.moving = False
+                self._changed("connection", "moving")
+                self._say("port closed" + (f": {reason}" if reason else ""),
+                          "error" if reason else "info")
+            case Done(report=report):
+                self.moving = False
+                self.last_report = report
+                self._changed("moving")
+                self._say(("arrived: " if report.arrived else "did not arrive: ")
+                          + report.summary(), "info" if report.arrived else "warning")
+            case Cancelled():
                 self.moving = False
                 self._changed("moving")
-            self._say(data["text"], "error")
+                self._say("stopped before the move started: the arm holds where it is",
+                          "warning")
+            case Stopped(text=text):         # the move that STOP ended: no failure
+                self.moving = False
+                self._changed("moving")
+                self._say(text, "warning")
+            case JobFailed(job=job, text=text):
+                if job == "follow":          # other jobs' errors leave a running move alone
+                    self.moving = False
+                    self._changed("moving")
+                self._say(text, "error")
 
 
 def _fmt(values: Sequence[float]) -> str:

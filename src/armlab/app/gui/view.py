@@ -22,10 +22,11 @@ import time
 import traceback
 import webbrowser
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import Protocol, TypeVar
 
 import numpy as np
 import viser
+from numpy.typing import NDArray
 
 from armlab import units
 from armlab.app.gui.panels import (
@@ -40,6 +41,7 @@ from armlab.app.gui.panels import (
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.session import Message, Session
 from armlab.errors import ArmlabError
+from armlab.robot import Robot
 from armlab.trajectory import sample_workspace
 
 __all__ = ["WATCHING", "GuiApp", "serve_gui"]
@@ -50,7 +52,20 @@ WORKSPACE_SAMPLES = 100_000
 PREVIEW_PERIOD = 0.15         # s between live IK previews while the gizmo is dragged
 READOUT_PERIOD = 0.2          # s between joint-table refreshes from measured joints
 
-Callback = Callable[[Any], None]
+
+
+class _Event(Protocol):
+    """What the view reads of a viser event: a control's, or the gizmo's."""
+
+    @property
+    def client(self) -> viser.ClientHandle | None: ...
+    @property
+    def client_id(self) -> int | None: ...
+    @property
+    def target(self) -> object: ...
+
+
+E = TypeVar("E", bound=_Event)
 
 
 def serve_gui(session: Session, *, host: str = "127.0.0.1", port: int = 8080,
@@ -82,7 +97,7 @@ class GuiApp:
         self._stopped = False
         self._lock = threading.RLock()
         self._local = threading.local()
-        self._accepted: dict[int, Any] = {}          # id(handle) -> last value obeyed
+        self._accepted: dict[int, object] = {}       # id(handle) -> last value obeyed
         self._tabs: dict[int, tuple[viser.GuiMarkdownHandle, viser.GuiButtonHandle]] = {}
         self._warned: dict[int, float] = {}
         self._dragging = False
@@ -90,7 +105,7 @@ class GuiApp:
         self._last_readout = 0.0
         self._cloud_robot: str | None = None
         self._sampling = False
-        self._drawn_measured: Any = None
+        self._drawn_measured: NDArray[np.float64] | None = None
         server.gui.configure_theme(control_width="large", dark_mode=False,
                                    show_share_button=False, show_logo=False)
         server.gui.main_panel.dock_right()
@@ -128,10 +143,10 @@ class GuiApp:
         finally:
             self._local.quiet = before
 
-    def _control(self, action: Callable[[Any], object]) -> Callback:
+    def _control(self, action: Callable[[E], object]) -> Callable[[E], None]:
         """``action(event)`` for the controlling tab (or the program); any other tab's
         event is set back."""
-        def callback(event: Any) -> None:
+        def callback(event: E) -> None:
             target = event.target
             if getattr(self._local, "quiet", False):
                 self._remember(target)
@@ -151,11 +166,11 @@ class GuiApp:
                 self.panels.show_message(Message(f"internal error: {exc}", "error"))
         return callback
 
-    def _remember(self, handle: Any) -> None:
+    def _remember(self, handle: object) -> None:
         if isinstance(handle, viser.GuiInputHandle):      # buttons have nothing to undo
             self._accepted[id(handle)] = handle.value
 
-    def _refuse(self, event: Any, notify: bool = True) -> None:
+    def _refuse(self, event: _Event, notify: bool = True) -> None:
         target = event.target
         with self._lock, self._quiet():
             if isinstance(target, viser.TransformControlsHandle):
@@ -163,9 +178,10 @@ class GuiApp:
             elif id(target) in self._accepted:
                 assign(target, self._accepted[id(target)])
         now = time.monotonic()
-        client = event.client
-        if notify and client is not None and now - self._warned.get(event.client_id, 0) > 3:
-            self._warned[event.client_id] = now
+        client, client_id = event.client, event.client_id
+        if notify and client is not None and client_id is not None \
+                and now - self._warned.get(client_id, 0) > 3:
+            self._warned[client_id] = now
             client.add_notification("Watching", "Another tab has control: press "
                                     "“Take control” to drive the arm from this one.",
                                     auto_close_seconds=4.0, color="yellow")
@@ -223,7 +239,7 @@ class GuiApp:
     def _wire(self) -> None:
         p, s = self.panels, self.session
         p.stop.on_click(self._control(lambda _: s.stop()))
-        p.robot.on_update(self._control(lambda e: s.set_robot(e.target.value)))
+        p.robot.on_update(self._control(lambda _: s.set_robot(p.robot.value)))
         p.port.on_click(self._control(self._on_port))
         for handle in (p.x, p.y, p.z, p.roll, p.pitch, p.yaw, p.orientation):
             handle.on_update(self._control(lambda _: self._set_target()))
@@ -232,22 +248,22 @@ class GuiApp:
         p.solution.on_update(self._control(self._on_solution))
         p.apply_fk.on_click(self._control(
             lambda _: s.set_joints([h.value for h in self.panels.joints])))
-        p.period.on_update(self._control(lambda e: s.set_period(e.target.value)))
+        p.period.on_update(self._control(lambda _: s.set_period(p.period.value)))
         p.gripper.on_update(self._control(self._on_gripper))
         p.move.on_click(self._control(lambda _: s.move()))
         p.go_to.on_click(self._control(
-            lambda e: s.named_pose("home" if e.target.value == POSES[0] else "rest")))
+            lambda _: s.named_pose("home" if p.go_to.value == POSES[0] else "rest")))
         p.show_workspace.on_update(self._control(lambda _: self._toggle_workspace()))
         p.show_frames.on_update(self._control(lambda _: self._draw_commanded()))
         p.url.on_update(self._control(lambda _: None))     # read by Open; watchers undone
-        remembered: tuple[Any, ...] = (
+        remembered: tuple[object, ...] = (
             p.url, p.robot, p.x, p.y, p.z, p.roll, p.pitch, p.yaw, p.orientation, p.solution,
             p.period, p.gripper, p.show_workspace, p.show_frames)
-        for handle in remembered:
-            self._remember(handle)
+        for control in remembered:
+            self._remember(control)
 
-    def _on_port(self, event: Any) -> None:
-        if event.target.value != PORT_ACTIONS[0]:
+    def _on_port(self, event: _Event) -> None:
+        if self.panels.port.value != PORT_ACTIONS[0]:
             self.session.close_port()
             return
         url = self.panels.url.value.strip()
@@ -265,18 +281,18 @@ class GuiApp:
         self._set_target()        # the typed values, even if their own events are late
         self.session.calculate()
 
-    def _on_solution(self, event: Any) -> None:
+    def _on_solution(self, event: _Event) -> None:
         for i, s in enumerate(self.session.solutions):
-            if solution_option(i, s) == event.target.value:
+            if solution_option(i, s) == self.panels.solution.value:
                 if i != self.session.selected:
                     self.session.select(i)
                 return
 
-    def _on_gripper(self, event: Any) -> None:
-        self.session.set_gripper(event.target.value)
+    def _on_gripper(self, event: _Event) -> None:
+        self.session.set_gripper(self.panels.gripper.value)
         self._draw_commanded()
 
-    def _on_drag(self, event: Any) -> None:
+    def _on_drag(self, event: viser.TransformControlsEvent) -> None:
         """The gizmo: a live IK preview while it is dragged (throttled), and at release."""
         self._dragging = event.phase != "end"
         now = time.monotonic()
@@ -299,7 +315,7 @@ class GuiApp:
         threading.Thread(target=self._sample_workspace, args=(robot,), daemon=True,
                          name="armlab-workspace").start()
 
-    def _sample_workspace(self, robot: Any) -> None:
+    def _sample_workspace(self, robot: Robot) -> None:
         try:
             points = sample_workspace(robot, WORKSPACE_SAMPLES).points
         except ArmlabError as exc:
@@ -351,7 +367,8 @@ class GuiApp:
         with self._lock:
             if q is None or len(q) != s.robot.n:
                 return
-            if not np.array_equal(q, self._drawn_measured):    # idle reads repeat
+            drawn = self._drawn_measured
+            if drawn is None or not np.array_equal(q, drawn):    # idle reads repeat
                 self._drawn_measured = q
                 self.scene.draw_measured(s.frames(q))
             now = time.monotonic()
@@ -391,5 +408,5 @@ class GuiApp:
                 self.panels.gripper.value)))
             self.scene.show_frames(frames if self.panels.show_frames.value else None)
 
-    def _target_m(self) -> Any:
+    def _target_m(self) -> NDArray[np.float64]:
         return units.length_from_user(self.session.inputs.target_mm)

@@ -6,12 +6,8 @@ own thread and, between jobs, reads the arm's joints at :data:`READ_PERIOD` (25 
 measured arm stays live. :meth:`ArmWorker.stop` is the exception: it reaches into a
 running move at once (:meth:`armlab.bus.Arm.request_stop`), from any thread.
 
-Everything the worker learns goes to ``listener(event, data)`` (called on the worker's
-thread): ``"connected"`` (url), ``"disconnected"`` (reason or None), ``"measured"`` ((n,)
-SI joints), ``"moving"`` (the trajectory), ``"done"`` (a FollowReport), ``"cancelled"``
-(a queued move dropped by STOP before it started), ``"stopped"`` (the text of the
-:class:`~armlab.bus.MoveStopped` that ended a running move), ``"error"`` (``{"job": kind,
-"text": message}``).
+Everything the worker learns goes to ``listener(event)`` (called on the worker's thread,
+or on the caller's for :class:`Cancelled`), one of the :data:`Event` values.
 """
 
 from __future__ import annotations
@@ -20,35 +16,95 @@ import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TypedDict
+
+import numpy as np
+from numpy.typing import NDArray
 
 from armlab.bus import Arm, BusError, MoveStopped
+from armlab.bus.arm import FollowReport
 from armlab.errors import ArmlabError
 from armlab.robot import Robot
 from armlab.trajectory import Trajectory
 
-__all__ = ["READ_PERIOD", "ArmWorker"]
+__all__ = ["READ_PERIOD", "ArmWorker", "Cancelled", "ConnectOptions", "Connected",
+           "Disconnected", "Done", "Event", "JobFailed", "Measured", "Moving", "Stopped"]
 
 READ_PERIOD = 0.04        # s between joint reads while idle (25 Hz)
 
-Listener = Callable[[str, Any], None]
+
+@dataclass(frozen=True)
+class Connected:
+    url: str
+
+
+@dataclass(frozen=True)
+class Disconnected:
+    reason: str | None          # None: asked for
+
+
+@dataclass(frozen=True)
+class Measured:
+    q: NDArray[np.float64]      # (n,) SI joints
+
+
+@dataclass(frozen=True)
+class Moving:
+    trajectory: Trajectory
+
+
+@dataclass(frozen=True)
+class Done:
+    report: FollowReport
+
+
+@dataclass(frozen=True)
+class Cancelled:
+    moves: int                  # queued moves STOP dropped before they started
+
+
+@dataclass(frozen=True)
+class Stopped:
+    text: str                   # the MoveStopped that ended a running move: no failure
+
+
+@dataclass(frozen=True)
+class JobFailed:
+    job: str                    # the job's kind: "connect", "follow", "read", ...
+    text: str
+
+
+class ConnectOptions(TypedDict, total=False):
+    """What :meth:`armlab.bus.Arm.connect` takes besides the robot and the URL (a test's
+    virtual clock, the simulated bus's pacing and faults)."""
+    baud: int | None
+    check: bool
+    clock: object
+    pace: bool
+    faults: str
+    seed: int
+
+
+Event = Connected | Disconnected | Measured | Moving | Done | Cancelled | Stopped | JobFailed
+Listener = Callable[[Event], None]
 
 
 @dataclass(frozen=True)
 class _Job:
     kind: str
-    args: tuple[Any, ...] = ()
+    args: tuple[object, ...] = ()
 
 
 class ArmWorker:
     """Owns an :class:`~armlab.bus.Arm` (or none) on a daemon thread."""
 
-    def __init__(self, robot: Robot, listener: Listener, *, connect_options: dict[str, Any]
-                 | None = None, read_period: float = READ_PERIOD):
+    def __init__(self, robot: Robot, listener: Listener, *,
+                 connect_options: ConnectOptions | None = None,
+                 read_period: float = READ_PERIOD):
         self.robot = robot
         self.listener = listener
         self.read_period = read_period
-        self.connect_options = dict(connect_options or {})
+        self.connect_options: ConnectOptions = {**(connect_options or {})}
         self._jobs: queue.Queue[_Job] = queue.Queue()
         self._arm: Arm | None = None
         self._closed = threading.Event()
@@ -56,6 +112,11 @@ class ArmWorker:
         self._thread.start()
 
     # --- any thread ---------------------------------------------------------------------
+    @property
+    def thread(self) -> threading.Thread:
+        """The thread that owns the bus (it ends after :meth:`close`)."""
+        return self._thread
+
     @property
     def connected(self) -> bool:
         return self._arm is not None
@@ -94,7 +155,7 @@ class ArmWorker:
                 break
             self._jobs.task_done()
         if "follow" in dropped:
-            self.listener("cancelled", dropped.count("follow"))
+            self.listener(Cancelled(dropped.count("follow")))
         arm = self._arm
         if arm is not None:
             arm.request_stop()
@@ -130,41 +191,43 @@ class ArmWorker:
                     return
                 self._do(job)
             except MoveStopped as exc:      # the user's STOP ended the move: no failure
-                self.listener("stopped", str(exc))
+                self.listener(Stopped(str(exc)))
             except (ArmlabError, OSError) as exc:
-                self.listener("error", {"job": job.kind, "text": str(exc)})
+                self.listener(JobFailed(job.kind, str(exc)))
                 if isinstance(exc, BusError) and job.kind == "connect":
                     self._drop_arm(str(exc))
             except Exception as exc:  # a bug of ours must not kill the thread that owns the bus
-                self.listener("error", {"job": job.kind,
-                                        "text": f"internal error in {job.kind}: {exc!r}"})
+                self.listener(JobFailed(job.kind, f"internal error in {job.kind}: {exc!r}"))
             finally:
                 self._jobs.task_done()
 
     def _do(self, job: _Job) -> None:
-        if job.kind == "connect":
-            self._drop_arm(None)
-            self._arm = Arm.connect(self.robot, job.args[0], **self.connect_options)
-            self.listener("connected", self._arm.link.url)
-            self._read()
-        elif job.kind == "disconnect":
-            self._drop_arm(None)
-        elif self._arm is None:
-            raise BusError("the port is closed: open it first")
-        elif job.kind == "follow":
-            self.listener("moving", job.args[0])
-            report = self._arm.follow(job.args[0], on_measure=self._measured,
-                                      measure_period=self.read_period)
-            self.listener("done", report)
-        elif job.kind == "gripper":
-            self._arm.gripper(job.args[0])
-        elif job.kind == "torque":
-            self._arm.torque(job.args[0])
-        elif job.kind == "hold":
-            self._arm.stop()
+        match job.kind, job.args:
+            case "connect", (str() | None as url,):
+                self._drop_arm(None)
+                self._arm = Arm.connect(self.robot, url, **self.connect_options)
+                self.listener(Connected(self._arm.link.url))
+                self._read()
+            case "disconnect", _:
+                self._drop_arm(None)
+            case _ if self._arm is None:
+                raise BusError("the port is closed: open it first")
+            case "follow", (Trajectory() as trajectory,):
+                self.listener(Moving(trajectory))
+                report = self._arm.follow(trajectory, on_measure=self._measured,
+                                          measure_period=self.read_period)
+                self.listener(Done(report))
+            case "gripper", (float() as aperture,):
+                self._arm.gripper(aperture)
+            case "torque", (bool() as on,):
+                self._arm.torque(on)
+            case "hold", _:
+                self._arm.stop()
+            case _:
+                raise TypeError(f"no such job: {job}")
 
-    def _measured(self, q: Any) -> None:
-        self.listener("measured", q)
+    def _measured(self, q: NDArray[np.float64]) -> None:
+        self.listener(Measured(q))
 
     def _read(self) -> None:
         if self._arm is None:
@@ -172,7 +235,7 @@ class ArmWorker:
         try:
             self._measured(self._arm.joints())
         except BusError as exc:
-            self.listener("error", {"job": "read", "text": f"reading the joints: {exc}"})
+            self.listener(JobFailed("read", f"reading the joints: {exc}"))
 
     def _drop_arm(self, reason: str | None) -> None:
         arm, self._arm = self._arm, None
@@ -180,4 +243,4 @@ class ArmWorker:
             try:
                 arm.close()
             finally:
-                self.listener("disconnected", reason)
+                self.listener(Disconnected(reason))
