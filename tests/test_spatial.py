@@ -97,3 +97,49 @@ def test_fast_sincos_within_one_or_two_ulp_of_libm(scale: float, ulps: int) -> N
     for got, want in ((s, np.sin(x)), (c, np.cos(x))):
         bound = ulps * np.maximum(np.spacing(np.abs(want)), 1.12e-16)
         assert np.all(np.abs(got - want) <= bound)
+
+
+# -- the closed forms against scipy's Rotation, the independent implementation ----------
+
+def _scipy_rpy(R: np.ndarray) -> np.ndarray:
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Gimbal lock detected")
+        return np.asarray(Rotation.from_matrix(R).as_euler("xyz"))
+
+
+def test_rpy_closed_forms_match_scipy() -> None:
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(11)
+    rpy = rng.uniform(-math.pi, math.pi, (5000, 3))
+    rpy[:, 1] /= 2
+    R = Rotation.from_euler("xyz", rpy).as_matrix()
+    np.testing.assert_allclose(spatial.matrix_from_rpy(rpy), R, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(spatial.rpy_from_matrix(R), _scipy_rpy(R), rtol=0, atol=1e-11)
+    random = Rotation.random(2000, random_state=5).as_matrix()
+    np.testing.assert_allclose(spatial.rpy_from_matrix(random), _scipy_rpy(random), rtol=0,
+                               atol=1e-11)
+
+
+@pytest.mark.parametrize("pitch", [math.pi / 2, -math.pi / 2])
+def test_rpy_at_gimbal_lock_sets_yaw_to_zero_as_scipy(pitch: float) -> None:
+    rng = np.random.default_rng(12)
+    for roll, yaw in rng.uniform(-3, 3, (50, 2)):
+        R = rz(yaw) @ ry(pitch) @ rx(roll)
+        got = spatial.rpy_from_matrix(R)
+        np.testing.assert_allclose(got, _scipy_rpy(R), atol=1e-9)
+        assert got[2] == 0.0
+        np.testing.assert_allclose(spatial.matrix_from_rpy(got), R, atol=1e-12)
+
+
+def test_rotation_angle_matches_scipy_also_near_zero_and_pi() -> None:
+    from scipy.spatial.transform import Rotation
+    a = Rotation.random(50, random_state=7)
+    axis = [0.6, 0.0, 0.8]
+    for delta in (Rotation.random(50, random_state=8),
+                  Rotation.from_rotvec(np.outer(np.logspace(-12, 0, 50), axis)),
+                  Rotation.from_rotvec(np.outer(math.pi - np.logspace(-8, -1, 50), axis))):
+        got = spatial.rotation_angle(a.as_matrix(), (a * delta).as_matrix())
+        np.testing.assert_allclose(got, delta.magnitude(), rtol=1e-9, atol=1e-14)

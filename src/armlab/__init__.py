@@ -7,51 +7,57 @@ Layers (each imports only those before it)::
 Everything a user needs is importable from here; the subpackages are the layers.
 """
 
-from armlab import errors, spatial, units
-from armlab.bus import (
-    Arm,
-    BusError,
-    BusTimeoutError,
-    DriverError,
-    GoalLimitError,
-    MoveStopped,
-    ServoError,
-    open_bus,
-)
-from armlab.errors import (
-    ArmlabError,
-    IKError,
-    InputError,
-    InsideInnerLimitError,
-    JointLimitError,
-    KinematicsError,
-    ModelError,
-    NumericIKError,
-    OutOfReachError,
-)
-from armlab.kinematics import (
-    IKSolutions,
-    NumericIKResult,
-    OrientationWarning,
-    SingularityReport,
-)
-from armlab.model import RobotModel, ServoModel, get_servo, servo_catalog
-from armlab.model.loader import SHIPPED_ROBOTS
-from armlab.robot import Robot, load_robot
-from armlab.spatial import (
-    matrix_from_rpy,
-    pose_from_transform,
-    rpy_from_matrix,
-    transform_from_pose,
-)
-from armlab.trajectory import (
-    JointRangeError,
-    PeriodTooShortError,
-    SpeedLimitError,
-    Trajectory,
-    TrajectoryError,
-    point_to_point,
-)
+from __future__ import annotations
+
+import importlib
+import typing
+
+if typing.TYPE_CHECKING:
+    from armlab import errors, spatial, units
+    from armlab.bus import (
+        Arm,
+        BusError,
+        BusTimeoutError,
+        DriverError,
+        GoalLimitError,
+        MoveStopped,
+        ServoError,
+        open_bus,
+    )
+    from armlab.errors import (
+        ArmlabError,
+        IKError,
+        InputError,
+        InsideInnerLimitError,
+        JointLimitError,
+        KinematicsError,
+        ModelError,
+        NumericIKError,
+        OutOfReachError,
+    )
+    from armlab.kinematics import (
+        IKSolutions,
+        NumericIKResult,
+        OrientationWarning,
+        SingularityReport,
+    )
+    from armlab.model import RobotModel, ServoModel, get_servo, servo_catalog
+    from armlab.model.loader import SHIPPED_ROBOTS
+    from armlab.robot import Robot, load_robot
+    from armlab.spatial import (
+        matrix_from_rpy,
+        pose_from_transform,
+        rpy_from_matrix,
+        transform_from_pose,
+    )
+    from armlab.trajectory import (
+        JointRangeError,
+        PeriodTooShortError,
+        SpeedLimitError,
+        Trajectory,
+        TrajectoryError,
+        point_to_point,
+    )
 
 __version__ = "0.1.0"
 
@@ -99,3 +105,40 @@ __all__ = [
     "transform_from_pose",
     "units",
 ]
+
+
+#: where each exported name lives; imported on first use (module ``__getattr__``), so
+#: ``import armlab`` costs little more than numpy and a command loads only what it uses
+_SOURCES = {
+    "errors": "armlab", "spatial": "armlab", "units": "armlab",
+    **dict.fromkeys(("Arm", "BusError", "BusTimeoutError", "DriverError", "GoalLimitError",
+                     "MoveStopped", "ServoError", "open_bus"), "armlab.bus"),
+    **dict.fromkeys(("ArmlabError", "IKError", "InputError", "InsideInnerLimitError",
+                     "JointLimitError", "KinematicsError", "ModelError", "NumericIKError",
+                     "OutOfReachError"), "armlab.errors"),
+    **dict.fromkeys(("IKSolutions", "NumericIKResult", "OrientationWarning",
+                     "SingularityReport"), "armlab.kinematics"),
+    **dict.fromkeys(("RobotModel", "ServoModel", "get_servo", "servo_catalog"),
+                    "armlab.model"),
+    "SHIPPED_ROBOTS": "armlab.model.loader",
+    "Robot": "armlab.robot", "load_robot": "armlab.robot",
+    **dict.fromkeys(("matrix_from_rpy", "pose_from_transform", "rpy_from_matrix",
+                     "transform_from_pose"), "armlab.spatial"),
+    **dict.fromkeys(("JointRangeError", "PeriodTooShortError", "SpeedLimitError",
+                     "Trajectory", "TrajectoryError", "point_to_point"),
+                    "armlab.trajectory"),
+}
+
+
+def __getattr__(name: str) -> object:
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module 'armlab' has no attribute {name!r}")
+    module = importlib.import_module(source if source != "armlab" else f"armlab.{name}")
+    value = module if source == "armlab" else getattr(module, name)
+    globals()[name] = value          # once: later lookups do not come here
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

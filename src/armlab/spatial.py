@@ -1,19 +1,18 @@
 """Homogeneous transforms and pose conversions (a foundation module, below the model).
 
 Orientation at the CLI/GUI edge is roll-pitch-yaw with ``R = Rz(yaw)·Ry(pitch)·Rx(roll)``
-(fixed axes X, then Y, then Z). Conversions go through scipy's ``Rotation``.
-All functions are batch-first: leading dimensions pass through.
+(fixed axes X, then Y, then Z), converted in closed form here (scipy's ``Rotation``, which
+costs most of a second to import, is the independent implementation the tests check
+these against). All functions are batch-first: leading dimensions pass through.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "GIMBAL_LOCK",
     "dh_transform",
     "invert_transform",
     "matrix_from_rpy",
@@ -25,29 +24,44 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-# scipy: lowercase axes are extrinsic (fixed); "xyz" applies X first, then Y, then Z,
-# which is R = Rz(yaw)·Ry(pitch)·Rx(roll).
-_RPY = "xyz"
+#: |cos(pitch)| below which roll-pitch-yaw is at gimbal lock (roll and yaw share an axis)
+GIMBAL_LOCK = 1e-7
 
 
 def matrix_from_rpy(rpy: ArrayLike) -> FloatArray:
-    """Rotation matrices ``(..., 3, 3)`` from roll-pitch-yaw ``(..., 3)`` in radians."""
+    """Rotation matrices ``(..., 3, 3)`` from roll-pitch-yaw ``(..., 3)`` in radians:
+    ``Rz(yaw)·Ry(pitch)·Rx(roll)``."""
     rpy = np.asarray(rpy, dtype=float)
-    flat = Rotation.from_euler(_RPY, rpy.reshape(-1, 3)).as_matrix()
-    return np.asarray(flat.reshape(*rpy.shape[:-1], 3, 3), dtype=float)
+    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
+    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
+    R = np.empty((*rpy.shape[:-1], 3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
 
 
 def rpy_from_matrix(R: ArrayLike) -> FloatArray:
     """Roll-pitch-yaw ``(..., 3)`` (rad) of rotation matrices ``(..., 3, 3)``.
 
-    Pitch lies in [-π/2, π/2]; at pitch = ±π/2 (gimbal lock) scipy sets roll to 0.
+    Roll and yaw lie in [-π, π], pitch in [-π/2, π/2]; at gimbal lock (pitch = ±π/2,
+    where only roll ∓ yaw is defined) yaw is 0, as scipy's ``Rotation.as_euler`` sets it.
     """
     R = np.asarray(R, dtype=float)
-    with warnings.catch_warnings():
-        # the documented convention at gimbal lock, not a problem to report each time
-        warnings.filterwarnings("ignore", message="Gimbal lock detected", category=UserWarning)
-        flat = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler(_RPY)
-    return np.asarray(flat.reshape(*R.shape[:-2], 3), dtype=float)
+    cos_pitch = np.hypot(R[..., 0, 0], R[..., 1, 0])
+    pitch = np.arctan2(-R[..., 2, 0], cos_pitch)
+    locked = cos_pitch < GIMBAL_LOCK
+    # locked: R = Ry(±π/2)·Rx(roll), whose middle row is (0, cos roll, -sin roll)
+    roll = np.where(locked, np.arctan2(-R[..., 1, 2], R[..., 1, 1]),
+                    np.arctan2(R[..., 2, 1], R[..., 2, 2]))
+    yaw = np.where(locked, 0.0, np.arctan2(R[..., 1, 0], R[..., 0, 0]))
+    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 def transform_from_pose(xyz: ArrayLike, rpy: ArrayLike | None = None,
@@ -81,12 +95,17 @@ def invert_transform(T: ArrayLike) -> FloatArray:
 
 
 def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> FloatArray:
-    """Angle (rad) of ``R_aᵀ·R_b``: the geodesic distance between rotations ``(..., 3, 3)``."""
+    """Angle (rad) of ``R_aᵀ·R_b``: the geodesic distance between rotations ``(..., 3, 3)``.
+
+    From the axis-angle identities ``|sin θ| = ‖vee(E − Eᵀ)‖/2`` and ``cos θ = (tr E − 1)/2``,
+    through atan2: accurate at 0 and at π alike."""
     R_a = np.asarray(R_a, dtype=float)
     R_b = np.asarray(R_b, dtype=float)
     E = np.swapaxes(R_a, -1, -2) @ R_b
-    flat = Rotation.from_matrix(E.reshape(-1, 3, 3)).magnitude()
-    return np.asarray(flat.reshape(E.shape[:-2]), dtype=float)
+    s = 0.5 * np.sqrt((E[..., 2, 1] - E[..., 1, 2]) ** 2 + (E[..., 0, 2] - E[..., 2, 0]) ** 2
+                      + (E[..., 1, 0] - E[..., 0, 1]) ** 2)
+    c = 0.5 * (E[..., 0, 0] + E[..., 1, 1] + E[..., 2, 2] - 1.0)
+    return np.asarray(np.arctan2(s, c), dtype=float)
 
 
 def dh_transform(d: ArrayLike, theta: ArrayLike, a: ArrayLike, alpha: ArrayLike) -> FloatArray:
