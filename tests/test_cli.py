@@ -47,8 +47,9 @@ def anthro_l1_mm() -> float:
 
 
 def args(values: Any) -> list[str]:
-    """Numbers as exact command-line arguments."""
-    return [repr(float(v)) for v in np.ravel(values)]
+    """Numbers as exact command-line arguments, never in exponent form (argparse takes
+    "-6e-15" for an option, not a negative number)."""
+    return [np.format_float_positional(float(v), trim="0") for v in np.ravel(values)]
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

@@ -359,8 +359,8 @@ def test_cli_reach_orientation(capsys: pytest.CaptureFixture[str],
     T = robot.fk(np.radians([20, 10, 30, -20, 15]))
     rpy = np.degrees(armlab.rpy_from_matrix(T[:3, :3])) + np.array([0.0, 0.0, 25.0])
     code, out, err = run(capsys, monkeypatch, "reach", "anthropomorphic",
-                         *[repr(float(v)) for v in T[:3, 3] * 1e3], "--rpy",
-                         *[repr(float(v)) for v in rpy])
+                         *[np.format_float_positional(v, trim="0") for v in T[:3, 3] * 1e3],
+                         "--rpy", *[np.format_float_positional(v, trim="0") for v in rpy])
     assert (code, out) == (1, "")
     assert err.startswith("armlab: anthropomorphic: the arm cannot take the requested "
                           "orientation: ")

@@ -61,7 +61,7 @@ def rpy_from_matrix(R: ArrayLike) -> FloatArray:
     roll = np.where(locked, np.arctan2(-R[..., 1, 2], R[..., 1, 1]),
                     np.arctan2(R[..., 2, 1], R[..., 2, 2]))
     yaw = np.where(locked, 0.0, np.arctan2(R[..., 1, 0], R[..., 0, 0]))
-    return np.stack([roll, pitch, yaw], axis=-1)
+    return np.stack([roll, pitch, yaw], axis=-1) + 0.0     # + 0.0: no signed zeros
 
 
 def transform_from_pose(xyz: ArrayLike, rpy: ArrayLike | None = None,
