@@ -28,10 +28,12 @@ def loaded_after(code: str) -> list[str]:
     return list(json.loads(proc.stdout.splitlines()[-1]))
 
 
+@pytest.mark.slow
 def test_import_armlab_loads_no_heavy_module() -> None:
     assert loaded_after("import armlab") == []
 
 
+@pytest.mark.slow
 def test_from_armlab_import_a_name_loads_only_its_layers() -> None:
     assert loaded_after("from armlab import InputError, matrix_from_rpy") == []
     assert "armlab.bus" in loaded_after("from armlab import Arm")
@@ -50,12 +52,14 @@ COMMANDS = {
 KINEMATICS_IMPORTS = {"numba", "scipy.spatial"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", COMMANDS.values(), ids=COMMANDS.keys())
 def test_kinematics_commands_load_no_heavy_module(argv: list[str]) -> None:
     run = f"from armlab.app.cli import main\nassert main({argv!r}) == 0"
     assert set(loaded_after(run)) - KINEMATICS_IMPORTS == set()
 
 
+@pytest.mark.slow
 def test_the_probe_sees_a_heavy_import() -> None:
     assert loaded_after("import sympy") == ["sympy"]
 
@@ -67,6 +71,7 @@ def test_every_facade_name_has_a_source() -> None:
         armlab.nothing  # noqa: B018
 
 
+@pytest.mark.slow
 def test_the_startup_benchmark_prints_its_table() -> None:
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_startup.py"),
                            "--repeat", "1", "--markdown"], capture_output=True, text=True,
