@@ -3,6 +3,8 @@ wall time): reading joints, moves, streaming, limits, errors, faults."""
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -21,7 +23,9 @@ from armlab.bus import (
 from armlab.bus.control_table import BOARD_ID
 from armlab.bus.conversions import BOARD_LENGTH_UNIT, JointMap, raw_to_joint
 from armlab.bus.sim import VirtualClock
-from armlab.trajectory import Trajectory
+from armlab.errors import InputError
+from armlab.model import sampled_motion
+from armlab.trajectory import Trajectory, cartesian_line
 
 ROBOTS = ["puma", "anthropomorphic", "scara"]
 
@@ -158,6 +162,52 @@ def test_trajectory_with_one_bad_sample_sends_nothing() -> None:
         assert v.sample == 37 and v.joint == "theta5" and v.index == 4
         assert "goal theta5 = 150.057° at sample 37 is 0.057° outside its limits" in str(
             info.value)
+        assert spy.goals(arm) == []
+
+
+def test_follow_takes_any_motion() -> None:
+    """A Cartesian line, its trajectory, the same samples from plain arrays and a plain
+    object with the motion's members are streamed alike: every sample sent, the arm at
+    the line's end."""
+    robot = load_robot("scara")
+    line = cartesian_line(robot, np.array([0.3, 0.1, 0.1]), np.array([0.1, 0.35, 0.15]), 2.0,
+                          rpy=[0, 0, np.radians(30)])
+    plain = types.SimpleNamespace(robot="scara", joint_names=line.joint_names,
+                                  prismatic=line.prismatic, t=line.t, q=line.q, qd=line.qd,
+                                  qdd=line.qdd)
+    motions = [line, line.trajectory(robot),
+               sampled_motion(robot.model, line.t, line.q, line.qd, line.qdd), plain]
+    streamed = []
+    for motion in motions:
+        with connect("scara") as arm:
+            arm.link.simulator.set_joint_positions(line.q[0])
+            spy = Spy(arm)
+            report = arm.follow(motion)
+            unit = max(b.model.resolution for b in arm.map.bindings)
+            assert report.samples == report.sent == line.t.size and report.arrived
+            assert report.error <= 1.5 * unit
+            streamed.append(goal_joint_values(arm, spy.goals(arm))[:robot.n * line.t.size])
+    goals = np.array([value for _, value in streamed[0]]).reshape(line.t.size, robot.n)
+    order = [j for j, _ in streamed[0][:robot.n]]
+    assert np.allclose(goals, line.q[:, order], atol=unit)     # raw rounding: ≤ one unit
+    assert all(s == streamed[0] for s in streamed[1:])
+
+
+def test_follow_refuses_a_motion_of_another_arm() -> None:
+    puma = load_robot("puma")
+    with connect("scara") as arm:
+        spy = Spy(arm)
+        motion = sampled_motion(puma.model, [0.0, 1.0], np.tile(puma.home, (2, 1)),
+                                np.zeros((2, 6)), np.zeros((2, 6)))
+        with pytest.raises(InputError, match=r"a motion of 6 joints \(puma\) does not fit "
+                           r"scara, which has 4"):
+            arm.follow(motion)
+        bent = types.SimpleNamespace(robot="scara", joint_names=arm.model.joint_names,
+                                     prismatic=arm.model.prismatic, t=[0.0, 0.0],
+                                     q=np.tile(arm.model.home, (2, 1)), qd=np.zeros((2, 4)),
+                                     qdd=np.zeros((2, 4)))
+        with pytest.raises(InputError, match="t must increase; sample 1 has t = 0 s"):
+            arm.follow(bent)
         assert spy.goals(arm) == []
 
 

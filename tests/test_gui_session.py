@@ -13,6 +13,8 @@ from armlab import load_robot
 from armlab.app.gui.session import Session
 from armlab.bus.sim import VirtualClock
 from armlab.errors import KinematicsError
+from armlab.model import sampled_motion
+from armlab.trajectory import point_to_point
 
 
 def wait_for(cond: Callable[[], bool], timeout: float = 10.0) -> None:
@@ -211,3 +213,35 @@ def test_worker_events_wait_for_the_sessions_lock(session: Session) -> None:
         assert session.connected_url == "sim://puma"
     wait_for(lambda: not session.connected)
     assert worker.wait_idle(5)
+
+
+def test_a_given_motion_is_plotted_and_followed(session: Session) -> None:
+    """Any motion of the arm (here samples from plain arrays) is the plan: plotted in user
+    units with the joints' labels, and moved along once the arm is at its start."""
+    wait_for(lambda: session.measured is not None)
+    robot = session.robot
+    start = np.clip(session.measured, robot.lower, robot.upper)  # type: ignore[arg-type]
+    goal = np.radians([40, 20, -30, 10, 30, 0])
+    planned = point_to_point(robot, start, goal, 1.5, profile="quintic")
+    motion = sampled_motion(robot.model, planned.t, planned.q, planned.qd, planned.qdd,
+                            source="my samples")
+    assert session.set_plan(motion)
+    assert session.message.text == "planned my samples: 151 samples over 1.50 s"
+    data = session.plot_data()
+    assert data is not None and data.labels[0] == "theta1 (°)"
+    assert np.allclose(data.qd, np.degrees(motion.qd)) and np.array_equal(data.t, motion.t)
+    assert np.array_equal(session.commanded, goal) and session.can_move
+    assert session.move()
+    wait_for(lambda: not session.moving)
+    assert session.message.text.startswith("arrived"), session.message
+    sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
+    assert np.allclose(sim.joint_positions(), goal, atol=one_unit(session))
+    # the arm is at the goal now: the same motion does not start here, and is not re-planned
+    wait_for(lambda: np.allclose(session.measured, goal, atol=0.01))  # type: ignore[arg-type]
+    assert session.set_plan(motion) and not session.move()
+    assert "not at the start of the given motion" in session.message.text
+    scara = load_robot("scara")
+    other = sampled_motion(scara.model, [0.0, 1.0], np.tile(scara.home, (2, 1)),
+                           np.zeros((2, 4)), np.zeros((2, 4)))
+    assert not session.set_plan(other)
+    assert "a motion of 4 joints (scara) does not fit puma" in session.message.text

@@ -21,9 +21,9 @@ from scipy.spatial.transform import Rotation
 
 import armlab
 from armlab.app import cli, cmd_workspace
-from armlab.dynamics.samples import read_trajectory_csv
 from armlab.errors import InputError, JointLimitError, KinematicsError, OutOfReachError
 from armlab.kinematics import OrientationWarning
+from armlab.model import read_motion_csv
 from armlab.trajectory import Trajectory, TrajectoryError
 from armlab.trajectory.line import CartesianLine, LineError, cartesian_line, quintic_scaling
 from armlab_testutils import get_robot
@@ -254,7 +254,7 @@ def test_cli_line_text_csv_and_json(capsys: pytest.CaptureFixture[str],
     assert lines[4].split()[5] == "94%"                 # l5: 46.9 of 50 mm/s
     assert lines[-1] == f"  samples written to {csv}"
     line = line_of("scara")
-    back = read_trajectory_csv(csv, get_robot("scara").model)
+    back = read_motion_csv(csv, get_robot("scara").model)
     assert np.allclose(back.q, line.q, atol=1e-12) and np.allclose(back.qd, line.qd, atol=1e-12)
     code, out, err = run(capsys, monkeypatch, "line", "scara", *_xyz("scara"), "--json")
     d: dict[str, Any] = json.loads(out)

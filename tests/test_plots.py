@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from armlab.app import cli, cmd_workspace
-from armlab.dynamics.samples import sampled_trajectory
 from armlab.errors import InputError
+from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
 from armlab.trajectory.line import cartesian_line
 from armlab.trajectory.plots import (
@@ -82,22 +82,28 @@ def test_trajectory_figure_has_three_panels_with_units() -> None:
 
 
 @pytest.mark.slow
-def test_trajectory_figure_takes_other_trajectories(tmp_path: Path) -> None:
+def test_trajectory_figure_takes_any_motion(tmp_path: Path) -> None:
+    """A trajectory, a line, samples from arrays and a plain object with the motion's
+    members are all plotted with their robot's joint names and units."""
     robot = get_robot("puma")
     traj = point_to_point(robot, robot.home, np.radians([60, 30, -40, 20, 50, 10]), 2.0)
-    fig = trajectory_figure(traj)
-    assert fig.get_axes()[0].get_legend().get_texts()[5].get_text() == "theta6 (deg)"
-    assert fig.get_suptitle().startswith("puma: ")
-    samples = sampled_trajectory(robot.model, traj.t, traj.q, traj.qd, traj.qdd)
-    fig = trajectory_figure(samples)
-    assert fig.get_axes()[0].get_legend().get_texts()[0].get_text() == "q1 (deg)"
-    plain = types.SimpleNamespace(t=traj.t, q=traj.q[:, :2], qd=traj.qd[:, :2],
+    samples = sampled_motion(robot.model, traj.t, traj.q, traj.qd, traj.qdd)
+    plain = types.SimpleNamespace(robot="two", t=traj.t, q=traj.q[:, :2], qd=traj.qd[:, :2],
                                   qdd=traj.qdd[:, :2], joint_names=("a", "b"),
                                   prismatic=(False, True))
-    fig = trajectory_figure(plain)
-    assert [t.get_text() for t in fig.get_axes()[1].get_legend().get_texts()] == [
-        "a (deg/s)", "b (mm/s)"]
-    assert_image(plot_trajectory(traj, tmp_path / "p2p.svg"))
+    for motion, legend in ((traj, "theta6 (deg)"), (samples, "theta6 (deg)"),
+                           (scara_line(), "theta3 (deg)"), (plain, "b (mm)")):
+        fig = trajectory_figure(motion)
+        assert fig.get_axes()[0].get_legend().get_texts()[-1].get_text() == legend
+        assert fig.get_suptitle().startswith(f"{motion.robot}: ")
+        x, y = fig.get_axes()[1].get_lines()[0].get_data()
+        assert np.array_equal(x, motion.t) and np.allclose(y, np.degrees(motion.qd[:, 0]))
+    assert [t.get_text() for t in trajectory_figure(plain).get_axes()[1].get_legend()
+            .get_texts()] == ["a (deg/s)", "b (mm/s)"]
+    assert_image(plot_trajectory(samples, tmp_path / "samples.svg"))
+    with pytest.raises(InputError, match="has no joint_names, prismatic"):
+        trajectory_figure(types.SimpleNamespace(robot="x", t=traj.t, q=traj.q, qd=traj.qd,
+                                                qdd=traj.qdd))
 
 
 @pytest.mark.slow

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import types
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,6 +22,13 @@ import armlab
 from armlab.app import cli, cmd_size
 from armlab.dynamics import gravity_torques, inverse_dynamics
 from armlab.dynamics import sizing as sz
+from armlab.model import (
+    motion_columns,
+    read_motion_csv,
+    sampled_motion,
+    write_motion_csv,
+)
+from armlab.trajectory import cartesian_line
 
 KGF_CM = 9.80665e-2          # N·m in one kgf·cm (standard gravity)
 G = 9.81                     # armlab's gravity for dynamics (a project decision)
@@ -335,7 +343,7 @@ def si_header(n: int) -> list[str]:
 def test_trajectory_peaks_are_the_inverse_dynamics_peaks() -> None:
     m = model("puma")
     t, q, qd, qdd = sine_trajectory(m)
-    traj = sz.sampled_trajectory(m, t, q, qd, qdd)
+    traj = sampled_motion(m, t, q, qd, qdd)
     peaks = sz.trajectory_peaks(m, traj, payload=0.25)
     tau = np.abs(inverse_dynamics(m, q, qd, qdd, payload=0.25))
     for j, p in enumerate(peaks):
@@ -362,7 +370,7 @@ def test_trajectory_from_arrays_and_from_csv_agree(tmp_path: Path) -> None:
     rows = np.column_stack([t, np.degrees(q), np.degrees(qd), np.degrees(qdd)])
     write_csv(deg, [deg_header[i] for i in order], rows[:, order])
     arrays = sz.size_actuators(m, payload=0.25, samples=256,
-                               trajectory=sz.sampled_trajectory(m, t, q, qd, qdd))
+                               trajectory=sampled_motion(m, t, q, qd, qdd))
     for path, tol in ((si, 0.0), (deg, 1e-12)):
         from_csv = sz.size_actuators(m, payload=0.25, samples=256, trajectory=path)
         assert from_csv.trajectory is not None and from_csv.trajectory.source == str(path)
@@ -376,15 +384,15 @@ def test_trajectory_from_arrays_and_from_csv_agree(tmp_path: Path) -> None:
 def test_csv_writer_round_trips_and_takes_mm_for_a_prismatic_joint(tmp_path: Path) -> None:
     m = model("scara")
     t, q, qd, qdd = sine_trajectory(m, samples=21)
-    traj = sz.sampled_trajectory(m, t, q, qd, qdd)
+    traj = sampled_motion(m, t, q, qd, qdd)
     for degrees in (False, True):
         path = tmp_path / f"scara_{degrees}.csv"
-        sz.write_trajectory_csv(path, traj, m, degrees=degrees)
+        write_motion_csv(path, traj, degrees=degrees)
         header = path.read_text().splitlines()[0].split(",")
-        assert header == sz.trajectory_columns(m, degrees)
+        assert header == motion_columns(m.prismatic, degrees)
         if degrees:
             assert header[3] == "q3_mm" and header[1] == "q1_deg"
-        back = sz.read_trajectory_csv(path, m)
+        back = read_motion_csv(path, m)
         for a, b in ((traj.q, back.q), (traj.qd, back.qd), (traj.qdd, back.qdd)):
             assert b == pytest.approx(a, rel=1e-13, abs=1e-15)
 
@@ -404,7 +412,7 @@ def test_csv_errors_name_the_column(tmp_path: Path, header: list[str], row: Any,
     path = tmp_path / "bad.csv"
     path.write_text(",".join(header) + "\n")
     with pytest.raises(armlab.InputError, match=message.replace("(", r"\(").replace(")", r"\)")):
-        sz.read_trajectory_csv(path, model("scara"))
+        read_motion_csv(path, model("scara"))
 
 
 def test_csv_errors_name_the_sample(tmp_path: Path) -> None:
@@ -416,20 +424,48 @@ def test_csv_errors_name_the_sample(tmp_path: Path) -> None:
     text[3] = text[3].replace(text[3].split(",")[5], "fast", 1)
     path.write_text("\n".join(text) + "\n")
     with pytest.raises(armlab.InputError, match=r"sample 2, column qd1: 'fast' is not a num"):
-        sz.read_trajectory_csv(path, m)
+        read_motion_csv(path, m)
     write_csv(path, si_header(4), rows[::-1])
     with pytest.raises(armlab.InputError, match="t must increase; sample 1 has t = 1 s"):
-        sz.read_trajectory_csv(path, m)
+        read_motion_csv(path, m)
 
 
 def test_array_shapes_are_checked() -> None:
     m = model("puma")
     t, q, qd, qdd = sine_trajectory(m, samples=5)
     with pytest.raises(armlab.InputError, match=r"qd must have shape \(N, n\) = \(5, 6\)"):
-        sz.sampled_trajectory(m, t, q, qd[:, :5], qdd)
+        sampled_motion(m, t, q, qd[:, :5], qdd)
     q[2, 1] = np.nan
     with pytest.raises(armlab.InputError, match="q contains NaN"):
-        sz.sampled_trajectory(m, t, q, qd, qdd)
+        sampled_motion(m, t, q, qd, qdd)
+
+
+def test_sizing_takes_any_motion(tmp_path: Path) -> None:
+    """A Cartesian line, its trajectory, the same samples as arrays, and the CSV file of
+    them all give the same peaks; a motion of another arm is refused, naming the joint."""
+    robot = armlab.load_robot("scara")
+    m = robot.model
+    line = cartesian_line(robot, np.array([0.3, 0.1, 0.1]), np.array([0.1, 0.35, 0.15]), 2.0,
+                          rpy=[0, 0, math.radians(30)])
+    arrays = sampled_motion(m, line.t, line.q, line.qd, line.qdd)
+    reference = sz.trajectory_peaks(m, arrays, payload=0.1)
+    for motion in (line, line.trajectory(robot)):
+        assert sz.trajectory_peaks(m, motion, payload=0.1) == reference
+    path = tmp_path / "line.csv"
+    write_motion_csv(path, line, degrees=True)
+    for a, b in zip(sz.trajectory_peaks(m, read_motion_csv(path, m), payload=0.1), reference,
+                    strict=True):
+        assert a.torque == pytest.approx(b.torque, rel=1e-12)
+        assert (a.torque_time, a.speed_time) == (b.torque_time, b.speed_time)
+    report = sz.size_actuators(m, payload=0.1, samples=64, trajectory=line)
+    assert report.trajectory is not None and report.trajectory.source == "Cartesian line of scara"
+    assert [j.trajectory for j in report.joints] == list(reference)
+    wrong = types.SimpleNamespace(robot="scara", joint_names=m.joint_names,
+                                  prismatic=(False,) * 4, t=line.t, q=line.q, qd=line.qd,
+                                  qdd=line.qdd)
+    with pytest.raises(armlab.InputError, match=r"joint 3 is revolute in the motion and "
+                       r"prismatic in scara \(l5\)"):
+        sz.trajectory_peaks(m, wrong)
 
 
 # --------------------------------------------------------------------------------------
@@ -612,7 +648,7 @@ def test_cli_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     m = model("puma")
     path = tmp_path / "traj.csv"
     t, q, qd, qdd = sine_trajectory(m, samples=41, period=8.0)     # a gentle one
-    sz.write_trajectory_csv(path, sz.sampled_trajectory(m, t, q, qd, qdd), m, degrees=True)
+    write_motion_csv(path, sampled_motion(m, t, q, qd, qdd), degrees=True)
     code, out, err = run(capsys, "size", "puma", "--payload", "0.25", "--trajectory",
                          str(path), "--factor", "1.5", "--protocol", "1", "--samples", "512",
                          "--json")

@@ -34,8 +34,8 @@ from numpy.polynomial import polynomial as npoly
 
 import armlab
 from armlab.app import cli, cmd_traj
-from armlab.dynamics.samples import read_trajectory_csv
 from armlab.errors import ArmlabError, InputError
+from armlab.model import read_motion_csv, write_motion_csv
 from armlab.trajectory import (
     DEFAULT_ACCELERATION_TIME,
     DEFAULT_PRISMATIC_SPEED,
@@ -101,19 +101,19 @@ def test_document_profile_pieces_by_hand(puma: armlab.Robot) -> None:
     dq, dT = q1 - q0, T / 5
     m = dq / (T - 2 * dT)
     np.testing.assert_allclose(m, 5 * dq / (3 * T), rtol=1e-15)
-    q = traj.evaluate([2 * dT, T - 2 * dT]).q
+    q = traj.evaluate([2 * dT, T - 2 * dT])[0]
     np.testing.assert_allclose(q[0] - q0, dq / 3, atol=1e-14)
     np.testing.assert_allclose(q[1] - q[0], dq / 3, atol=1e-14)
     np.testing.assert_allclose(q1 - q[1], dq / 3, atol=1e-14)
     # the straight middle line q(t) = m (t − ΔT) + Qi
     t = np.linspace(2 * dT, T - 2 * dT, 37)
-    np.testing.assert_allclose(traj(t).q, m * (t[:, None] - dT) + q0, atol=1e-14)
-    np.testing.assert_allclose(traj(t).qd, np.broadcast_to(m, (37, 6)), atol=1e-14)
+    np.testing.assert_allclose(traj(t)[0], m * (t[:, None] - dT) + q0, atol=1e-14)
+    np.testing.assert_allclose(traj(t)[1], np.broadcast_to(m, (37, 6)), atol=1e-14)
     # peaks: speed m = 5ΔQ/(3T) on the line, acceleration 6.25 ΔQ/T² at the blend middle
     vmax, amax = traj.peaks()
     np.testing.assert_allclose(vmax, np.abs(5 * dq / (3 * T)), rtol=1e-12)
     np.testing.assert_allclose(amax, np.abs(6.25 * dq / T**2), rtol=1e-12)
-    np.testing.assert_allclose(traj(dT).qdd, 6.25 * dq / T**2, rtol=1e-12)
+    np.testing.assert_allclose(traj(dT)[2], 6.25 * dq / T**2, rtol=1e-12)
     np.testing.assert_allclose(np.abs(traj.qd).max(axis=0), np.abs(m), rtol=1e-12)
 
 
@@ -147,7 +147,7 @@ def test_document_thirds_and_peak_speed_any_move(a: float, b: float, T: float) -
         assert exc.shortest_period[0] > T
         return
     dq = b - a
-    q = traj.evaluate([0.0, 2 * T / 5, 3 * T / 5, T]).q[:, 0]
+    q = traj.evaluate([0.0, 2 * T / 5, 3 * T / 5, T])[0][:, 0]
     assert q[0] == a and q[-1] == b
     assert abs(q[1] - a - dq / 3) <= 1e-13 and abs(q[2] - q[1] - dq / 3) <= 1e-13
     assert traj.peaks()[0][0] == pytest.approx(abs(5 * dq / (3 * T)), rel=1e-12, abs=1e-300)
@@ -163,7 +163,7 @@ def test_quintic_by_hand(puma: armlab.Robot) -> None:
     dq = q1 - q0
     s = np.linspace(0, 1, 23)
     expect = q0 + dq * (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
-    np.testing.assert_allclose(traj(s * T).q, expect, atol=1e-14)
+    np.testing.assert_allclose(traj(s * T)[0], expect, atol=1e-14)
     vmax, amax = traj.peaks()
     np.testing.assert_allclose(vmax, np.abs(15 * dq / (8 * T)), rtol=1e-12)
     np.testing.assert_allclose(amax, np.abs(10 * dq / (math.sqrt(3) * T**2)), rtol=1e-12)
@@ -224,24 +224,24 @@ def test_endpoints_exact(robots: dict[str, armlab.Robot], profile: str) -> None:
         w = random_move(robot, rng)
         traj = point_to_point(robot, w[0], w[1], period=4.0, profile=profile, fit=True)
         for t, q in ((traj.start_time, w[0]), (traj.end_time, w[1])):
-            state = traj(t)
-            np.testing.assert_array_equal(state.q, q)
-            np.testing.assert_array_equal(state.qd, 0.0)
+            q_t, qd_t, qdd_t = traj(t)
+            np.testing.assert_array_equal(q_t, q)
+            np.testing.assert_array_equal(qd_t, 0.0)
             if profile in ("quartic-blend", "quintic"):
-                np.testing.assert_array_equal(state.qdd, 0.0)
+                np.testing.assert_array_equal(qdd_t, 0.0)
         np.testing.assert_array_equal(traj.q[[0, -1]], w[[0, 1]])
         np.testing.assert_array_equal(traj.qd[[0, -1]], 0.0)
         if profile in ("trapezoid", "min-time"):    # constant acceleration in each blend
             first = traj.curve.coeffs[:, 0, 2] * 2
-            np.testing.assert_array_equal(traj(0.0).qdd, first)
-            np.testing.assert_allclose(traj(traj.end_time).qdd, -first, rtol=1e-9,
+            np.testing.assert_array_equal(traj(0.0)[2], first)
+            np.testing.assert_allclose(traj(traj.end_time)[2], -first, rtol=1e-9,
                                        atol=1e-12)
 
 
 def test_trapezoid_acceleration_jumps_where_blend_meets_line(puma: armlab.Robot) -> None:
     traj = point_to_point(puma, np.zeros(6), np.full(6, 0.5), period=2.0, profile="trapezoid")
     t = joins(traj.curve, 0)[0]
-    left, right = traj.evaluate([t - 1e-9, t + 1e-9]).qdd[:, 0]
+    left, right = traj.evaluate([t - 1e-9, t + 1e-9])[2][:, 0]
     assert left > 0.1 and right == 0.0
 
 
@@ -256,11 +256,11 @@ def test_via_points_pass_through_with_continuous_velocity(
         periods = [3.0, 2.0, 4.0, 2.5]
         traj = point_to_point(robot, w[0], w[1:], period=periods, profile=profile, fit=True)
         ends = np.cumsum(traj.periods)
-        np.testing.assert_allclose(traj(ends).q, w[1:], atol=1e-12)
+        np.testing.assert_allclose(traj(ends)[0], w[1:], atol=1e-12)
         for t in ends[:-1]:
-            left, right = traj.evaluate([t - 1e-9, t + 1e-9]).qd
+            left, right = traj.evaluate([t - 1e-9, t + 1e-9])[1]
             np.testing.assert_allclose(left, right, atol=1e-7)
-        assert np.any(np.abs(traj(ends[1]).qd) > 1e-3)        # moves through w[2]
+        assert np.any(np.abs(traj(ends[1])[1]) > 1e-3)        # moves through w[2]
         _check_joins(traj, 1)
 
 
@@ -268,9 +268,9 @@ def test_via_points_pass_through_with_continuous_velocity(
 def test_document_and_min_time_stop_at_via_points(puma: armlab.Robot, profile: str) -> None:
     w = np.array([[0, 0, 0, 0, 0, 0], [0.5, 0.2, 0.1, 0, 0, 0], [1.0, 0.4, 0.2, 0, 0, 0]])
     traj = point_to_point(puma, w[0], w[1:], period=[1.0, 1.0], profile=profile)
-    via = traj(traj.periods[0])
-    np.testing.assert_allclose(via.q, w[1], atol=1e-14)
-    np.testing.assert_allclose(via.qd, 0.0, atol=1e-14)
+    q_via, qd_via, _ = traj(traj.periods[0])
+    np.testing.assert_allclose(q_via, w[1], atol=1e-14)
+    np.testing.assert_allclose(qd_via, 0.0, atol=1e-14)
 
 
 # --------------------------------------------------------------------------------------
@@ -308,9 +308,9 @@ def test_fast_evaluation_equals_plain_polynomials(puma: armlab.Robot, profile: s
 
 def test_evaluate_shapes_and_span(puma: armlab.Robot) -> None:
     traj = point_to_point(puma, np.zeros(6), np.full(6, 0.3), period=1.0)
-    assert traj(0.5).q.shape == (6,)
-    assert traj.evaluate(np.zeros((2, 3))).qdd.shape == (2, 3, 6)
-    assert traj(1.0 + 1e-12).q.shape == (6,)        # rounding at the end is clamped
+    assert traj(0.5)[0].shape == (6,)
+    assert traj.evaluate(np.zeros((2, 3)))[2].shape == (2, 3, 6)
+    assert traj(1.0 + 1e-12)[0].shape == (6,)        # rounding at the end is clamped
     with pytest.raises(InputError, match=r"t = 1\.5 s is outside .*\[0, 1\] s"):
         traj(1.5)
 
@@ -523,7 +523,7 @@ def test_from_samples_keeps_the_samples_and_interpolates(puma: armlab.Robot) -> 
     traj = Trajectory.from_samples(puma, s.t, s.q, s.qd, s.qdd, profile="line")
     assert traj.samples() is traj.given and traj.profile == "line"
     np.testing.assert_array_equal(traj.q, s.q)
-    np.testing.assert_allclose(traj(s.t).q, s.q, atol=1e-13)
+    np.testing.assert_allclose(traj(s.t)[0], s.q, atol=1e-13)
     mid = 0.5 * (s.t[1:] + s.t[:-1])
     # quintic Hermite reproduces the document's pieces (degree ≤ 4) between samples
     for got, want in zip(traj(mid), ref(mid), strict=True):
@@ -549,8 +549,8 @@ def test_csv_round_trip(robots: dict[str, armlab.Robot], tmp_path: Path,
     robot = robots["scara"]
     traj = point_to_point(robot, [0, 0, 0.02, 0], [0.5, -0.5, 0.05, 1.0], period=1.005)
     path = tmp_path / "move.csv"
-    traj.write_csv(path, degrees=degrees)
-    back = read_trajectory_csv(path, robot.model)
+    write_motion_csv(path, traj, degrees=degrees)
+    back = read_motion_csv(path, robot.model)
     np.testing.assert_array_equal(back.t, traj.t)
     for a, b in ((back.q, traj.q), (back.qd, traj.qd), (back.qdd, traj.qdd)):
         np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-15)
@@ -558,8 +558,7 @@ def test_csv_round_trip(robots: dict[str, armlab.Robot], tmp_path: Path,
 
 def test_json_export(puma: armlab.Robot, tmp_path: Path) -> None:
     traj = point_to_point(puma, np.zeros(6), np.full(6, 0.5), period=2.0, profile="quintic")
-    data = json.loads(traj.to_json(tmp_path / "t.json"))
-    assert json.loads((tmp_path / "t.json").read_text()) == data
+    data = json.loads(json.dumps(traj.to_dict()))
     assert data["profile"] == "quintic" and data["samples"] == 201 == len(data["t"])
     assert np.array(data["q"]).shape == (201, 6)
     assert data["units"]["qd"][0] == "rad/s"
@@ -602,7 +601,7 @@ def test_cli_text_and_csv(run_cli: Any, tmp_path: Path) -> None:
     assert code == 0, err
     assert out.startswith("puma: quartic-blend profile, 2.000 s, 201 samples every 0.01 s")
     assert "theta1" in out and "75.000" in out            # 5·90°/(3·2 s) = 75°/s
-    back = read_trajectory_csv(csv_path, armlab.load_robot("puma").model)
+    back = read_motion_csv(csv_path, armlab.load_robot("puma").model)
     assert back.t.size == 201 and back.q[-1, 0] == pytest.approx(90 * DEG)
 
 
@@ -662,5 +661,5 @@ def test_the_document_profile_is_named_by_its_shape(puma: armlab.Robot) -> None:
     # the blend is a quartic: its fifth derivative vanishes, so a 5th-order difference does
     dT = 2.0 / 5
     t = np.linspace(0.0, 2 * dT, 11)
-    fifth = np.diff(by_shape.evaluate(t).q, n=5, axis=0)
+    fifth = np.diff(by_shape.evaluate(t)[0], n=5, axis=0)
     np.testing.assert_allclose(fifth, 0.0, atol=1e-12)

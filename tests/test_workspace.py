@@ -23,6 +23,7 @@ from scipy.ndimage import binary_erosion, maximum_filter1d
 import armlab
 from armlab.app import cli, cmd_workspace
 from armlab.errors import InputError, JointLimitError, OutOfReachError
+from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
 from armlab.trajectory.line import reach, reach_poses, reach_trajectory
 from armlab.trajectory.workspace import (
@@ -313,12 +314,10 @@ def test_reach_trajectory() -> None:
     traj = point_to_point(robot, robot.home, np.radians([60, 30, -40, 20, 50, 10]), 2.0)
     assert reach_trajectory(robot, traj).ok
 
-    class Bent:
-        t = traj.t
-        q = traj.q.copy()
-
-    Bent.q[57:, 1] = math.radians(95)
-    result = reach_trajectory(robot, Bent())
+    q = traj.q.copy()
+    q[57:, 1] = math.radians(95)
+    bent = sampled_motion(robot.model, traj.t, q, traj.qd, traj.qdd)
+    result = reach_trajectory(robot, bent)
     assert not result.ok and result.index == 57 and result.time == pytest.approx(0.57)
     assert result.reason == ("sample 57 (t = 0.570 s): puma: theta2 = 95.000° is 5.000° "
                              "outside its limits [-90.000, 90.000]° (RX-64 with FR05-H1 "

@@ -4,7 +4,13 @@ Layers (each imports only those before it)::
 
     model → kinematics → dynamics → robot (facade) → trajectory → bus → app (CLI)
 
-Everything a user needs is importable from here; the subpackages are the layers.
+Everything a user needs is importable from here; the subpackages are the layers. A
+motion — a robot's joint values over time, ``t (N,)`` s and ``q, qd, qdd (N, n)`` SI with
+the robot's name, joint names and prismatic flags — is one protocol, :class:`Motion`:
+a planned :class:`Trajectory`, a Cartesian line and a :class:`SampledMotion` (from
+:func:`sampled_motion` or a file, :func:`read_motion_csv` / :func:`read_motion_json`)
+all conform, and sizing, the plots, :meth:`Arm.follow`, the file writers and the GUI
+take any of them.
 """
 
 from __future__ import annotations
@@ -41,7 +47,19 @@ if typing.TYPE_CHECKING:
         OrientationWarning,
         SingularityReport,
     )
-    from armlab.model import RobotModel, ServoModel, get_servo, servo_catalog
+    from armlab.model import (
+        Motion,
+        RobotModel,
+        SampledMotion,
+        ServoModel,
+        get_servo,
+        read_motion_csv,
+        read_motion_json,
+        sampled_motion,
+        servo_catalog,
+        write_motion_csv,
+        write_motion_json,
+    )
     from armlab.model.loader import SHIPPED_ROBOTS
     from armlab.robot import Robot, load_robot
     from armlab.spatial import (
@@ -77,6 +95,7 @@ __all__ = [
     "JointRangeError",
     "KinematicsError",
     "ModelError",
+    "Motion",
     "MoveStopped",
     "NumericIKError",
     "NumericIKResult",
@@ -85,6 +104,7 @@ __all__ = [
     "PeriodTooShortError",
     "Robot",
     "RobotModel",
+    "SampledMotion",
     "ServoError",
     "ServoModel",
     "SingularityReport",
@@ -99,11 +119,16 @@ __all__ = [
     "open_bus",
     "point_to_point",
     "pose_from_transform",
+    "read_motion_csv",
+    "read_motion_json",
     "rpy_from_matrix",
+    "sampled_motion",
     "servo_catalog",
     "spatial",
     "transform_from_pose",
     "units",
+    "write_motion_csv",
+    "write_motion_json",
 ]
 
 
@@ -118,7 +143,9 @@ _SOURCES = {
                      "OutOfReachError"), "armlab.errors"),
     **dict.fromkeys(("IKSolutions", "NumericIKResult", "OrientationWarning",
                      "SingularityReport"), "armlab.kinematics"),
-    **dict.fromkeys(("RobotModel", "ServoModel", "get_servo", "servo_catalog"),
+    **dict.fromkeys(("Motion", "RobotModel", "SampledMotion", "ServoModel", "get_servo",
+                     "read_motion_csv", "read_motion_json", "sampled_motion",
+                     "servo_catalog", "write_motion_csv", "write_motion_json"),
                     "armlab.model"),
     "SHIPPED_ROBOTS": "armlab.model.loader",
     "Robot": "armlab.robot", "load_robot": "armlab.robot",

@@ -3,7 +3,7 @@
 ``armlab size ROBOT [--payload KG] [--supply V] [--trajectory CSV] [--factor F]``: every
 joint's worst holding torque over its limits, its torque at the document's horizontal
 check pose and, with a trajectory (the CSV layout of
-:func:`armlab.dynamics.sizing.read_trajectory_csv`), its peak torque and speed; each
+:func:`armlab.model.read_motion_csv`), its peak torque and speed; each
 against its servo at the supply voltage, with safety factors the document's way
 (nominal torque) and at the supply (stall torque, and the 1/5 steady-motion advice); the
 document's lumped-figure checks beside the model's; the lightest catalog servo that

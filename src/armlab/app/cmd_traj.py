@@ -20,6 +20,7 @@ from armlab import units
 from armlab.app.cli import Subcommands, add_command
 from armlab.app.operations import joints_from_user
 from armlab.app.results import INLINE, JSON
+from armlab.model import write_motion_csv
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import PROFILE_ALIASES, PROFILES, Trajectory, point_to_point
 
@@ -87,7 +88,7 @@ def _run(args: argparse.Namespace) -> tuple[TrajectoryReport, str]:
                           profile=args.profile, dt=args.dt, fit=args.fit,
                           **_limits(robot, args))
     if args.csv:
-        traj.write_csv(args.csv, degrees=True)
+        write_motion_csv(args.csv, traj, degrees=True)
     if args.plot:
         _plot(traj, args.plot)
     data = trajectory_report(traj, args.csv, args.plot)

@@ -26,10 +26,10 @@ import numpy as np
 from armlab import units
 from armlab.app.cli import Subcommands, add_command
 from armlab.app.operations import joints_to_user
-from armlab.dynamics.samples import sampled_trajectory, write_trajectory_csv
 from armlab.dynamics.symbolic import TextProgress
 from armlab.errors import InputError
 from armlab.kinematics import OrientationWarning
+from armlab.model import write_motion_csv
 from armlab.robot import Robot, load_robot
 from armlab.trajectory.line import CartesianLine, cartesian_line, reach
 from armlab.trajectory.plots import plot_format, plot_trajectory, plot_workspace
@@ -240,12 +240,9 @@ def _line(args: argparse.Namespace) -> tuple[LineReport, str]:
     line, data = line_report(robot, args.from_xyz, args.to_xyz, args.rpy, args.duration,
                              args.dt)
     if args.csv:
-        samples = sampled_trajectory(robot.model, line.t, line.q, line.qd, line.qdd,
-                                     source="line")
-        _write(args.csv, "samples", lambda: write_trajectory_csv(args.csv, samples,
-                                                                 robot.model, degrees=True))
+        _write(args.csv, "samples", lambda: write_motion_csv(args.csv, line, degrees=True))
     if args.plot:
-        _write(args.plot, "plot", lambda: plot_trajectory(line, args.plot, robot=robot))
+        _write(args.plot, "plot", lambda: plot_trajectory(line, args.plot))
     data = dataclasses.replace(data, csv=args.csv, plot=args.plot)
     return data, format_line(data)
 

@@ -5,9 +5,10 @@ checks that every servo the model names answers with the right model number, and
 
 - :meth:`Arm.joints` reads the joints (rad, m);
 - :meth:`Arm.move_to` plans a move (:func:`armlab.trajectory.point_to_point`) and follows it;
-- :meth:`Arm.follow` streams a trajectory: one SYNC_WRITE of goal position + moving speed
-  per sample, servos and the board's prismatic axis together, on absolute deadlines
-  (late ticks counted), reading one device per tick to see servo errors;
+- :meth:`Arm.follow` streams a motion (:class:`armlab.model.Motion`: a trajectory, a
+  line, samples): one SYNC_WRITE of goal position + moving speed per sample, servos and
+  the board's prismatic axis together, on absolute deadlines (late ticks counted),
+  reading one device per tick to see servo errors;
 - gripper, home, rest, torque on/off, stop.
 
 The driver talks to a :class:`~armlab.bus.link.Link` (the Dynamixel bus or the legacy
@@ -48,9 +49,9 @@ from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records
 from armlab.bus.scheduler import MAX_MISSED, Deadlines, TickStats, Watch
-from armlab.model import RobotModel
+from armlab.model import Motion, RobotModel, SampledMotion
 from armlab.robot import Robot, load_robot
-from armlab.trajectory import Trajectory, point_to_point
+from armlab.trajectory import point_to_point
 from armlab.units import format_joint
 
 __all__ = ["Arm", "FollowReport"]
@@ -246,7 +247,7 @@ class Arm:
         """Ask a running :meth:`follow` to stop at its next tick (safe from any thread)."""
         self._stop.set()
 
-    def follow(self, trajectory: Trajectory, *, settle: float = 1.0,
+    def follow(self, trajectory: Motion, *, settle: float = 1.0,
                tolerance: float | None = None,
                on_measure: Callable[[FloatArray], None] | None = None,
                measure_period: float = 0.04) -> FollowReport:
@@ -258,7 +259,7 @@ class Arm:
         ``on_measure``, every ``measure_period`` s all joints are read instead and passed
         to it (a GUI's measured arm).
         """
-        samples = trajectory.samples()
+        samples = SampledMotion.of(trajectory, self.model)
         q = self.check_goals(samples.q, first_sample=0)
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:

@@ -11,19 +11,12 @@ from armlab.dynamics.rnea import (
     inverse_dynamics,
     mass_matrix,
 )
-from armlab.dynamics.samples import (
-    SampledTrajectory,
-    read_trajectory_csv,
-    sampled_trajectory,
-    write_trajectory_csv,
-)
 from armlab.dynamics.sizing import SizingReport, size_actuators
 from armlab.dynamics.urdf import to_urdf
 
 __all__ = [
     "G",
     "LinkInertia",
-    "SampledTrajectory",
     "SizingReport",
     "armature",
     "coriolis_torques",
@@ -35,9 +28,6 @@ __all__ = [
     "link_inertia",
     "mass_matrix",
     "pseudo_inertia",
-    "read_trajectory_csv",
-    "sampled_trajectory",
     "size_actuators",
     "to_urdf",
-    "write_trajectory_csv",
 ]

@@ -5,9 +5,10 @@ For every joint of a model (SI inside: torques N·m, N for a prismatic joint; sp
 - the worst holding torque over the joint limits, max |C_j(q)| for q inside the limits
   (C = :func:`~armlab.dynamics.gravity_torques`), see :func:`worst_holding_torques`;
 - the torque at the document's horizontal check pose (:func:`check_pose`);
-- along a trajectory (:class:`SampledTrajectory`, from arrays or from the CSV file of
-  :func:`read_trajectory_csv`), the peak |τ| of inverse dynamics (the joints' armature
-  included, as the model holds it) and the peak |q̇|;
+- along a motion (any :class:`~armlab.model.motion.Motion`: a planned trajectory, a
+  Cartesian line, samples from arrays or from the CSV file of
+  :func:`~armlab.model.motion_files.read_motion_csv`), the peak |τ| of inverse dynamics
+  (the joints' armature included, as the model holds it) and the peak |q̇|;
 
 each against the joint's servo at the supply voltage (``ServoModel.rating_at``; a rating
 outside the listed voltages is extrapolated and flagged) with safety factors three ways
@@ -15,14 +16,13 @@ outside the listed voltages is extrapolated and flagged) with safety factors thr
 numbers beside the model's figure at the same pose and payload (:func:`document_checks`),
 and :func:`recommend_servo` picks the lightest catalog servo that meets a required factor.
 
-This layer reads trajectories as samples; it does not import the trajectory layer (which
-writes them, with :func:`write_trajectory_csv`).
+The motion protocol lives in the model layer, so this layer reads any motion without
+importing the trajectory layer that plans them.
 
 This module holds the trajectory peaks and the report (:func:`size_actuators`) and
 re-exports the rest: the search in :mod:`armlab.dynamics.holding`, the servo side in
-:mod:`armlab.dynamics.ratings`, the document's checks in
-:mod:`armlab.dynamics.document_checks` and the trajectory samples in
-:mod:`armlab.dynamics.samples`.
+:mod:`armlab.dynamics.ratings` and the document's checks in
+:mod:`armlab.dynamics.document_checks`.
 """
 
 from __future__ import annotations
@@ -60,15 +60,10 @@ from armlab.dynamics.ratings import (
     supply_volts,
 )
 from armlab.dynamics.rnea import G, gravity_torques, inverse_dynamics
-from armlab.dynamics.samples import (
-    SampledTrajectory,
-    read_trajectory_csv,
-    sampled_trajectory,
-    trajectory_columns,
-    write_trajectory_csv,
-)
 from armlab.errors import InputError
 from armlab.model import RobotModel
+from armlab.model.motion import Motion, SampledMotion
+from armlab.model.motion_files import read_motion_csv
 
 __all__ = [
     "BASES",
@@ -83,22 +78,17 @@ __all__ = [
     "LumpedComparison",
     "LumpedLoad",
     "Recommendation",
-    "SampledTrajectory",
     "ServoAtSupply",
     "SizingReport",
     "TrajectoryPeak",
     "check_pose",
     "document_checks",
     "nominal_torque",
-    "read_trajectory_csv",
     "recommend_servo",
-    "sampled_trajectory",
     "servo_at_supply",
     "size_actuators",
-    "trajectory_columns",
     "trajectory_peaks",
     "worst_holding_torques",
-    "write_trajectory_csv",
 ]
 
 # --------------------------------------------------------------------------------------
@@ -119,12 +109,14 @@ class TrajectoryPeak:
     envelope: float | None
 
 
-def trajectory_peaks(model: RobotModel, trajectory: SampledTrajectory, *,
-                     payload: float = 0.0, gravity: float = G,
-                     supply: float | None = None) -> tuple[TrajectoryPeak, ...]:
+def trajectory_peaks(model: RobotModel, motion: Motion, *, payload: float = 0.0,
+                     gravity: float = G, supply: float | None = None
+                     ) -> tuple[TrajectoryPeak, ...]:
     """Per joint, the peak |τ| of :func:`~armlab.dynamics.inverse_dynamics` along the
-    samples and the peak |q̇| (servo ratings at ``supply``, default the model's)."""
+    samples of ``motion`` (one of ``model``'s, :meth:`SampledMotion.of`) and the peak |q̇|
+    (servo ratings at ``supply``, default the model's)."""
     volts = supply_volts(model.supply_voltage if supply is None else supply)
+    trajectory = SampledMotion.of(motion, model)
     tau = np.abs(inverse_dynamics(model, trajectory.q, trajectory.qd, trajectory.qdd,
                                   gravity=gravity, payload=payload))
     speed = np.abs(trajectory.qd)
@@ -174,20 +166,21 @@ class SizingReport:
     required_factor: float
     basis: str
     check_pose: CheckPose | None
-    trajectory: SampledTrajectory | None
+    trajectory: SampledMotion | None
     joints: tuple[JointSizing, ...]
     document: tuple[LumpedComparison, ...]
 
 
 def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | None = None,
-                   trajectory: SampledTrajectory | str | Path | None = None,
+                   trajectory: Motion | str | Path | None = None,
                    required_factor: float = 2.0, basis: Basis = "stall",
                    protocols: Collection[int] | None = None, gravity: float = G,
                    samples: int = 4096, seed: int = 0) -> SizingReport:
     """Size every joint's actuator of ``model`` carrying ``payload`` kg at the tool.
 
-    ``supply`` (V) defaults to the model's supply voltage; ``trajectory`` is a
-    :class:`SampledTrajectory` or the path of a CSV file (:func:`read_trajectory_csv`).
+    ``supply`` (V) defaults to the model's supply voltage; ``trajectory`` is a motion of
+    ``model`` (:class:`~armlab.model.motion.Motion`) or the path of a CSV file
+    (:func:`~armlab.model.motion_files.read_motion_csv`).
     The governing torque of a joint is its worst holding torque or, if larger, its peak
     along the trajectory; the recommendation needs ``required_factor`` on ``basis``
     against it (and the trajectory's peak speed). See :func:`worst_holding_torques` for
@@ -197,8 +190,9 @@ def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | N
     factor_basis(basis)
     if not math.isfinite(required_factor) or required_factor <= 0:
         raise InputError(f"required factor must be a positive number, got {required_factor!r}")
-    traj = (read_trajectory_csv(trajectory, model) if isinstance(trajectory, str | Path)
-            else trajectory)
+    traj = (None if trajectory is None
+            else read_motion_csv(trajectory, model) if isinstance(trajectory, str | Path)
+            else SampledMotion.of(trajectory, model))
     pose = check_pose(model)
     extra = [] if pose is None else [pose.q]
     holding = worst_holding_torques(model, payload=payload, gravity=gravity, samples=samples,

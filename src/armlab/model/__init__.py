@@ -1,7 +1,18 @@
-"""Layer 1, the model: robot descriptions and the servo catalog as validated, frozen data."""
+"""Layer 1, the model: robot descriptions and the servo catalog as validated, frozen data,
+and the motion (a robot's joint values over time) with its CSV and JSON files."""
 
 from armlab.model.limits import TOLERANCE, JointLimits
 from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path
+from armlab.model.motion import MOTION_FIELDS, Motion, SampledMotion, sampled_motion
+from armlab.model.motion_files import (
+    motion_columns,
+    motion_from_record,
+    motion_record,
+    read_motion_csv,
+    read_motion_json,
+    write_motion_csv,
+    write_motion_json,
+)
 from armlab.model.robot import (
     DHRow,
     DHTable,
@@ -15,6 +26,7 @@ from armlab.model.robot import (
 from armlab.model.servos import Rating, ServoModel, get_servo, servo_catalog
 
 __all__ = [
+    "MOTION_FIELDS",
     "SHIPPED_ROBOTS",
     "TOLERANCE",
     "DHRow",
@@ -24,12 +36,22 @@ __all__ = [
     "JointKind",
     "JointLimits",
     "Link",
+    "Motion",
     "Rating",
     "RobotModel",
+    "SampledMotion",
     "ServoBinding",
     "ServoModel",
     "get_servo",
     "load_model",
     "model_path",
+    "motion_columns",
+    "motion_from_record",
+    "motion_record",
+    "read_motion_csv",
+    "read_motion_json",
+    "sampled_motion",
     "servo_catalog",
+    "write_motion_csv",
+    "write_motion_json",
 ]

@@ -3,13 +3,14 @@
 ``point_to_point(robot, q_start, q_goal, period, profile="quartic-blend", dt=0.01)`` plans
 a move (profiles ``quartic-blend``, the founding document's, also named ``document``;
 ``quintic``, ``trapezoid``, ``min-time``; via points with ``q_goal (P, n)`` and one period
-per segment) and returns a frozen :class:`Trajectory`:
-evaluate it at any time, sample it at ``k·dt`` and the end, export it as the document's
-table, CSV or JSON. ``Trajectory.from_samples`` wraps samples computed elsewhere.
-``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept);
-``reach`` tests a pose exactly; ``sample_workspace`` maps the workspace (sections,
-volume, the document's radii); ``armlab.trajectory.plots`` draws both (matplotlib).
-Errors: :mod:`armlab.trajectory.errors`.
+per segment) and returns a frozen :class:`Trajectory`: a motion
+(:class:`armlab.model.Motion`: ``t (N,)`` s, ``q, qd, qdd (N, n)`` SI, the robot's
+joints) that also evaluates at any time, samples at ``k·dt`` and the end, and exports the
+document's table. ``Trajectory.from_samples`` wraps samples computed elsewhere.
+``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept; the
+line is a motion too); ``reach`` tests a pose exactly; ``sample_workspace`` maps the
+workspace (sections, volume, the document's radii); ``armlab.trajectory.plots`` draws
+motions and workspaces (matplotlib). Errors: :mod:`armlab.trajectory.errors`.
 """
 
 from armlab.trajectory.errors import (
@@ -36,10 +37,9 @@ from armlab.trajectory.line import (
     reach_poses,
     reach_trajectory,
 )
-from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.planner import point_to_point
 from armlab.trajectory.profiles import PROFILE_ALIASES, PROFILES
-from armlab.trajectory.trajectory import JointState, Trajectory, sample_times
+from armlab.trajectory.trajectory import Trajectory, sample_times
 from armlab.trajectory.workspace import AnalyticRadii, Workspace, analytic_radii, sample_workspace
 
 __all__ = [
@@ -51,12 +51,10 @@ __all__ = [
     "AnalyticRadii",
     "CartesianLine",
     "JointRangeError",
-    "JointState",
     "LineError",
     "MotionLimits",
     "PathReach",
     "PeriodTooShortError",
-    "PiecewisePolynomial",
     "ReachResult",
     "SpeedLimitError",
     "Trajectory",

@@ -28,9 +28,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from armlab.dynamics.samples import SampledTrajectory
 from armlab.errors import InputError
 from armlab.model import JointLimits, RobotModel
+from armlab.model.motion import Motion
 from armlab.model.robot import Joint, frozen_array
 from armlab.trajectory.errors import JointRangeError, Quantity, SpeedLimitError
 
@@ -152,7 +152,7 @@ def check_waypoints(waypoints: FloatArray, limits: MotionLimits) -> FloatArray:
     return limits.position.snap(waypoints)
 
 
-def check_samples(samples: SampledTrajectory, limits: MotionLimits) -> None:
+def check_samples(samples: Motion, limits: MotionLimits) -> None:
     """Raise :class:`JointRangeError` at the first sample (in time) that leaves a joint's
     limits, else :class:`SpeedLimitError` for the joint and sample with the largest excess
     of speed or acceleration. ``samples.q, qd, qdd`` are ``(N, n)`` SI."""

@@ -1,8 +1,10 @@
 """Cartesian paths through the closed-form IK: straight lines, and exact reach.
 
-:func:`cartesian_line` returns a :class:`CartesianLine` of samples (``t, q, qd, qdd``;
-:meth:`CartesianLine.trajectory` wraps them in a :class:`~armlab.trajectory.Trajectory`)
-or raises :class:`~armlab.trajectory.errors.LineError` (a TrajectoryError: sample index,
+:func:`cartesian_line` returns a :class:`CartesianLine`, a
+:class:`~armlab.model.motion.SampledMotion` (``t, q, qd, qdd`` and the robot's joints)
+with the line's own data (path parameter, requested poses); :meth:`CartesianLine.trajectory`
+wraps it in a :class:`~armlab.trajectory.Trajectory` to evaluate between samples. Or it
+raises :class:`~armlab.trajectory.errors.LineError` (a TrajectoryError: sample index,
 time, tool position, kind, the IK error as ``cause``).
 
 Path, for s in [0, 1]: position ``p(s) = p0 + s·(p1 − p0)``; orientation
@@ -27,7 +29,8 @@ branch is flagged singular, σ_min/σ_max of J over the arm's full rank is below
 Speeds and accelerations are reported against :func:`~armlab.trajectory.motion_limits`.
 
 Reach: :func:`reach` (a point with the automatic orientation, or a pose),
-:func:`reach_poses` and :func:`reach_trajectory` (every sample), exact through the IK.
+:func:`reach_poses` and :func:`reach_trajectory` (every sample of any motion), exact
+through the IK.
 """
 
 from __future__ import annotations
@@ -35,7 +38,6 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +51,7 @@ from armlab.errors import (
 )
 from armlab.kinematics.ik import ORIENTATION_TOL, IKSolutions, OrientationWarning
 from armlab.kinematics.targets import solve_automatic
+from armlab.model.motion import Motion, SampledMotion, sampled_motion
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
 from armlab.spatial import rotation_angle, rpy_from_matrix
@@ -66,20 +69,15 @@ FloatArray = NDArray[np.float64]
 _DT_JDOT = 1e-6
 
 
-@dataclass(frozen=True, eq=False)
-class CartesianLine:
-    """Samples of a Cartesian line. ``t (N,)`` s; ``q, qd, qdd (N, n)`` SI; ``s (N,)``
-    the path parameter; ``T_world_tool (N, 4, 4)`` the requested poses (m);
-    ``orientation_error (N,)`` rad the arm did not honour (a 5-DOF arm); ``limits`` the
-    joints' (:func:`~armlab.trajectory.motion_limits`) for the peaks to be read against."""
+@dataclass(frozen=True, eq=False, kw_only=True)
+class CartesianLine(SampledMotion):
+    """Samples of a Cartesian line: a :class:`~armlab.model.motion.SampledMotion`
+    (``robot``, ``joint_names``, ``prismatic``; ``t (N,)`` s; ``q, qd, qdd (N, n)`` SI)
+    with the line's own data: ``s (N,)`` the path parameter; ``T_world_tool (N, 4, 4)``
+    the requested poses (m); ``orientation_error (N,)`` rad the arm did not honour (a
+    5-DOF arm); ``limits`` the joints' (:func:`~armlab.trajectory.motion_limits`) for the
+    peaks to be read against."""
 
-    robot: str
-    joint_names: tuple[str, ...]
-    prismatic: tuple[bool, ...]
-    t: FloatArray
-    q: FloatArray
-    qd: FloatArray
-    qdd: FloatArray
     s: FloatArray
     T_world_tool: FloatArray
     orientation_error: FloatArray
@@ -89,10 +87,6 @@ class CartesianLine:
     def position(self) -> FloatArray:
         """Requested tool positions ``(N, 3)``, m."""
         return self.T_world_tool[:, :3, 3]
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1])
 
     @property
     def peaks(self) -> tuple[FloatArray, FloatArray]:
@@ -140,11 +134,10 @@ def cartesian_line(robot: Robot, start: ArrayLike, goal: ArrayLike, duration: fl
         warnings.warn(f"{robot.name}: the arm cannot take the line's orientations; up to "
                       f"{format_angle(float(ori.max()))} not honoured (positions exact)",
                       OrientationWarning, stacklevel=2)
-    m = robot.model
-    return CartesianLine(robot.name, m.joint_names, m.prismatic, frozen_array(t),
-                         frozen_array(q), frozen_array(qd), frozen_array(qdd),
-                         frozen_array(s), frozen_array(T), frozen_array(ori),
-                         motion_limits(m))
+    m = sampled_motion(robot.model, t, q, qd, qdd, source=f"Cartesian line of {robot.name}")
+    return CartesianLine(m.robot, m.joint_names, m.prismatic, m.t, m.q, m.qd, m.qdd,
+                         m.source, s=frozen_array(s), T_world_tool=frozen_array(T),
+                         orientation_error=frozen_array(ori), limits=motion_limits(robot.model))
 
 
 def _poses(T0: FloatArray, T1: FloatArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -349,11 +342,12 @@ def reach_poses(robot: Robot, T_world_tool: ArrayLike, t: ArrayLike | None = Non
     return _failure(reachable, k, t, result.reason or "not reachable")
 
 
-def reach_trajectory(robot: Robot, trajectory: Any) -> PathReach:
-    """Every sample of ``trajectory`` (any object with ``t (N,)`` s and ``q (N, n)``)
-    within the joint limits and its tool pose reachable (:func:`reach_poses`)."""
-    q = np.asarray(trajectory.q, dtype=float)
-    t = np.asarray(trajectory.t, dtype=float)
+def reach_trajectory(robot: Robot, trajectory: Motion) -> PathReach:
+    """Every sample of ``trajectory`` (any motion of ``robot``,
+    :class:`~armlab.model.motion.Motion`) within the joint limits and its tool pose
+    reachable (:func:`reach_poses`)."""
+    motion = SampledMotion.of(trajectory, robot.model)
+    q, t = motion.q, motion.t
     violation = robot.model.limits.worst_violation(q)
     if violation is not None:
         assert violation.sample is not None

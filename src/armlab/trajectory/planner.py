@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from armlab.errors import InputError
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
+from armlab.trajectory._piecewise import PiecewisePolynomial
 from armlab.trajectory.errors import PeriodTooShortError
 from armlab.trajectory.limits import (
     LIMIT_NAMES,
@@ -38,7 +39,6 @@ from armlab.trajectory.limits import (
     check_waypoints,
     motion_limits,
 )
-from armlab.trajectory.piecewise import PiecewisePolynomial
 from armlab.trajectory.profiles import (
     BUILDERS,
     PROFILE_ALIASES,

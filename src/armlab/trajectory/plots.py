@@ -5,13 +5,12 @@ canvas for PNG and the SVG one for SVG; no pyplot, so no global backend is switc
 the file's extension chooses the format. Axes are in the user's units through
 :mod:`armlab.units`: degrees, deg/s, deg/s² (mm, mm/s, mm/s² for a prismatic joint).
 
-- :func:`plot_trajectory` takes any object with ``t (N,)`` s and ``q, qd, qdd (N, n)``
-  (SI) — a :class:`~armlab.trajectory.Trajectory`, a
+- :func:`plot_trajectory` takes any motion (:class:`~armlab.model.motion.Motion`:
+  ``t (N,)`` s, ``q, qd, qdd (N, n)`` SI and the robot's name, joint names and kinds) —
+  a :class:`~armlab.trajectory.Trajectory`, a
   :class:`~armlab.trajectory.line.CartesianLine`, a
-  :class:`~armlab.dynamics.samples.SampledTrajectory` — and finds the joints' names
-  and kinds from ``robot=``, or its ``model``, or its ``joint_names`` and
-  ``prismatic`` (else q1..qn, revolute). Three stacked panels, like the document's
-  figure of its profile.
+  :class:`~armlab.model.motion.SampledMotion` from arrays or a file. Three stacked
+  panels, like the document's figure of its profile.
 - :func:`plot_workspace` draws a :class:`~armlab.trajectory.workspace.Workspace`: the
   top (x-y) and side (r-z) views of the sampled points (hexbin, log counts), the
   sampled boundary (the polar hull; the occupied-cell outline) and the document's
@@ -22,7 +21,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -32,33 +31,16 @@ from numpy.typing import NDArray
 
 from armlab import units
 from armlab.errors import InputError
-from armlab.model import RobotModel
-from armlab.robot import Robot
+from armlab.model.motion import Motion, SampledMotion
 from armlab.trajectory.workspace import Workspace
 
-__all__ = ["FORMATS", "TrajectoryLike", "plot_format", "plot_trajectory", "plot_workspace",
+__all__ = ["FORMATS", "plot_format", "plot_trajectory", "plot_workspace",
            "trajectory_figure", "workspace_figure"]
 
 FloatArray = NDArray[np.float64]
 
 #: file extensions and the format matplotlib writes for them
 FORMATS = {".png": "png", ".svg": "svg"}
-
-
-class TrajectoryLike(Protocol):
-    """What :func:`plot_trajectory` needs: sample times and joint states, SI."""
-
-    @property
-    def t(self) -> FloatArray: ...
-
-    @property
-    def q(self) -> FloatArray: ...
-
-    @property
-    def qd(self) -> FloatArray: ...
-
-    @property
-    def qdd(self) -> FloatArray: ...
 
 
 def plot_format(path: str | Path) -> tuple[Path, str]:
@@ -71,55 +53,31 @@ def plot_format(path: str | Path) -> tuple[Path, str]:
     return p, fmt
 
 
-def _joints(traj: Any, robot: Robot | RobotModel | None, n: int
-            ) -> tuple[str, tuple[str, ...], tuple[bool, ...]]:
-    """The robot's name, joint names and prismatic flags: from ``robot``, ``traj.model``,
-    ``traj.robot`` or ``traj.joint_names`` / ``traj.prismatic``; else q1..qn, revolute."""
-    for source in (robot, getattr(traj, "model", None), getattr(traj, "robot", None)):
-        model = source.model if isinstance(source, Robot) else source
-        if isinstance(model, RobotModel):
-            return model.name, model.joint_names, model.prismatic
-    name = getattr(traj, "robot", None)
-    name = name if isinstance(name, str) else "trajectory"
-    names = getattr(traj, "joint_names", None)
-    if names is not None:
-        return name, tuple(names), tuple(getattr(traj, "prismatic", (False,) * n))
-    return name, tuple(f"q{i + 1}" for i in range(n)), (False,) * n
-
-
-def plot_trajectory(traj: TrajectoryLike, path: str | Path, *,
-                    robot: Robot | RobotModel | None = None, title: str | None = None
-                    ) -> Path:
+def plot_trajectory(motion: Motion, path: str | Path, *, title: str | None = None) -> Path:
     """:func:`trajectory_figure` written to ``path`` (``.png`` or ``.svg``); the path."""
     p, fmt = plot_format(path)
-    trajectory_figure(traj, robot=robot, title=title).savefig(p, format=fmt, dpi=120)
+    trajectory_figure(motion, title=title).savefig(p, format=fmt, dpi=120)
     return p
 
 
-def trajectory_figure(traj: TrajectoryLike, *, robot: Robot | RobotModel | None = None,
-                      title: str | None = None) -> Figure:
-    """Position, velocity and acceleration of every joint over time, three stacked panels
-    sharing the time axis; a legend entry per joint with its unit."""
-    t = np.asarray(traj.t, dtype=float)
-    q = np.asarray(traj.q, dtype=float)
-    if q.ndim != 2 or q.shape[0] != t.shape[0]:
-        raise InputError(f"a trajectory to plot has t (N,) and q (N, n); got {t.shape} and "
-                         f"{q.shape}")
-    robot_name, names, prismatic = _joints(traj, robot, q.shape[1])
+def trajectory_figure(motion: Motion, *, title: str | None = None) -> Figure:
+    """Position, velocity and acceleration of every joint of ``motion`` over time, three
+    stacked panels sharing the time axis; a legend entry per joint with its unit."""
+    m = SampledMotion.of(motion)
     fig = Figure(figsize=(9.5, 8.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
-    rows = (("position", q, ""), ("velocity", traj.qd, "/s"), ("acceleration", traj.qdd, "/s²"))
+    rows = (("position", m.q, ""), ("velocity", m.qd, "/s"), ("acceleration", m.qdd, "/s²"))
     for ax, (label, values, rate) in zip(axes, rows, strict=True):
-        user = units.joints_to_user(np.asarray(values, dtype=float), prismatic)
-        for j, name in enumerate(names):
-            unit = units.USER_LENGTH if prismatic[j] else units.USER_ANGLE
-            ax.plot(t, user[:, j], label=f"{name} ({unit}{rate})")
-        kinds = sorted({units.USER_LENGTH if pr else units.USER_ANGLE for pr in prismatic})
+        user = units.joints_to_user(values, m.prismatic)
+        for j, name in enumerate(m.joint_names):
+            unit = units.USER_LENGTH if m.prismatic[j] else units.USER_ANGLE
+            ax.plot(m.t, user[:, j], label=f"{name} ({unit}{rate})")
+        kinds = sorted({units.USER_LENGTH if p else units.USER_ANGLE for p in m.prismatic})
         ax.set_ylabel(f"{label} ({'; '.join(k + rate for k in kinds)})")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize="small")
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle(title or f"{robot_name}: {len(t)} samples over {t[-1] - t[0]:.3f} s")
+    fig.suptitle(title or f"{m.robot}: {m.t.size} samples over {m.duration:.3f} s")
     return fig
 
 

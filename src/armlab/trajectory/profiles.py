@@ -1,5 +1,5 @@
 """The point-to-point profiles, each a function of the waypoints, the segment periods and
-the joint limits that returns a :class:`~armlab.trajectory.piecewise.PiecewisePolynomial`.
+the joint limits that returns a :class:`~armlab.trajectory._piecewise.PiecewisePolynomial`.
 
 Waypoints ``W (P + 1, n)`` (start, via points, goal), periods ``T (P,)`` s, SI inside.
 
@@ -29,8 +29,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from armlab.trajectory._piecewise import PiecewisePolynomial, quintic_coefficients
 from armlab.trajectory.limits import MotionLimits
-from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
 __all__ = ["BUILDERS", "PROFILES", "PROFILE_ALIASES", "document_profile", "min_time_periods",
            "min_time_profile", "proportional_periods", "quintic_profile", "trapezoid_profile",

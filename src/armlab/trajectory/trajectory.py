@@ -1,13 +1,17 @@
-"""The :class:`Trajectory` value: joint motion you evaluate at any time, sample, export.
+"""The :class:`Trajectory` value: a planned motion you evaluate at any time and sample.
 
-A trajectory is frozen: its curve (a :class:`~armlab.trajectory.piecewise.PiecewisePolynomial`,
-SI), how it was planned (profile, waypoints, periods, limits) and its default sampling
-step. ``traj(t)`` / ``traj.evaluate(t)`` give ``q, qd, qdd`` for a scalar or an array of
-times; :meth:`Trajectory.samples` gives them at ``t_k = start + k·dt`` and at the end
-time, each time once. Exports: :meth:`~Trajectory.table` (the document's layout: a row of
-times, a row of positions per joint, then a row of velocities per joint),
-:meth:`~Trajectory.write_csv` (the layout of :mod:`armlab.dynamics.samples`, which
-``armlab size --trajectory`` reads) and :meth:`~Trajectory.to_json`.
+A trajectory is frozen: its curve (an internal piecewise polynomial per joint, SI), how it
+was planned (profile, waypoints, periods, limits) and its default sampling step. It is a
+:class:`~armlab.model.motion.Motion`: ``robot``, ``joint_names``, ``prismatic`` are its
+model's, and ``t (N,)`` s, ``q, qd, qdd (N, n)`` SI its default samples, so sizing, plots,
+the driver and the motion files take it as they take any motion.
+
+``traj(t)`` / ``traj.evaluate(t)`` give the arrays ``q, qd, qdd`` at a scalar or any array
+of times; :meth:`Trajectory.samples` gives the motion at ``t_k = start + k·dt`` and at the
+end time, each time once, as a :class:`~armlab.model.motion.SampledMotion`. Exports:
+:meth:`~Trajectory.table` (the document's layout: a row of times, a row of positions per
+joint, then a row of velocities per joint) and :meth:`~Trajectory.to_dict` (the plan and
+its motion record); files through :mod:`armlab.model.motion_files`.
 
 :meth:`Trajectory.from_samples` wraps samples computed elsewhere (a Cartesian line through
 inverse kinematics): between samples it interpolates with the quintic that matches q, q̇
@@ -16,38 +20,29 @@ and q̈ at both ends, and its own samples are the given ones, unchanged.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab import units
-from armlab.dynamics.samples import SampledTrajectory, sampled_trajectory, write_trajectory_csv
 from armlab.errors import InputError
 from armlab.model import RobotModel
+from armlab.model.motion import SampledMotion, sampled_motion
+from armlab.model.motion_files import motion_record
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
+from armlab.trajectory._piecewise import PiecewisePolynomial, quintic_coefficients
 from armlab.trajectory.limits import LIMIT_NAMES, MotionLimits, check_samples, motion_limits
-from armlab.trajectory.piecewise import PiecewisePolynomial, quintic_coefficients
 
-__all__ = ["JointState", "Trajectory", "sample_times"]
+__all__ = ["Trajectory", "sample_times"]
 
 FloatArray = NDArray[np.float64]
 
 #: relative slack on the time span (rounding of t = k·dt near the end)
 _TIME_SLACK = 1e-9
-
-
-class JointState(NamedTuple):
-    """Positions, velocities, accelerations, each ``(..., n)`` SI for times ``(...)``."""
-
-    q: FloatArray
-    qd: FloatArray
-    qdd: FloatArray
 
 
 def sample_times(start: float, end: float, dt: float) -> FloatArray:
@@ -70,7 +65,8 @@ def _model(robot: Robot | RobotModel) -> RobotModel:
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
-    """A joint trajectory of ``model`` (SI: s, rad, m). Build one with
+    """A joint trajectory of ``model`` (SI: s, rad, m), a motion
+    (:class:`~armlab.model.motion.Motion`) through its default samples. Build one with
     :func:`armlab.trajectory.point_to_point` or :meth:`from_samples`.
 
     ``waypoints (P + 1, n)``: start, via points and goal; ``periods``: each segment's
@@ -87,12 +83,25 @@ class Trajectory:
     periods: tuple[float, ...] = ()
     requested_periods: tuple[float, ...] | None = None
     limits: MotionLimits | None = None
-    given: SampledTrajectory | None = None
+    given: SampledMotion | None = None
 
     # -- description -------------------------------------------------------------------
     @property
     def n(self) -> int:
         return self.model.n
+
+    @property
+    def robot(self) -> str:
+        """The robot's name (the motion's)."""
+        return self.model.name
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.model.joint_names
+
+    @property
+    def prismatic(self) -> tuple[bool, ...]:
+        return self.model.prismatic
 
     @property
     def start_time(self) -> float:
@@ -117,8 +126,9 @@ class Trajectory:
         return self.curve.peaks()
 
     # -- evaluation --------------------------------------------------------------------
-    def evaluate(self, t: ArrayLike) -> JointState:
-        """``q, qd, qdd`` at ``t`` (s, scalar or any shape ``(...)``) → ``(..., n)`` each.
+    def evaluate(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``q, qd, qdd`` at ``t`` (s, scalar or any shape ``(...)``) → ``(..., n)`` each,
+        SI, in any order of times (:meth:`samples` gives the motion at increasing ones).
 
         ``t`` must lie in ``[start_time, end_time]``; the end state is returned exactly.
         """
@@ -132,7 +142,7 @@ class Trajectory:
                              f"time span [{self.start_time:g}, {self.end_time:g}] s")
         q, qd, qdd = self.curve.evaluate(np.clip(flat, self.start_time, self.end_time))
         shape = (*tt.shape, self.n)
-        return JointState(q.reshape(shape), qd.reshape(shape), qdd.reshape(shape))
+        return q.reshape(shape), qd.reshape(shape), qdd.reshape(shape)
 
     __call__ = evaluate
 
@@ -145,22 +155,23 @@ class Trajectory:
             raise InputError("this trajectory has no default step; pass dt")
         return sample_times(self.start_time, self.end_time, step)
 
-    def samples(self, dt: float | None = None) -> SampledTrajectory:
-        """``t (N,)`` and ``q, qd, qdd (N, n)`` at ``start + k·dt`` and the end, once each
-        (default ``dt``: the trajectory's; for :meth:`from_samples`, the given samples)."""
+    def samples(self, dt: float | None = None) -> SampledMotion:
+        """The motion at ``start + k·dt`` and the end, once each: ``t (N,)`` and
+        ``q, qd, qdd (N, n)`` (default ``dt``: the trajectory's; for :meth:`from_samples`,
+        the given samples)."""
         if dt is None:
             return self._default_samples
         return self._sample(dt)
 
     @cached_property
-    def _default_samples(self) -> SampledTrajectory:
+    def _default_samples(self) -> SampledMotion:
         return self.given if self.given is not None else self._sample(None)
 
-    def _sample(self, dt: float | None) -> SampledTrajectory:
+    def _sample(self, dt: float | None) -> SampledMotion:
         t = self.sample_times(dt)
         q, qd, qdd = self.curve.evaluate(t)
-        return sampled_trajectory(self.model, t, q, qd, qdd,
-                                  source=f"{self.profile} trajectory of {self.model.name}")
+        return sampled_motion(self.model, t, q, qd, qdd,
+                              source=f"{self.profile} trajectory of {self.model.name}")
 
     @property
     def t(self) -> FloatArray:
@@ -210,43 +221,29 @@ class Trajectory:
     def _user(self, values: FloatArray) -> FloatArray:
         return units.joints_to_user(values, self.model.prismatic)
 
-    def write_csv(self, path: str | Path, dt: float | None = None, *,
-                  degrees: bool = False) -> None:
-        """The samples as CSV (``t,q1..qn,qd1..qdn,qdd1..qddn``, SI or ``_deg``/``_mm``),
-        through :func:`armlab.dynamics.samples.write_trajectory_csv`."""
-        write_trajectory_csv(path, self.samples(dt), self.model, degrees=degrees)
-
     def to_dict(self, dt: float | None = None, *, degrees: bool = False) -> dict[str, Any]:
-        """JSON-able description and samples: SI, or degrees and mm (and their rates)."""
-        s = self.samples(dt)
+        """JSON-able: the plan (profile, periods, waypoints, peaks, limits) and the
+        :func:`~armlab.model.motion_files.motion_record` of its samples; SI, or degrees
+        and mm (and their rates). It reads back as its motion
+        (:func:`~armlab.model.motion_files.motion_from_record`)."""
         conv = self._user if degrees else (lambda a: a)
         vmax, amax = self.peaks()
+        record = motion_record(self.samples(dt), degrees=degrees)
         data: dict[str, Any] = {
-            "robot": self.model.name, "profile": self.profile,
-            "joints": list(self.model.joint_names),
-            "units": _unit_names(self.model.prismatic, degrees),
+            "robot": record.pop("robot"), "profile": self.profile,
             "duration_s": self.duration, "periods_s": list(self.periods),
             "requested_periods_s": (None if self.requested_periods is None
                                     else list(self.requested_periods)),
-            "dt_s": self.dt, "samples": int(s.t.size),
+            "dt_s": self.dt,
             "waypoints": None if self.waypoints is None else conv(self.waypoints).tolist(),
             "peak_speed": conv(vmax).tolist(), "peak_acceleration": conv(amax).tolist(),
-            "t": s.t.tolist(), "q": conv(s.q).tolist(), "qd": conv(s.qd).tolist(),
-            "qdd": conv(s.qdd).tolist()}
+            **record}
         if self.limits is not None:
             data["limits"] = {"speed": conv(self.limits.velocity).tolist(),
                               "acceleration": conv(self.limits.acceleration).tolist(),
                               "speed_source": list(self.limits.velocity_source),
                               "acceleration_source": list(self.limits.acceleration_source)}
         return data
-
-    def to_json(self, path: str | Path | None = None, dt: float | None = None, *,
-                degrees: bool = False) -> str:
-        """:meth:`to_dict` as JSON text; written to ``path`` too when given."""
-        text = json.dumps(self.to_dict(dt, degrees=degrees), indent=2)
-        if path is not None:
-            Path(path).write_text(text + "\n", encoding="utf-8")
-        return text
 
     # -- from samples ------------------------------------------------------------------
     @classmethod
@@ -259,7 +256,7 @@ class Trajectory:
         the given samples unchanged, ``samples(dt)`` resamples the curve. No limit is
         checked here: call :meth:`check`."""
         model = _model(robot)
-        s = sampled_trajectory(model, t, q, qd, qdd, source=profile)
+        s = sampled_motion(model, t, q, qd, qdd, source=profile)
         if s.t.size < 2:
             raise InputError(f"{profile}: a trajectory needs at least 2 samples; got 1")
         pieces = quintic_coefficients(s.q[:-1].T, s.qd[:-1].T, s.qdd[:-1].T, s.q[1:].T,
@@ -269,12 +266,3 @@ class Trajectory:
         return cls(model, curve, profile, None, waypoints=frozen_array(s.q[[0, -1]]),
                    periods=(float(s.t[-1] - s.t[0]),), limits=limits, given=s)
 
-
-def _unit_names(prismatic: tuple[bool, ...], degrees: bool) -> dict[str, Any]:
-    def unit(p: bool) -> str:
-        if degrees:
-            return units.USER_LENGTH if p else units.USER_ANGLE
-        return "m" if p else "rad"
-    base = [unit(p) for p in prismatic]
-    return {"t": "s", "q": base, "qd": [f"{u}/s" for u in base],
-            "qdd": [f"{u}/s^2" for u in base]}

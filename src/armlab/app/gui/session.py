@@ -2,8 +2,9 @@
 
 A :class:`Session` holds the typed inputs (target in mm and degrees, the joint values of the
 forward-kinematics panel, period, gripper aperture, orientation mode), the results (every
-IK solution with its limit check, the selected one, the planned move, a message that says
-why a target is unreachable) and the arm: commanded (what the GUI would send) and measured
+IK solution with its limit check, the selected one, the planned move — any motion of the
+arm, planned here or given with :meth:`Session.set_plan` — a message that says why a
+target is unreachable) and the arm: commanded (what the GUI would send) and measured
 (read back by the :class:`~armlab.app.gui.worker.ArmWorker`, which owns the bus). It holds
 no robotics maths: IK, FK and planning are the same functions the CLI calls
 (:mod:`armlab.app.operations`, :func:`armlab.point_to_point`). User units (mm, degrees)
@@ -48,8 +49,9 @@ from armlab.app.gui.worker import (
 from armlab.bus.arm import FollowReport
 from armlab.bus.transport import latency_warning
 from armlab.errors import ArmlabError
+from armlab.model import Motion, SampledMotion
 from armlab.robot import Robot, load_robot
-from armlab.trajectory import Trajectory, point_to_point
+from armlab.trajectory import point_to_point
 
 __all__ = ["Message", "PlotData", "Session"]
 
@@ -133,7 +135,8 @@ class Session:
         self._plan_note: Message | None = None
         with self._measured_lock:
             self.measured: FloatArray | None = None
-        self.plan: Trajectory | None = None
+        self.plan: Motion | None = None
+        self._given_plan = False        # set_plan's motion: moved along, never re-planned
         self.connected_url: str | None = None
         self._generation += 1
         generation = self._generation
@@ -403,6 +406,10 @@ class Session:
                 return False
             start = self._start()
             if not np.allclose(self.plan.q[0], start, atol=0.02):
+                if self._given_plan:
+                    self._say("the arm is not at the start of the given motion: move it "
+                              "there first", "error")
+                    return False
                 self._command(self.commanded)      # the arm moved since: plan again
             if self.plan is None:
                 return False
@@ -424,6 +431,7 @@ class Session:
         stretched or failed leaves a note for the next message (:meth:`_say_with_plan`)."""
         self.commanded = np.array(q, dtype=float)
         self._plan_note = None
+        self._given_plan = False
         try:
             plan = point_to_point(self.robot, self._start(), self.commanded,
                                   self.inputs.period, profile="quartic-blend", fit=True)
@@ -445,16 +453,32 @@ class Session:
         else:
             self._say(f"{text}; {note.text}", note.kind)
 
+    def set_plan(self, motion: Motion) -> bool:
+        """Make ``motion`` (any motion of this arm: a Cartesian line, samples read from a
+        file) the planned move: commanded at its end, plotted, and sent by :meth:`move`
+        once the arm is at its start. False (and a message why) when it does not fit."""
+        with self._lock:
+            try:
+                plan = SampledMotion.of(motion, self.robot.model)
+            except ArmlabError as exc:
+                self._say(str(exc), "error")
+                return False
+            self.solutions, self.selected = [], None
+            self.commanded = plan.q[-1].copy()
+            self.plan, self._given_plan, self._plan_note = plan, True, None
+        self._changed("solutions", "commanded", "plan")
+        self._say(f"planned {plan.source}: {plan.t.size} samples over {plan.duration:.2f} s")
+        return True
+
     def plot_data(self) -> PlotData | None:
         """The planned move's samples in user units (None: no plan)."""
         plan = self.plan
         if plan is None:
             return None
-        s = plan.samples()
-        prismatic = self.robot.model.prismatic
-        return PlotData(s.t, units.joints_to_user(s.q, prismatic),
-                        units.joints_to_user(s.qd, prismatic),
-                        units.joints_to_user(s.qdd, prismatic), self.joint_labels)
+        prismatic = plan.prismatic
+        return PlotData(np.asarray(plan.t), units.joints_to_user(plan.q, prismatic),
+                        units.joints_to_user(plan.qd, prismatic),
+                        units.joints_to_user(plan.qdd, prismatic), self.joint_labels)
 
     def _publish_measured(self) -> None:
         """Tell the listeners about the latest measured pose, on a thread of its own,

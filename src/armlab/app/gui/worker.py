@@ -1,6 +1,6 @@
 """The one thread that owns the bus.
 
-GUI callbacks never touch the serial port: they post jobs (connect, follow a trajectory,
+GUI callbacks never touch the serial port: they post jobs (connect, follow a motion,
 gripper, torque, disconnect) to an :class:`ArmWorker`, which runs them in order on its
 own thread and, between jobs, reads the arm's joints at :data:`READ_PERIOD` (25 Hz) so the
 measured arm stays live. :meth:`ArmWorker.stop` is the exception: it reaches into a
@@ -24,8 +24,8 @@ from numpy.typing import NDArray
 from armlab.bus import Arm, BusError, MoveStopped
 from armlab.bus.arm import FollowReport
 from armlab.errors import ArmlabError
+from armlab.model import Motion, SampledMotion
 from armlab.robot import Robot
-from armlab.trajectory import Trajectory
 
 __all__ = ["READ_PERIOD", "ArmWorker", "Cancelled", "ConnectOptions", "Connected",
            "Disconnected", "Done", "Event", "JobFailed", "Measured", "Moving", "Stopped"]
@@ -50,7 +50,7 @@ class Measured:
 
 @dataclass(frozen=True)
 class Moving:
-    trajectory: Trajectory
+    motion: SampledMotion
 
 
 @dataclass(frozen=True)
@@ -136,8 +136,9 @@ class ArmWorker:
     def disconnect(self) -> None:
         self._jobs.put(_Job("disconnect"))
 
-    def follow(self, trajectory: Trajectory) -> None:
-        self._jobs.put(_Job("follow", (trajectory,)))
+    def follow(self, motion: Motion) -> None:
+        """Stream ``motion`` (any motion of the arm), validated here into its samples."""
+        self._jobs.put(_Job("follow", (SampledMotion.of(motion),)))
 
     def gripper(self, aperture: float) -> None:
         self._jobs.put(_Job("gripper", (aperture,)))
@@ -212,9 +213,9 @@ class ArmWorker:
                 self._drop_arm(None)
             case _ if self._arm is None:
                 raise BusError("the port is closed: open it first")
-            case "follow", (Trajectory() as trajectory,):
-                self.listener(Moving(trajectory))
-                report = self._arm.follow(trajectory, on_measure=self._measured,
+            case "follow", (SampledMotion() as motion,):
+                self.listener(Moving(motion))
+                report = self._arm.follow(motion, on_measure=self._measured,
                                           measure_period=self.read_period)
                 self.listener(Done(report))
             case "gripper", (float() as aperture,):

@@ -1,4 +1,5 @@
-"""Piecewise polynomials of degree ≤ 5 per joint: the form every profile takes.
+"""Piecewise polynomials of degree ≤ 5 per joint: the form every profile takes (internal:
+the curve inside a :class:`~armlab.trajectory.Trajectory`, which is the motion users see).
 
 A :class:`PiecewisePolynomial` holds, for ``n`` joints and ``S`` segments, the breakpoints
 ``knots (K, S + 1)`` (``K = 1``: shared by every joint; ``K = n``: one row per joint, as
