@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 import pytest
 
 from armlab import spatial
-from armlab.kinematics._trig import SINCOS_MAX_ARG, sincos
+from armlab.kinematics.kernels import SINCOS_MAX_ARG, kernel, sincos
 
 
 def rx(a: float) -> np.ndarray:
@@ -77,7 +76,7 @@ def test_rotation_angle_is_the_geodesic_distance() -> None:
         assert spatial.rotation_angle(np.eye(3), rz(angle)) == pytest.approx(angle, abs=1e-15)
 
 
-@nb.njit
+@kernel()   # compiled: the accuracy of the code numba generates
 def _sincos_many(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s = np.empty_like(x)
     c = np.empty_like(x)

@@ -87,7 +87,7 @@ class Robot:
            ) -> FloatArray:
         """``T_world_tool (..., 4, 4)``; ``frames=True``: ``(..., n + 2, 4, 4)`` = base
         frame, link frames 1..n, tool. See :func:`armlab.kinematics.forward_kinematics`."""
-        return self._kin.fk(q, frames, out)
+        return _fk.fk_packed(self._kin, q, frames, out)
 
     def jacobian(self, q: ArrayLike, frame: Frame = "world") -> FloatArray:
         """Geometric Jacobian ``(..., 6, n)``, rows (v, ω), in the ``"world"`` frame (the

@@ -4,20 +4,18 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.dynamics._vector import cross as _cross
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _PRISMATIC, _SIGN, _apply_row, _joint_dh
+from armlab.kinematics.kernels import PRISMATIC, SIGN, apply_row, joint_dh, kernel, sincos
 
 __all__ = ["mass_matrix_kernel"]
 
 FloatArray = NDArray[np.float64]
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: FloatArray,
                        com: FloatArray, inertia: FloatArray, arm: FloatArray,
                        out: FloatArray) -> bool:
@@ -52,13 +50,13 @@ def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: Flo
         # from the tip inwards below
         for i in range(n):
             finite &= math.isfinite(q[k, i])
-            s = P[_SIGN, i]
+            s = P[SIGN, i]
             for r in range(3):
                 u[i, r] = s * Mf[r, 2]
                 o[i, r] = Mf[r, 3]
-            d, th = _joint_dh(P, i, q[k, i])
+            d, th = joint_dh(P, i, q[k, i])
             st, ct = sincos(th)
-            _apply_row(Mf, P, i, d, ct, st)
+            apply_row(Mf, P, i, d, ct, st)
             for r in range(3):
                 c[r] = (Mf[r, 3] + Mf[r, 0] * com[i, 0] + Mf[r, 1] * com[i, 1]
                         + Mf[r, 2] * com[i, 2])
@@ -87,7 +85,7 @@ def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: Flo
         for j in range(n):
             u0, u1, u2 = u[j, 0], u[j, 1], u[j, 2]
             hx, hy, hz = h[j, 0], h[j, 1], h[j, 2]
-            if P[_PRISMATIC, j] == 0.0:
+            if P[PRISMATIC, j] == 0.0:
                 ox, oy, oz = o[j, 0], o[j, 1], o[j, 2]
                 F0, F1, F2 = _cross(u0, u1, u2, hx - Mc[j] * ox, hy - Mc[j] * oy,
                                     hz - Mc[j] * oz)
@@ -100,7 +98,7 @@ def mass_matrix_kernel(q: FloatArray, P: FloatArray, base: FloatArray, mass: Flo
                 F0, F1, F2 = Mc[j] * u0, Mc[j] * u1, Mc[j] * u2
                 N0, N1, N2 = _cross(hx, hy, hz, u0, u1, u2)
             for i in range(j + 1):
-                if P[_PRISMATIC, i] == 0.0:
+                if P[PRISMATIC, i] == 0.0:
                     p0, p1, p2 = _cross(o[i, 0], o[i, 1], o[i, 2], F0, F1, F2)
                     v = u[i, 0] * (N0 - p0) + u[i, 1] * (N1 - p1) + u[i, 2] * (N2 - p2)
                 else:

@@ -7,13 +7,23 @@ kernel (tests/test_dynamics_kernels.py).
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.dynamics._vector import cross as _cross
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _OFFSET, _PRISMATIC, _SIGN
+from armlab.kinematics.kernels import (
+    COS_ALPHA,
+    OFFSET,
+    PRISMATIC,
+    SIGN,
+    SIN_ALPHA,
+    THETA,
+    A,
+    D,
+    apply_row_soa,
+    kernel,
+    sincos,
+)
 
 __all__ = ["rnea_blocked"]
 
@@ -26,7 +36,7 @@ _R, _W, _AL, _ACC, _FO, _NO, _QV, _V, _QA, _WORK = 0, 12, 15, 18, 21, 24, 27, 28
 _WORK_ROWS = 16   # per link: z, r, COM lever, F, N (3 each), armature · q̈
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
+@kernel(cache=True, fastmath={"contract"}, boundscheck=False)
 def rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
                  base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
                  arm: FloatArray, g: FloatArray, out: FloatArray) -> bool:
@@ -58,15 +68,15 @@ def rnea_blocked(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
     return finite
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
+@kernel(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
 def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray, k0: int,
                   m: int, i: int, P: FloatArray, mi: float, com: FloatArray,
                   inertia: FloatArray, arm: float) -> bool:
-    rv = 1.0 - P[_PRISMATIC, i]
-    pr = P[_PRISMATIC, i]
-    s = P[_SIGN, i]
-    off = P[_OFFSET, i]
-    d0, th0, ai, ca, sa = P[0, i], P[1, i], P[2, i], P[3, i], P[4, i]
+    rv = 1.0 - P[PRISMATIC, i]
+    pr = P[PRISMATIC, i]
+    s = P[SIGN, i]
+    off = P[OFFSET, i]
+    d0, th0, ai, ca, sa = P[D, i], P[THETA, i], P[A, i], P[COS_ALPHA, i], P[SIN_ALPHA, i]
     cx0, cx1, cx2 = com[0], com[1], com[2]
     I00, I01, I02 = inertia[0, 0], inertia[0, 1], inertia[0, 2]
     I10, I11, I12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
@@ -88,16 +98,7 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
         acc = S[_QA, k]
         st, ct = sincos(rv * qv + pr * th0)
         dd = pr * qv + rv * d0
-        for r in range(3):   # the DH row applied to the running frame (as fk._apply_row)
-            m0 = S[_R + 4 * r, k]
-            m1 = S[_R + 4 * r + 1, k]
-            m2 = S[_R + 4 * r + 2, k]
-            u = -m0 * st + m1 * ct
-            n0 = m0 * ct + m1 * st
-            S[_R + 4 * r, k] = n0
-            S[_R + 4 * r + 1, k] = u * ca + m2 * sa
-            S[_R + 4 * r + 2, k] = -u * sa + m2 * ca
-            S[_R + 4 * r + 3, k] = ai * n0 + m2 * dd + S[_R + 4 * r + 3, k]
+        apply_row_soa(S, _R, k, dd, ct, st, ai, ca, sa)
         r0 = S[_R + 3, k] - p0
         r1 = S[_R + 7, k] - p1
         r2 = S[_R + 11, k] - p2
@@ -163,11 +164,11 @@ def _forward_link(S: FloatArray, q: FloatArray, qd: FloatArray, qdd: FloatArray,
     return finite
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
+@kernel(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
 def _backward_link(S: FloatArray, m: int, i: int, P: FloatArray, tau: FloatArray) -> None:
-    rv = 1.0 - P[_PRISMATIC, i]
-    pr = P[_PRISMATIC, i]
-    s = P[_SIGN, i]
+    rv = 1.0 - P[PRISMATIC, i]
+    pr = P[PRISMATIC, i]
+    s = P[SIGN, i]
     W = _WORK + _WORK_ROWS * i
     for k in range(m):
         fx, fy, fz = S[_FO, k], S[_FO + 1, k], S[_FO + 2, k]

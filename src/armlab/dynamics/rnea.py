@@ -27,7 +27,6 @@ import math
 import weakref
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,8 +36,15 @@ from armlab.dynamics._nea_blocked import rnea_blocked as _rnea_blocked
 from armlab.dynamics._vector import cross as _cross
 from armlab.dynamics.inertia import LinkInertia, link_inertia
 from armlab.errors import InputError
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _PRISMATIC, _SIGN, _apply_row, _joint_dh, packed
+from armlab.kinematics.kernels import (
+    PRISMATIC,
+    SIGN,
+    apply_row,
+    joint_dh,
+    kernel,
+    packed,
+    sincos,
+)
 from armlab.model import RobotModel
 
 __all__ = ["G", "coriolis_torques", "forward_dynamics", "gravity_torques",
@@ -146,7 +152,7 @@ def forward_dynamics(model: RobotModel, q: ArrayLike, qd: ArrayLike, tau: ArrayL
     return np.asarray(qdd.reshape(*lead, model.n), dtype=float)
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _rnea_one(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
               base: FloatArray, mass: FloatArray, com: FloatArray, inertia: FloatArray,
               arm: FloatArray, g: FloatArray, M: FloatArray, work: FloatArray,
@@ -160,14 +166,14 @@ def _rnea_one(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
     for i in range(n):
         z0, z1, z2 = M[0, 2], M[1, 2], M[2, 2]
         p0, p1, p2 = M[0, 3], M[1, 3], M[2, 3]
-        s = P[_SIGN, i]
+        s = P[SIGN, i]
         v = s * qd[i]
         acc = s * qdd[i]
-        d, th = _joint_dh(P, i, q[i])
+        d, th = joint_dh(P, i, q[i])
         st, ct = sincos(th)
-        _apply_row(M, P, i, d, ct, st)
+        apply_row(M, P, i, d, ct, st)
         r0, r1, r2 = M[0, 3] - p0, M[1, 3] - p1, M[2, 3] - p2
-        if P[_PRISMATIC, i] == 0.0:
+        if P[PRISMATIC, i] == 0.0:
             c0, c1, c2 = _cross(w0, w1, w2, z0 * v, z1 * v, z2 * v)
             w0, w1, w2 = w0 + z0 * v, w1 + z1 * v, w2 + z2 * v
             al0, al1, al2 = al0 + z0 * acc + c0, al1 + z1 * acc + c1, al2 + z2 * acc + c2
@@ -224,13 +230,13 @@ def _rnea_one(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray,
         c0, c1, c2 = _cross(wk[6], wk[7], wk[8], wk[9], wk[10], wk[11])
         nx, ny, nz = nx + s0 + c0 + wk[12], ny + s1 + c1 + wk[13], nz + s2 + c2 + wk[14]
         fx, fy, fz = fx + wk[9], fy + wk[10], fz + wk[11]
-        if P[_PRISMATIC, i] == 0.0:
-            out[i] = P[_SIGN, i] * (nx * wk[0] + ny * wk[1] + nz * wk[2]) + arm[i] * qdd[i]
+        if P[PRISMATIC, i] == 0.0:
+            out[i] = P[SIGN, i] * (nx * wk[0] + ny * wk[1] + nz * wk[2]) + arm[i] * qdd[i]
         else:
-            out[i] = P[_SIGN, i] * (fx * wk[0] + fy * wk[1] + fz * wk[2]) + arm[i] * qdd[i]
+            out[i] = P[SIGN, i] * (fx * wk[0] + fy * wk[1] + fz * wk[2]) + arm[i] * qdd[i]
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _rnea(q: FloatArray, qd: FloatArray, qdd: FloatArray, P: FloatArray, base: FloatArray,
           mass: FloatArray, com: FloatArray, inertia: FloatArray, arm: FloatArray,
           g: FloatArray, out: FloatArray) -> bool:

@@ -13,23 +13,20 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.kinematics._ik_common import (
+    REACHABLE,
     SINGULAR_TOL,
     chain_rotation,
-    chain_target,
-    finish_target,
-    is_plain,
+    drive,
     planar_2r,
     reach_status,
     rotation_angle_of,
     rotz_t_times,
 )
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _A, _D, _OFFSET, _SIGN
+from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
 
 FloatArray = NDArray[np.float64]
 HALF_PI = 0.5 * math.pi
@@ -42,82 +39,79 @@ POINT = "wrist point"
 
 
 def reach(P: FloatArray) -> tuple[float, float]:
-    l2, l3 = P[_A, 1], P[_A, 2]
+    l2, l3 = P[A, 1], P[A, 2]
     return abs(l2 - l3), l2 + l3
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
-          q_out: FloatArray,
-          ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
-          ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
-          best: NDArray[np.int64]) -> None:
-    l1, l2, l3, l4 = P[_D, 0], P[_A, 1], P[_A, 2], P[_D, 4]
-    inv_range = 1.0 / (upper - lower)
-    plain = is_plain(Binv, Tinv)
-    M = np.empty((4, 4))
-    tmp = np.empty((4, 4))
-    R04 = np.empty((3, 3))
-    Q = np.empty((3, 3))
-    E = np.empty((3, 3))
-    phi = np.empty((4, 5))
-    for k in range(T.shape[0]):
-        qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
-        phi1_near = P[_SIGN, 0] * qn[0] + P[_OFFSET, 0]
-        azimuth, ax, ay, az, plane_singular = _project_approach(M, phi1_near)
-        wx = M[0, 3] - l4 * ax
-        wy = M[1, 3] - l4 * ay
-        wz = M[2, 3] - l4 * az
-        rho = math.hypot(wx, wy)
-        h = wz - l1
-        dist[k] = math.hypot(rho, h)
-        status[k] = reach_status(finite, dist[k], l2, l3)
-        if status[k] != 0:
-            ok[k, :] = False
-            singular[k, :] = False
-            ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
-            continue
-        shoulder_singular = rho < SINGULAR_TOL
-        # The document's θ1 = atan2(−Pm_y, −Pm_x) ("front": the arm reaches towards −x1).
-        # The wrist point lies in the vertical plane through the target, so θ1 is that
-        # plane's azimuth, or its opposite when the wrist is on the target's side: taken
-        # from the azimuth it stays exact when the wrist is near the base axis.
-        sa, ca = sincos(azimuth)
-        phi1 = azimuth + math.pi if wx * ca + wy * sa >= 0.0 else azimuth
-        for s in range(2):
-            p1 = phi1 + s * math.pi
-            s1, c1 = sincos(p1)
-            r = c1 * wx + s1 * wy
-            phi234 = math.atan2(c1 * ax + s1 * ay, -az)
-            for e in range(2):
-                b = 2 * s + e
-                # elbow up: φ3 > 0 on the front shoulder (it reaches towards −x1)
-                phi2, phi3, elbow_singular = planar_2r(r, h, l2, l3, 1.0 if s == e else -1.0)
-                phi[b, 0] = p1
-                phi[b, 1] = phi2
-                phi[b, 2] = phi3
-                phi[b, 3] = phi234 - phi2 - phi3
-                chain_rotation(P, phi[b], 4, R04)
-                for i in range(3):   # Q = R04ᵀ · R
-                    for j in range(3):
-                        Q[i, j] = R04[0, i] * M[0, j] + R04[1, i] * M[1, j] + R04[2, i] * M[
-                            2, j]
-                # the roll about z4 = a' that maximises tr(RotZ(φ5)ᵀ·Q), i.e. minimises
-                # the angle of the rest
-                phi[b, 4] = math.atan2(Q[1, 0] - Q[0, 1], Q[0, 0] + Q[1, 1])
-                rotz_t_times(phi[b, 4], Q, E)
-                ori[k, b] = rotation_angle_of(E)
-                ok[k, b] = True
-                singular[k, b] = shoulder_singular or elbow_singular or plane_singular
-        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
+          q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
+          singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
+          dist: FloatArray, best: NDArray[np.int64]) -> None:
+    """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
+    with this family's branches."""
+    drive(_branches, T, P, Binv, Tinv, lower, upper, tol, q_near, q_out, ok, within,
+          singular, ori, status, dist, best)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
+def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+              ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
+              W: FloatArray) -> tuple[int, float]:
+    """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
+    returns (reach status, distance of the reach point). ``W`` is 3×3 scratch."""
+    l1, l2, l3, l4 = P[D, 0], P[A, 1], P[A, 2], P[D, 4]
+    R04 = W[0]
+    Q = W[1]
+    E = W[2]
+    phi1_near = P[SIGN, 0] * qn[0] + P[OFFSET, 0]
+    azimuth, ax, ay, az, plane_singular = _project_approach(M, phi1_near)
+    wx = M[0, 3] - l4 * ax
+    wy = M[1, 3] - l4 * ay
+    wz = M[2, 3] - l4 * az
+    rho = math.hypot(wx, wy)
+    h = wz - l1
+    dist = math.hypot(rho, h)
+    status = reach_status(finite, dist, l2, l3)
+    if status != REACHABLE:
+        return status, dist
+    shoulder_singular = rho < SINGULAR_TOL
+    # The document's θ1 = atan2(−Pm_y, −Pm_x) ("front": the arm reaches towards −x1).
+    # The wrist point lies in the vertical plane through the target, so θ1 is that
+    # plane's azimuth, or its opposite when the wrist is on the target's side: taken
+    # from the azimuth it stays exact when the wrist is near the base axis.
+    sa, ca = sincos(azimuth)
+    phi1 = azimuth + math.pi if wx * ca + wy * sa >= 0.0 else azimuth
+    for s in range(2):
+        p1 = phi1 + s * math.pi
+        s1, c1 = sincos(p1)
+        r = c1 * wx + s1 * wy
+        phi234 = math.atan2(c1 * ax + s1 * ay, -az)
+        for e in range(2):
+            b = 2 * s + e
+            # elbow up: φ3 > 0 on the front shoulder (it reaches towards −x1)
+            phi2, phi3, elbow_singular = planar_2r(r, h, l2, l3, 1.0 if s == e else -1.0)
+            phi[b, 0] = p1
+            phi[b, 1] = phi2
+            phi[b, 2] = phi3
+            phi[b, 3] = phi234 - phi2 - phi3
+            chain_rotation(P, phi[b], 4, R04)
+            for i in range(3):   # Q = R04ᵀ · R
+                for j in range(3):
+                    Q[i, j] = R04[0, i] * M[0, j] + R04[1, i] * M[1, j] + R04[2, i] * M[
+                        2, j]
+            # the roll about z4 = a' that maximises tr(RotZ(φ5)ᵀ·Q), i.e. minimises
+            # the angle of the rest
+            phi[b, 4] = math.atan2(Q[1, 0] - Q[0, 1], Q[0, 0] + Q[1, 1])
+            rotz_t_times(phi[b, 4], Q, E)
+            ori[b] = rotation_angle_of(E)
+            ok[b] = True
+            singular[b] = shoulder_singular or elbow_singular or plane_singular
+    return REACHABLE, dist
+
+
+@kernel(cache=True, inline="always")
 def _project_approach(M: FloatArray, phi1_near: float
                       ) -> tuple[float, float, float, float, bool]:
     """The requested approach axis projected onto the vertical plane through the target

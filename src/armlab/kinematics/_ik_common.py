@@ -1,4 +1,10 @@
-"""Compiled pieces shared by the closed-form IK kernels.
+"""The closed-form IK kernels' driver and the pieces the families share.
+
+:func:`drive` is the one loop over targets: it moves each target into frame 0, asks the
+family's ``branches`` kernel for every branch's DH values, and picks the in-limits branch
+nearest ``q_near``. A family module supplies ``branches`` and a ``solve`` kernel that
+calls ``drive`` with it (numba inlines the driver into each family's ``solve``, so each
+has its own machine code and cache entry).
 
 The kernels solve in *DH angles* φ (the total θ of each revolute row, the total d of a
 prismatic row) and convert to joint values at the end, q = (φ − offset)/sign, so a
@@ -8,13 +14,21 @@ family's solver depends only on the shape of its DH table (d, a, α), not on off
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _CA, _OFFSET, _PRISMATIC, _SA, _SIGN, _THETA
+from armlab.kinematics.kernels import (
+    COS_ALPHA,
+    OFFSET,
+    PRISMATIC,
+    SIGN,
+    SIN_ALPHA,
+    THETA,
+    kernel,
+    sincos,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -28,12 +42,41 @@ SINGULAR_TOL = 1e-10
 
 __all__ = [
     "BEYOND_REACH", "INSIDE_INNER", "INVALID_TARGET", "REACHABLE", "REACH_TOL", "SINGULAR_TOL",
-    "chain_rotation", "chain_target", "finish_target", "is_plain", "planar_2r", "reach_status",
-    "rotation_angle_of", "rotz_t_times",
+    "chain_rotation", "chain_target", "drive", "finish_target", "is_plain", "planar_2r",
+    "reach_status", "rotation_angle_of", "rotz_t_times",
 ]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
+def drive(branches: Callable[..., tuple[int, float]], T: FloatArray, P: FloatArray,
+          Binv: FloatArray, Tinv: FloatArray, lower: FloatArray, upper: FloatArray,
+          tol: float, q_near: FloatArray, q_out: FloatArray, ok: NDArray[np.bool_],
+          within: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
+          status: NDArray[np.int64], dist: FloatArray, best: NDArray[np.int64]) -> None:
+    """Solve every target ``T (N, 4, 4)`` into the outputs (shapes as
+    ``ClosedFormSolver.run``): ``branches(M, P, finite, qn, phi, ok, singular, ori, W)``
+    fills one target's branches ``phi (K, n)`` and returns (status, distance)."""
+    inv_range = 1.0 / (upper - lower)
+    plain = is_plain(Binv, Tinv)
+    M = np.empty((4, 4))
+    tmp = np.empty((4, 4))
+    phi = np.empty((ok.shape[1], P.shape[1]))
+    W = np.empty((3, 3, 3))
+    for k in range(T.shape[0]):
+        qn = q_near[k if q_near.shape[0] > 1 else 0]
+        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
+        st, dk = branches(M, P, finite, qn, phi, ok[k], singular[k], ori[k], W)
+        status[k] = st
+        dist[k] = dk
+        if st != REACHABLE:
+            ok[k, :] = False
+            singular[k, :] = False
+            ori[k, :] = np.nan
+        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
+                                within[k])
+
+
+@kernel(cache=True, inline="always")
 def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray, plain: bool,
                  M: FloatArray, tmp: FloatArray) -> bool:
     """M = Binv · T[k] · Tinv: the flange pose in the frame of the first DH row (``tmp`` is
@@ -57,7 +100,7 @@ def chain_target(T: FloatArray, k: int, Binv: FloatArray, Tinv: FloatArray, plai
     return finite
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def is_plain(Binv: FloatArray, Tinv: FloatArray) -> bool:
     """True when base and tool are both the identity (the target needs no transform)."""
     for r in range(4):
@@ -68,7 +111,7 @@ def is_plain(Binv: FloatArray, Tinv: FloatArray) -> bool:
     return True
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def chain_rotation(P: FloatArray, phi: FloatArray, upto: int, R: FloatArray) -> None:
     """R = Π_{i<upto} RotZ(φ_i)·RotX(α_i) (the rotation of frame ``upto``), revolute rows."""
     R[:] = 0.0
@@ -76,9 +119,9 @@ def chain_rotation(P: FloatArray, phi: FloatArray, upto: int, R: FloatArray) -> 
     R[1, 1] = 1.0
     R[2, 2] = 1.0
     for i in range(upto):
-        st, ct = sincos(phi[i] if P[_PRISMATIC, i] == 0.0 else P[_THETA, i])
-        ca = P[_CA, i]
-        sa = P[_SA, i]
+        st, ct = sincos(phi[i] if P[PRISMATIC, i] == 0.0 else P[THETA, i])
+        ca = P[COS_ALPHA, i]
+        sa = P[SIN_ALPHA, i]
         for r in range(3):
             m0 = R[r, 0]
             m1 = R[r, 1]
@@ -89,7 +132,7 @@ def chain_rotation(P: FloatArray, phi: FloatArray, upto: int, R: FloatArray) -> 
             R[r, 2] = -u * sa + m2 * ca
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def rotz_t_times(angle: float, Q: FloatArray, E: FloatArray) -> None:
     """E = RotZ(angle)ᵀ · Q (3×3)."""
     s, c = sincos(angle)
@@ -99,7 +142,7 @@ def rotz_t_times(angle: float, Q: FloatArray, E: FloatArray) -> None:
         E[2, col] = Q[2, col]
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def rotation_angle_of(E: FloatArray) -> float:
     """Rotation angle of a 3×3 rotation matrix, atan2(|axial|, (tr − 1)/2): accurate at 0."""
     x = E[2, 1] - E[1, 2]
@@ -110,7 +153,7 @@ def rotation_angle_of(E: FloatArray) -> float:
     return math.atan2(s, c)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def reach_status(finite: bool, dist: float, la: float, lb: float) -> int:
     if not finite:
         return INVALID_TARGET
@@ -121,7 +164,7 @@ def reach_status(finite: bool, dist: float, la: float, lb: float) -> int:
     return REACHABLE
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
               ) -> tuple[float, float, bool]:
     """Two-link planar arm: angles (t1, t2) with
@@ -136,7 +179,7 @@ def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
     return t1, t2, abs(s2) < SINGULAR_TOL
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: FloatArray,
                   upper: FloatArray, tol: float, inv_range: FloatArray, qn: FloatArray,
                   q_out: FloatArray, within: NDArray[np.bool_]) -> int:
@@ -147,9 +190,9 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
     normalised by each joint's range, ``inv_range`` = 1/(upper − lower)), or -1 when none
     is within limits."""
     K, n = phi.shape
-    offset = P[_OFFSET]
-    sign = P[_SIGN]
-    prismatic = P[_PRISMATIC]
+    offset = P[OFFSET]
+    sign = P[SIGN]
+    prismatic = P[PRISMATIC]
     two_pi = 2.0 * math.pi
     best = -1
     best_dist = np.inf
@@ -191,7 +234,7 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
     return best
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
 def _wrap_pi(v: float) -> float:
     """v wrapped into (-π, π]."""
     w = v - 2.0 * math.pi * math.floor((v + math.pi) / (2.0 * math.pi))

@@ -11,19 +11,16 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.kinematics._ik_common import (
+    REACHABLE,
     SINGULAR_TOL,
-    chain_target,
-    finish_target,
-    is_plain,
+    drive,
     reach_status,
 )
-from armlab.kinematics._trig import sincos
-from armlab.kinematics.fk import _A, _D, _OFFSET, _SIGN
+from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
 
 FloatArray = NDArray[np.float64]
 HALF_PI = 0.5 * math.pi
@@ -39,99 +36,96 @@ POINT = "wrist centre"
 
 def reach(P: FloatArray) -> tuple[float, float]:
     """(inner, outer) distance of the wrist centre from the shoulder, m."""
-    l2, l3 = P[_A, 1], P[_D, 3]
+    l2, l3 = P[A, 1], P[D, 3]
     return abs(l2 - l3), l2 + l3
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
-          q_out: FloatArray,
-          ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
-          ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
-          best: NDArray[np.int64]) -> None:
-    l1, l2, l3, l4 = P[_D, 0], P[_A, 1], P[_D, 3], P[_D, 5]
-    inv_range = 1.0 / (upper - lower)
-    plain = is_plain(Binv, Tinv)
-    M = np.empty((4, 4))
-    tmp = np.empty((4, 4))
-    phi = np.empty((8, 6))
-    for k in range(T.shape[0]):
-        qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
-        wx = M[0, 3] - l4 * M[0, 2]
-        wy = M[1, 3] - l4 * M[1, 2]
-        wz = M[2, 3] - l4 * M[2, 2]
-        rho = math.hypot(wx, wy)
-        h = wz - l1
-        dist[k] = math.hypot(rho, h)
-        status[k] = reach_status(finite, dist[k], l2, l3)
-        if status[k] != 0:
-            ok[k, :] = False
-            singular[k, :] = False
-            ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
-            continue
-        ori[k, :] = 0.0   # a 6-DOF arm honours the whole orientation
-        shoulder_singular = rho < SINGULAR_TOL
-        if shoulder_singular:
-            phi1 = P[_SIGN, 0] * qn[0] + P[_OFFSET, 0]
-            c1, s1 = math.cos(phi1), math.sin(phi1)
-        else:
-            phi1 = math.atan2(wy, wx)
-            c1, s1 = wx / rho, wy / rho
-        phi4_near = P[_SIGN, 3] * qn[3] + P[_OFFSET, 3]
-        # the shoulder-elbow triangle, in angles from the vertical (ψ2 = φ2 + 90°,
-        # ψ3 = φ3 − 90°): ρ = l2 sin ψ2 + l3 sin ψ23, h = l2 cos ψ2 + l3 cos ψ23
-        D = min(1.0, max(-1.0, (rho * rho + h * h - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
-        psi3 = math.acos(D)
-        s3 = math.sin(psi3)
-        elbow_singular = s3 < SINGULAR_TOL
-        beta = math.atan2(l3 * s3, l2 + l3 * D)
-        gamma_front = math.atan2(rho, h)
-        for s in range(2):
-            gamma = gamma_front if s == 0 else -gamma_front   # atan2(−ρ, h)
-            cs1 = c1 if s == 0 else -c1
-            ss1 = s1 if s == 0 else -s1
-            for e in range(2):
-                # elbow up: ψ3 > 0 on the front shoulder, ψ3 < 0 on the back one
-                sgn = 1.0 if s == e else -1.0
-                b = 4 * s + 2 * e
-                phi[b, 0] = phi1 + s * math.pi
-                phi[b, 1] = gamma - sgn * beta - 0.5 * math.pi
-                phi[b, 2] = sgn * psi3 + 0.5 * math.pi
-                phi[b + 1, 0] = phi[b, 0]
-                phi[b + 1, 1] = phi[b, 1]
-                phi[b + 1, 2] = phi[b, 2]
-                for w in range(2):
-                    ok[k, b + w] = True
-                    singular[k, b + w] = shoulder_singular or elbow_singular
-                # R03 = RotZ(φ1)·RotX(−90°)·RotZ(φ23)·RotX(90°); R36 = R03ᵀ·R
-                s23, c23 = sincos(phi[b, 1] + phi[b, 2])
-                u0 = cs1 * M[0, 0] + ss1 * M[1, 0]
-                u1 = cs1 * M[0, 1] + ss1 * M[1, 1]
-                u2 = cs1 * M[0, 2] + ss1 * M[1, 2]
-                r00 = c23 * u0 - s23 * M[2, 0]
-                r01 = c23 * u1 - s23 * M[2, 1]
-                r02 = c23 * u2 - s23 * M[2, 2]
-                r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
-                r11 = -ss1 * M[0, 1] + cs1 * M[1, 1]
-                r12 = -ss1 * M[0, 2] + cs1 * M[1, 2]
-                r22 = s23 * u2 + c23 * M[2, 2]
-                wrist_singular = _wrist(r00, r01, r02, r10, r11, r12, r22, phi4_near, phi[b])
-                # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
-                phi[b + 1, 3] = phi[b, 3] + math.pi
-                phi[b + 1, 4] = -phi[b, 4]
-                phi[b + 1, 5] = phi[b, 5] + math.pi
-                if wrist_singular:
-                    singular[k, b] = True
-                    singular[k, b + 1] = True
-        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
+          q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
+          singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
+          dist: FloatArray, best: NDArray[np.int64]) -> None:
+    """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
+    with this family's branches."""
+    drive(_branches, T, P, Binv, Tinv, lower, upper, tol, q_near, q_out, ok, within,
+          singular, ori, status, dist, best)
 
 
-@nb.njit(cache=True, inline="always")
+@kernel(cache=True, inline="always")
+def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+              ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
+              W: FloatArray) -> tuple[int, float]:
+    """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
+    returns (reach status, distance of the reach point). ``W`` is 3×3 scratch."""
+    l1, l2, l3, l4 = P[D, 0], P[A, 1], P[D, 3], P[D, 5]
+    wx = M[0, 3] - l4 * M[0, 2]
+    wy = M[1, 3] - l4 * M[1, 2]
+    wz = M[2, 3] - l4 * M[2, 2]
+    rho = math.hypot(wx, wy)
+    h = wz - l1
+    dist = math.hypot(rho, h)
+    status = reach_status(finite, dist, l2, l3)
+    if status != REACHABLE:
+        return status, dist
+    ori[:] = 0.0   # a 6-DOF arm honours the whole orientation
+    shoulder_singular = rho < SINGULAR_TOL
+    if shoulder_singular:
+        phi1 = P[SIGN, 0] * qn[0] + P[OFFSET, 0]
+        c1, s1 = math.cos(phi1), math.sin(phi1)
+    else:
+        phi1 = math.atan2(wy, wx)
+        c1, s1 = wx / rho, wy / rho
+    phi4_near = P[SIGN, 3] * qn[3] + P[OFFSET, 3]
+    # the shoulder-elbow triangle, in angles from the vertical (ψ2 = φ2 + 90°,
+    # ψ3 = φ3 − 90°): ρ = l2 sin ψ2 + l3 sin ψ23, h = l2 cos ψ2 + l3 cos ψ23
+    cos3 = min(1.0, max(-1.0, (rho * rho + h * h - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
+    psi3 = math.acos(cos3)
+    s3 = math.sin(psi3)
+    elbow_singular = s3 < SINGULAR_TOL
+    beta = math.atan2(l3 * s3, l2 + l3 * cos3)
+    gamma_front = math.atan2(rho, h)
+    for s in range(2):
+        gamma = gamma_front if s == 0 else -gamma_front   # atan2(−ρ, h)
+        cs1 = c1 if s == 0 else -c1
+        ss1 = s1 if s == 0 else -s1
+        for e in range(2):
+            # elbow up: ψ3 > 0 on the front shoulder, ψ3 < 0 on the back one
+            sgn = 1.0 if s == e else -1.0
+            b = 4 * s + 2 * e
+            phi[b, 0] = phi1 + s * math.pi
+            phi[b, 1] = gamma - sgn * beta - 0.5 * math.pi
+            phi[b, 2] = sgn * psi3 + 0.5 * math.pi
+            phi[b + 1, 0] = phi[b, 0]
+            phi[b + 1, 1] = phi[b, 1]
+            phi[b + 1, 2] = phi[b, 2]
+            for w in range(2):
+                ok[b + w] = True
+                singular[b + w] = shoulder_singular or elbow_singular
+            # R03 = RotZ(φ1)·RotX(−90°)·RotZ(φ23)·RotX(90°); R36 = R03ᵀ·R
+            s23, c23 = sincos(phi[b, 1] + phi[b, 2])
+            u0 = cs1 * M[0, 0] + ss1 * M[1, 0]
+            u1 = cs1 * M[0, 1] + ss1 * M[1, 1]
+            u2 = cs1 * M[0, 2] + ss1 * M[1, 2]
+            r00 = c23 * u0 - s23 * M[2, 0]
+            r01 = c23 * u1 - s23 * M[2, 1]
+            r02 = c23 * u2 - s23 * M[2, 2]
+            r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
+            r11 = -ss1 * M[0, 1] + cs1 * M[1, 1]
+            r12 = -ss1 * M[0, 2] + cs1 * M[1, 2]
+            r22 = s23 * u2 + c23 * M[2, 2]
+            wrist_singular = _wrist(r00, r01, r02, r10, r11, r12, r22, phi4_near, phi[b])
+            # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
+            phi[b + 1, 3] = phi[b, 3] + math.pi
+            phi[b + 1, 4] = -phi[b, 4]
+            phi[b + 1, 5] = phi[b, 5] + math.pi
+            if wrist_singular:
+                singular[b] = True
+                singular[b + 1] = True
+    return REACHABLE, dist
+
+
+@kernel(cache=True, inline="always")
 def _wrist(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
            r22: float, phi4_near: float, out: FloatArray) -> bool:
     """(φ4, φ5, φ6) of R36 = RotZ(φ4)·RotY(φ5)·RotZ(φ6) with φ5 ≥ 0 into out[3:6].

@@ -11,20 +11,18 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.kinematics._ik_common import (
-    chain_target,
-    finish_target,
-    is_plain,
+    REACHABLE,
+    drive,
     planar_2r,
     reach_status,
     rotation_angle_of,
     rotz_t_times,
 )
-from armlab.kinematics.fk import _A, _D, _THETA
+from armlab.kinematics.kernels import THETA, A, D, kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -36,54 +34,51 @@ POINT = "tool axis"
 
 
 def reach(P: FloatArray) -> tuple[float, float]:
-    l3, l4 = P[_A, 0], P[_A, 1]
+    l3, l4 = P[A, 0], P[A, 1]
     return abs(l3 - l4), l3 + l4
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
-          q_out: FloatArray,
-          ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
-          ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
-          best: NDArray[np.int64]) -> None:
-    l3, l4 = P[_A, 0], P[_A, 1]
-    fixed_d = P[_D, 0] + P[_D, 3]
-    inv_range = 1.0 / (upper - lower)
-    plain = is_plain(Binv, Tinv)
-    M = np.empty((4, 4))
-    tmp = np.empty((4, 4))
-    R = np.empty((3, 3))
-    E = np.empty((3, 3))
-    phi = np.empty((2, 4))
-    for k in range(T.shape[0]):
-        qn = q_near[k if q_near.shape[0] > 1 else 0]
-        finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
-        x, y = M[0, 3], M[1, 3]
-        dist[k] = math.hypot(x, y)
-        status[k] = reach_status(finite, dist[k], l3, l4)
-        if status[k] != 0:
-            ok[k, :] = False
-            singular[k, :] = False
-            ori[k, :] = np.nan
-            best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
-            continue
-        yaw = math.atan2(M[1, 0] - M[0, 1], M[0, 0] + M[1, 1])
-        R[:] = M[:3, :3]
-        rotz_t_times(yaw, R, E)
-        residual = rotation_angle_of(E)
-        for e in range(2):
-            phi1, phi2, elbow_singular = planar_2r(x, y, l3, l4, 1.0 if e == 0 else -1.0)
-            phi[e, 0] = phi1
-            phi[e, 1] = phi2
-            phi[e, 2] = M[2, 3] - fixed_d
-            phi[e, 3] = yaw - phi1 - phi2 - P[_THETA, 2]
-            ok[k, e] = True
-            singular[k, e] = elbow_singular
-            ori[k, e] = residual
-        best[k] = finish_target(phi, ok[k], P, lower, upper, tol, inv_range, qn, q_out[k],
-                                within[k])
+          q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
+          singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
+          dist: FloatArray, best: NDArray[np.int64]) -> None:
+    """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
+    with this family's branches."""
+    drive(_branches, T, P, Binv, Tinv, lower, upper, tol, q_near, q_out, ok, within,
+          singular, ori, status, dist, best)
+
+
+@kernel(cache=True, inline="always")
+def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+              ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
+              W: FloatArray) -> tuple[int, float]:
+    """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
+    returns (reach status, distance of the reach point). ``W`` is 3×3 scratch."""
+    l3, l4 = P[A, 0], P[A, 1]
+    fixed_d = P[D, 0] + P[D, 3]
+    R = W[0]
+    E = W[1]
+    x, y = M[0, 3], M[1, 3]
+    dist = math.hypot(x, y)
+    status = reach_status(finite, dist, l3, l4)
+    if status != REACHABLE:
+        return status, dist
+    yaw = math.atan2(M[1, 0] - M[0, 1], M[0, 0] + M[1, 1])
+    R[:] = M[:3, :3]
+    rotz_t_times(yaw, R, E)
+    residual = rotation_angle_of(E)
+    for e in range(2):
+        phi1, phi2, elbow_singular = planar_2r(x, y, l3, l4, 1.0 if e == 0 else -1.0)
+        phi[e, 0] = phi1
+        phi[e, 1] = phi2
+        phi[e, 2] = M[2, 3] - fixed_d
+        phi[e, 3] = yaw - phi1 - phi2 - P[THETA, 2]
+        ok[e] = True
+        singular[e] = elbow_singular
+        ori[e] = residual
+    return REACHABLE, dist
 
 
 __all__ = ["BRANCHES", "POINT", "PRISMATIC", "TEMPLATE", "reach", "solve"]

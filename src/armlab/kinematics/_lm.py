@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.kinematics.fk import _apply_row, _joint_dh, _mul_into
+from armlab.kinematics.kernels import PRISMATIC, SIGN, apply_row, joint_dh, kernel, mul_into
 
 FloatArray = NDArray[np.float64]
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def pose_and_jacobian(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
                       T: FloatArray, J: FloatArray) -> None:
     """T = T_world_tool(q) and J = the geometric Jacobian (6, n) in the world frame."""
@@ -26,13 +25,13 @@ def pose_and_jacobian(q: FloatArray, P: FloatArray, base: FloatArray, tool: Floa
         for r in range(3):
             axes[i, r] = M[r, 2]
             origins[i, r] = M[r, 3]
-        d, th = _joint_dh(P, i, q[i])
-        _apply_row(M, P, i, d, math.cos(th), math.sin(th))
-    _mul_into(M, tool, T)
+        d, th = joint_dh(P, i, q[i])
+        apply_row(M, P, i, d, math.cos(th), math.sin(th))
+    mul_into(M, tool, T)
     for i in range(n):
         z0, z1, z2 = axes[i, 0], axes[i, 1], axes[i, 2]
-        s = P[5, i]   # sign row of the packed parameters
-        if P[7, i] != 0.0:   # prismatic
+        s = P[SIGN, i]
+        if P[PRISMATIC, i] != 0.0:
             J[0, i], J[1, i], J[2, i] = s * z0, s * z1, s * z2
             J[3, i] = 0.0
             J[4, i] = 0.0
@@ -47,7 +46,7 @@ def pose_and_jacobian(q: FloatArray, P: FloatArray, base: FloatArray, tool: Floa
             J[3, i], J[4, i], J[5, i] = s * z0, s * z1, s * z2
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def pose_error(T: FloatArray, T_target: FloatArray, orientation: bool, e: FloatArray
                ) -> tuple[float, float]:
     """e = (p_target − p, log(R_target·Rᵀ)) in the world frame; returns (|e_p|, angle)."""
@@ -90,7 +89,7 @@ def pose_error(T: FloatArray, T_target: FloatArray, orientation: bool, e: FloatA
     return pos, angle
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def descend(q0: FloatArray, T_target: FloatArray, P: FloatArray, base: FloatArray,
             tool: FloatArray, lower: FloatArray, upper: FloatArray, w: FloatArray,
             orientation: bool, tol_p: float, tol_o: float, max_iterations: int,

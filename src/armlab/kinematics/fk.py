@@ -5,98 +5,87 @@
 ``(..., n + 2, 4, 4)``: index 0 the base frame (``T_world_0``), 1..n the link frames
 ``T_world_i``, n + 1 the tool.
 
-Kernels: a scalar one for small batches (lowest call overhead) and a blocked
-structure-of-arrays one for large batches, whose inner loops LLVM vectorises (with the
-branch-free :func:`~armlab.kinematics._trig.sincos`). Both compute the same products.
+Kernels (:mod:`armlab.kinematics.kernels`): a scalar one for small batches (lowest call
+overhead) and a blocked structure-of-arrays one for large batches, whose inner loops
+LLVM vectorises (with the branch-free :func:`~armlab.kinematics.kernels.sincos`). Both
+apply the same DH row.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
-from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
-from armlab.kinematics._trig import SINCOS_MAX_ARG, sincos
+from armlab.kinematics.kernels import (
+    COS_ALPHA,
+    OFFSET,
+    PRISMATIC,
+    SIGN,
+    SIN_ALPHA,
+    SINCOS_MAX_ARG,
+    THETA,
+    Packed,
+    apply_row,
+    apply_row_soa,
+    interpreting,
+    joint_dh,
+    kernel,
+    mul_into,
+    packed,
+    sincos,
+)
+from armlab.kinematics.kernels import A as _A_ROW
+from armlab.kinematics.kernels import D as _D_ROW
 from armlab.model import RobotModel
-from armlab.spatial import dh_transform, invert_transform
+from armlab.spatial import dh_transform
 
-__all__ = ["forward_kinematics", "forward_kinematics_reference", "joint_array", "packed"]
+__all__ = ["fk_packed", "forward_kinematics", "forward_kinematics_reference", "joint_array",
+           "packed"]
 
 FloatArray = NDArray[np.float64]
 
-# rows of the packed parameter array
-_D, _THETA, _A, _CA, _SA, _SIGN, _OFFSET, _PRISMATIC = range(8)
 _SMALL_BATCH = 16
 _BLOCK = 256
 
 
-@dataclass(frozen=True, eq=False)
-class Packed:
-    """A model's kinematic data in the layout the kernels take (built once per model)."""
-
-    params: FloatArray        # (8, n)
-    base: FloatArray          # (4, 4)
-    tool: FloatArray          # (4, 4)
-    base_inv: FloatArray      # (4, 4)
-    tool_inv: FloatArray      # (4, 4)
-    has_tool: bool
-    n: int
-    name: str
-
-    def fk(self, q: ArrayLike, frames: bool = False, out: FloatArray | None = None
-           ) -> FloatArray:
-        """See :func:`forward_kinematics`."""
-        arr = np.asarray(q, dtype=np.float64)
-        n = self.n
-        if arr.ndim == 0 or arr.shape[-1] != n:
-            raise InputError(f"{self.name}: q must have shape (n,) or (N, n) with n = {n}; "
-                             f"got shape {arr.shape}")
-        lead = arr.shape[:-1]
-        flat = arr.reshape(-1, n)
-        if not flat.flags.c_contiguous:
-            flat = np.ascontiguousarray(flat)
-        count = flat.shape[0]
-        shape = (count, n + 2, 4, 4) if frames else (count, 4, 4)
-        if out is None:
-            out = np.empty(shape)
-        else:
-            want = (*lead, *shape[1:])
-            if out.dtype != np.float64 or not out.flags.c_contiguous or out.shape != want:
-                raise InputError(f"out must be a C-contiguous float64 array of shape {want}; "
-                                 f"got {out.dtype} {out.shape}")
-            out = out.reshape(shape)   # a view: the kernel writes into the caller's array
-        if frames:
-            finite = _fk_frames(flat, self.params, self.base, self.tool, out)
-        else:
-            kernel = _fk_scalar if count < _SMALL_BATCH else _fk_blocked
-            finite = kernel(flat, self.params, self.base, self.tool, self.has_tool, out)
-        if not finite:
-            raise InputError(f"{self.name}: q contains NaN or infinite values")
-        return out.reshape(*lead, *out.shape[1:])
-
-
-_PACKED: weakref.WeakKeyDictionary[RobotModel, Packed] = weakref.WeakKeyDictionary()
-
-
-def packed(model: RobotModel) -> Packed:
-    """The kernels' view of ``model`` (cached per model object)."""
-    found = _PACKED.get(model)
-    if found is None:
-        dh = model.dh_table
-        params = np.ascontiguousarray(np.stack([
-            dh.d, dh.theta, dh.a, dh.cos_alpha, dh.sin_alpha, dh.sign, dh.offset,
-            dh.prismatic.astype(float)]))
-        base = np.ascontiguousarray(model.base)
-        tool = np.ascontiguousarray(model.tool)
-        found = Packed(params, base, tool, invert_transform(base), invert_transform(tool),
-                       not np.array_equal(tool, np.eye(4)), model.n, model.name)
-        _PACKED[model] = found
-    return found
+def fk_packed(p: Packed, q: ArrayLike, frames: bool = False, out: FloatArray | None = None
+              ) -> FloatArray:
+    """:func:`forward_kinematics` of a packed model."""
+    arr = np.asarray(q, dtype=np.float64)
+    n = p.n
+    if arr.ndim == 0 or arr.shape[-1] != n:
+        raise InputError(f"{p.name}: q must have shape (n,) or (N, n) with n = {n}; "
+                         f"got shape {arr.shape}")
+    lead = arr.shape[:-1]
+    flat = arr.reshape(-1, n)
+    if not flat.flags.c_contiguous:
+        flat = np.ascontiguousarray(flat)
+    count = flat.shape[0]
+    shape = (count, n + 2, 4, 4) if frames else (count, 4, 4)
+    if out is None:
+        out = np.empty(shape)
+    else:
+        want = (*lead, *shape[1:])
+        if out.dtype != np.float64 or not out.flags.c_contiguous or out.shape != want:
+            raise InputError(f"out must be a C-contiguous float64 array of shape {want}; "
+                             f"got {out.dtype} {out.shape}")
+        out = out.reshape(shape)   # a view: the kernel writes into the caller's array
+    # the interpreter's math.cos raises on infinity where compiled code gives NaN
+    finite = not interpreting() or bool(np.isfinite(flat).all())
+    if not finite:
+        pass
+    elif frames:
+        finite = _fk_frames(flat, p.params, p.base, p.tool, out)
+    elif count < _SMALL_BATCH:
+        finite = _fk_scalar(flat, p.params, p.base, p.tool, p.has_tool, out)
+    else:
+        finite = _fk_blocked(flat, p.params, p.base, p.tool, p.has_tool, out)
+    if not finite:
+        raise InputError(f"{p.name}: q contains NaN or infinite values")
+    return out.reshape(*lead, *out.shape[1:])
 
 
 def joint_array(model: RobotModel, q: ArrayLike, name: str = "q") -> FloatArray:
@@ -118,7 +107,7 @@ def forward_kinematics(model: RobotModel, q: ArrayLike, frames: bool = False,
     ``out``: optional C-contiguous float64 array of the result's shape to write into
     (saves the allocation and page faults of a fresh result on large batches).
     """
-    return packed(model).fk(q, frames, out)
+    return fk_packed(packed(model), q, frames, out)
 
 
 def forward_kinematics_reference(model: RobotModel, q: ArrayLike) -> FloatArray:
@@ -134,49 +123,7 @@ def forward_kinematics_reference(model: RobotModel, q: ArrayLike) -> FloatArray:
     return np.asarray(T @ model.tool, dtype=float)
 
 
-@nb.njit(cache=True, inline="always")
-def _joint_dh(P: FloatArray, i: int, qi: float) -> tuple[float, float]:
-    """(d, θ) of row i for joint value qi."""
-    v = P[_SIGN, i] * qi + P[_OFFSET, i]
-    if P[_PRISMATIC, i] != 0.0:
-        return v, P[_THETA, i]
-    return P[_D, i], v
-
-
-@nb.njit(cache=True, inline="always")
-def _apply_row(M: FloatArray, P: FloatArray, i: int, d: float, ct: float, st: float) -> None:
-    """M[:3, :] ← M[:3, :] · A_i in place (A_i the DH transform of row i)."""
-    ca = P[_CA, i]
-    sa = P[_SA, i]
-    a = P[_A, i]
-    for r in range(3):
-        m0 = M[r, 0]
-        m1 = M[r, 1]
-        m2 = M[r, 2]
-        u = -m0 * st + m1 * ct
-        n0 = m0 * ct + m1 * st
-        M[r, 0] = n0
-        M[r, 1] = u * ca + m2 * sa
-        M[r, 2] = -u * sa + m2 * ca
-        M[r, 3] = a * n0 + m2 * d + M[r, 3]
-
-
-@nb.njit(cache=True, inline="always")
-def _mul_into(A: FloatArray, B: FloatArray, out: FloatArray) -> None:
-    """out[:3] = (A · B)[:3] for homogeneous A, B (last row of out set to 0 0 0 1)."""
-    for r in range(3):
-        for c in range(4):
-            s = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
-            if c == 3:
-                s += A[r, 3]
-            out[r, c] = s
-    out[3, 0] = 0.0
-    out[3, 1] = 0.0
-    out[3, 2] = 0.0
-    out[3, 3] = 1.0
-
-
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _fk_scalar(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
                has_tool: bool, out: FloatArray) -> bool:
     M = np.empty((4, 4))
@@ -185,10 +132,10 @@ def _fk_scalar(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
         M[:] = base
         for i in range(q.shape[1]):
             finite &= math.isfinite(q[k, i])
-            d, th = _joint_dh(P, i, q[k, i])
-            _apply_row(M, P, i, d, math.cos(th), math.sin(th))
+            d, th = joint_dh(P, i, q[k, i])
+            apply_row(M, P, i, d, math.cos(th), math.sin(th))
         if has_tool:
-            _mul_into(M, tool, out[k])
+            mul_into(M, tool, out[k])
         else:
             out[k, :3, :] = M[:3, :]
             out[k, 3, 0] = 0.0
@@ -198,7 +145,7 @@ def _fk_scalar(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
     return finite
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _fk_frames(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
                out: FloatArray) -> bool:
     M = np.empty((4, 4))
@@ -209,22 +156,22 @@ def _fk_frames(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
         out[k, 0] = base
         for i in range(n):
             finite &= math.isfinite(q[k, i])
-            d, th = _joint_dh(P, i, q[k, i])
-            _apply_row(M, P, i, d, math.cos(th), math.sin(th))
+            d, th = joint_dh(P, i, q[k, i])
+            apply_row(M, P, i, d, math.cos(th), math.sin(th))
             out[k, i + 1] = M
             out[k, i + 1, 3, :3] = 0.0
             out[k, i + 1, 3, 3] = 1.0
-        _mul_into(M, tool, out[k, n + 1])
+        mul_into(M, tool, out[k, n + 1])
     return finite
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
+@kernel(cache=True, fastmath={"contract"}, boundscheck=False)
 def _fk_blocked(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
                 has_tool: bool, out: FloatArray) -> bool:
     # Structure of arrays over a block of configurations: R[4*r + c, k] is entry (r, c)
     # of configuration k's running product; each inner loop runs over k and vectorises.
-    # A block holding an argument the fast sincos does not cover (huge or not finite) goes
-    # through the scalar kernel instead.
+    # A block holding an argument the fast sincos does not cover (huge or not finite)
+    # goes through the scalar kernel instead.
     N, n = q.shape
     finite = True
     R = np.empty((12, _BLOCK))
@@ -245,40 +192,27 @@ def _fk_blocked(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray
             for k in range(m):
                 R[j, k] = v
         for i in range(n):
-            ca = P[_CA, i]
-            sa = P[_SA, i]
-            a = P[_A, i]
-            sg = P[_SIGN, i]
-            off = P[_OFFSET, i]
-            if P[_PRISMATIC, i] != 0.0:
-                c0 = math.cos(P[_THETA, i])
-                s0 = math.sin(P[_THETA, i])
+            ca = P[COS_ALPHA, i]
+            sa = P[SIN_ALPHA, i]
+            a = P[_A_ROW, i]
+            sg = P[SIGN, i]
+            off = P[OFFSET, i]
+            if P[PRISMATIC, i] != 0.0:
+                c0 = math.cos(P[THETA, i])
+                s0 = math.sin(P[THETA, i])
                 for k in range(m):
                     ct[k] = c0
                     st[k] = s0
                     dv[k] = sg * q[k0 + k, i] + off
             else:
-                d0 = P[_D, i]
+                d0 = P[_D_ROW, i]
                 for k in range(m):
                     s, c = sincos(sg * q[k0 + k, i] + off)
                     st[k] = s
                     ct[k] = c
                     dv[k] = d0
-            for r in range(3):
-                x0 = R[4 * r]
-                x1 = R[4 * r + 1]
-                x2 = R[4 * r + 2]
-                x3 = R[4 * r + 3]
-                for k in range(m):
-                    r0 = x0[k]
-                    r1 = x1[k]
-                    r2 = x2[k]
-                    u = -r0 * st[k] + r1 * ct[k]
-                    n0 = r0 * ct[k] + r1 * st[k]
-                    x0[k] = n0
-                    x1[k] = u * ca + r2 * sa
-                    x2[k] = -u * sa + r2 * ca
-                    x3[k] = a * n0 + r2 * dv[k] + x3[k]
+            for k in range(m):
+                apply_row_soa(R, 0, k, dv[k], ct[k], st[k], a, ca, sa)
         if has_tool:
             _apply_tool_soa(R, tool, m)
         for k in range(m):
@@ -292,7 +226,7 @@ def _fk_blocked(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray
     return finite
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
+@kernel(cache=True, fastmath={"contract"}, boundscheck=False, inline="always")
 def _apply_tool_soa(R: FloatArray, tool: FloatArray, m: int) -> None:
     for r in range(3):
         x0 = R[4 * r]

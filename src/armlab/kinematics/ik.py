@@ -30,7 +30,8 @@ from armlab.errors import (
 )
 from armlab.kinematics import _ik_anthropomorphic, _ik_puma, _ik_scara
 from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET
-from armlab.kinematics.fk import Packed, joint_array, packed
+from armlab.kinematics.fk import joint_array
+from armlab.kinematics.kernels import Packed, packed
 from armlab.model import RobotModel
 from armlab.units import angle_to_user, format_angle
 

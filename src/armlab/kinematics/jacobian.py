@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
-from armlab.kinematics.fk import packed
+from armlab.kinematics.fk import fk_packed, packed
 from armlab.model import RobotModel
 
 __all__ = ["Frame", "jacobian", "jacobian_from_frames", "manipulability"]
@@ -28,7 +28,7 @@ Frame = Literal["world", "base", "tool"]
 
 def jacobian(model: RobotModel, q: ArrayLike, frame: Frame = "world") -> FloatArray:
     """Geometric Jacobian ``(..., 6, n)`` at ``q (..., n)``; see the module doc."""
-    frames = packed(model).fk(q, frames=True)
+    frames = fk_packed(packed(model), q, frames=True)
     return jacobian_from_frames(model, frames, frame)
 
 

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from armlab.errors import InputError, NumericIKError
 from armlab.kinematics._lm import descend
-from armlab.kinematics.fk import joint_array, packed
+from armlab.kinematics.fk import fk_packed, joint_array, packed
 from armlab.model import RobotModel
 
 __all__ = ["NumericIKResult", "solve_numeric", "solve_numeric_or_raise"]
@@ -40,7 +40,7 @@ class NumericIKResult:
 def _measured_errors(model: RobotModel, q: FloatArray, T_target: FloatArray,
                      orientation: bool) -> tuple[float, float]:
     """Position and rotation error at ``q``, measured afresh (scipy's rotation angle)."""
-    T = packed(model).fk(q)
+    T = fk_packed(packed(model), q)
     pos = float(np.linalg.norm(T[:3, 3] - T_target[:3, 3]))
     ori = float(Rotation.from_matrix(T[:3, :3].T @ T_target[:3, :3]).magnitude()) \
         if orientation else 0.0

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
-from armlab.kinematics.fk import packed
+from armlab.kinematics.fk import fk_packed, packed
 from armlab.kinematics.jacobian import jacobian_from_frames
 from armlab.model import RobotModel
 from armlab.spatial import invert_transform
@@ -66,7 +66,7 @@ def singularity_report(model: RobotModel, q: ArrayLike, tol: float = 1e-9
     if arr.shape != (model.n,):
         raise InputError(f"{model.name}: singularity_report takes one configuration of "
                          f"shape ({model.n},), got {arr.shape}")
-    frames = packed(model).fk(arr, frames=True)
+    frames = fk_packed(packed(model), arr, frames=True)
     J = jacobian_from_frames(model, frames)
     sv = np.linalg.svd(J, compute_uv=False)
     rank = int(np.sum(sv > tol * max(1.0, sv[0])))
@@ -74,7 +74,7 @@ def singularity_report(model: RobotModel, q: ArrayLike, tol: float = 1e-9
     manip = float(np.prod(np.linalg.svd(J[:3], compute_uv=False)))
     # the full rank: at a generic configuration (the middle of the limits, nudged)
     mid = 0.5 * (model.lower + model.upper) + 0.1234 * (model.upper - model.lower)
-    J_mid = jacobian_from_frames(model, packed(model).fk(mid, frames=True))
+    J_mid = jacobian_from_frames(model, fk_packed(packed(model), mid, frames=True))
     sv_mid = np.linalg.svd(J_mid, compute_uv=False)
     full_rank = int(np.sum(sv_mid > tol * max(1.0, sv_mid[0])))
     return SingularityReport(tuple(float(s) for s in sv), rank, cond, manip,

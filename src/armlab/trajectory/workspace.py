@@ -29,12 +29,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import binary_erosion
 
 from armlab.errors import InputError
+from armlab.kinematics.kernels import kernel
 from armlab.robot import Robot
 from armlab.spatial import invert_transform
 
@@ -193,7 +193,7 @@ class _Accumulator:
             self.kept += len(self.points[-1])
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _reduce_chunk(T: FloatArray, q1: FloatArray, Binv: FloatArray, params: FloatArray,
                   top_min: FloatArray, top_max: FloatArray, ext: FloatArray,
                   cells: IntArray, bounds: IntArray) -> None:
@@ -225,7 +225,7 @@ def _reduce_chunk(T: FloatArray, q1: FloatArray, Binv: FloatArray, params: Float
             bounds[1, c] = max(bounds[1, c], cells[k, c])
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def _mark(occ: NDArray[np.bool_], origin: IntArray, cells: IntArray) -> None:
     for k in range(cells.shape[0]):
         occ[cells[k, 0] - origin[0], cells[k, 1] - origin[1], cells[k, 2] - origin[2]] = True
@@ -317,7 +317,7 @@ def _volume(acc: _Accumulator, span: float) -> Volume:
     return Volume(total - 0.5 * edge, total - edge, total, h, acc.dpsi)
 
 
-@nb.njit(cache=True)
+@kernel(cache=True)
 def dilated_counts(occ: NDArray[np.bool_], window: int) -> IntArray:
     """Per cell of ``occ (Nr, Nz, B)`` (B bins on a circle), how many bins lie within
     ``window − 1`` bins after a set one: the count of a circular maximum filter of that
