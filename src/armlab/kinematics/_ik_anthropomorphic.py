@@ -51,8 +51,8 @@ def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           dist: FloatArray, best: NDArray[np.int64]) -> None:
     """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
     with this family's branches."""
-    drive(_branches, T, P, Binv, Tinv, lower, upper, tol, q_near, q_out, ok, within,
-          singular, ori, status, dist, best)
+    drive(_branches, np.empty((4, 5)), T, P, Binv, Tinv, lower, upper, tol, q_near, q_out,
+          ok, within, singular, ori, status, dist, best)
 
 
 @kernel(cache=True, inline="always")

@@ -48,19 +48,20 @@ __all__ = [
 
 
 @kernel(cache=True, inline="always")
-def drive(branches: Callable[..., tuple[int, float]], T: FloatArray, P: FloatArray,
-          Binv: FloatArray, Tinv: FloatArray, lower: FloatArray, upper: FloatArray,
-          tol: float, q_near: FloatArray, q_out: FloatArray, ok: NDArray[np.bool_],
+def drive(branches: Callable[..., tuple[int, float]], phi: FloatArray, T: FloatArray,
+          P: FloatArray, Binv: FloatArray, Tinv: FloatArray, lower: FloatArray,
+          upper: FloatArray, tol: float, q_near: FloatArray, q_out: FloatArray, ok: NDArray[np.bool_],
           within: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
           status: NDArray[np.int64], dist: FloatArray, best: NDArray[np.int64]) -> None:
     """Solve every target ``T (N, 4, 4)`` into the outputs (shapes as
     ``ClosedFormSolver.run``): ``branches(M, P, finite, qn, phi, ok, singular, ori, W)``
-    fills one target's branches ``phi (K, n)`` and returns (status, distance)."""
+    fills one target's branches into the scratch ``phi (K, n)`` and returns (status,
+    distance). The family allocates ``phi`` with its constant shape, which lets LLVM
+    unroll the per-branch loops."""
     inv_range = 1.0 / (upper - lower)
     plain = is_plain(Binv, Tinv)
     M = np.empty((4, 4))
     tmp = np.empty((4, 4))
-    phi = np.empty((ok.shape[1], P.shape[1]))
     W = np.empty((3, 3, 3))
     for k in range(T.shape[0]):
         qn = q_near[k if q_near.shape[0] > 1 else 0]
