@@ -100,6 +100,7 @@ def test_armature_is_the_models_on_the_diagonal(name: str) -> None:
     assert _rel(lagrange_euler(robot.model, q, qd, qdd), with_arm) < RTOL
 
 
+@pytest.mark.slow
 def test_symbolic_mass_matrix_includes_the_armature() -> None:
     model = get_robot("scara").model
     q = random_q(get_robot("scara"), np.random.default_rng(5), 20)

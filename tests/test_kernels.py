@@ -26,6 +26,9 @@ import armlab
 from armlab.kinematics import kernels
 from armlab_testutils import ARMS, get_robot, random_q
 
+# every test here compiles kernels or starts interpreters
+pytestmark = pytest.mark.slow
+
 #: the interpreter and the compiled code round differently (fastmath contractions, the
 #: fast sincos against math.sin/cos): agreement to this, in m, rad and their products
 TOL = 1e-12

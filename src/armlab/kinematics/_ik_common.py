@@ -50,9 +50,10 @@ __all__ = [
 @kernel(cache=True, inline="always")
 def drive(branches: Callable[..., tuple[int, float]], phi: FloatArray, T: FloatArray,
           P: FloatArray, Binv: FloatArray, Tinv: FloatArray, lower: FloatArray,
-          upper: FloatArray, tol: float, q_near: FloatArray, q_out: FloatArray, ok: NDArray[np.bool_],
-          within: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
-          status: NDArray[np.int64], dist: FloatArray, best: NDArray[np.int64]) -> None:
+          upper: FloatArray, tol: float, q_near: FloatArray, q_out: FloatArray,
+          ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
+          ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
+          best: NDArray[np.int64]) -> None:
     """Solve every target ``T (N, 4, 4)`` into the outputs (shapes as
     ``ClosedFormSolver.run``): ``branches(M, P, finite, qn, phi, ok, singular, ori, W)``
     fills one target's branches into the scratch ``phi (K, n)`` and returns (status,
