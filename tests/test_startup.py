@@ -47,16 +47,11 @@ COMMANDS = {
 }
 
 
-#: what the kinematics commands still load: the kinematics layer compiles its kernels with
-#: numba at import, and the numeric IK imports scipy's Rotation
-KINEMATICS_IMPORTS = {"numba", "scipy.spatial"}
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("argv", COMMANDS.values(), ids=COMMANDS.keys())
 def test_kinematics_commands_load_no_heavy_module(argv: list[str]) -> None:
     run = f"from armlab.app.cli import main\nassert main({argv!r}) == 0"
-    assert set(loaded_after(run)) - KINEMATICS_IMPORTS == set()
+    assert loaded_after(run) == []
 
 
 @pytest.mark.slow

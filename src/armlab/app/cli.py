@@ -11,6 +11,7 @@ command runs: ``armlab fk`` never loads the plotting, symbolic, bus or GUI stack
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import os
@@ -49,20 +50,26 @@ class Subcommands(Protocol):
 @dataclass(frozen=True)
 class Command:
     """A top-level command: the module (in :mod:`armlab.app`) whose ``register(sub)``
-    adds it, and its one-line help."""
+    adds it, and its one-line help. ``single``: it answers one configuration or target,
+    so it runs the kernels interpreted (``armlab.kinematics.kernels``' ``"python"``
+    backend): compiling or loading them would cost more than the answer."""
     module: str
     help: str
+    single: bool = False
 
 
 #: every command, in the order ``armlab --help`` lists them
 COMMANDS: dict[str, Command] = {
-    "demo": Command("cmd_kinematics", "print the three arms and solve one IK for each"),
-    "info": Command("cmd_kinematics", "describe an arm: joints, limits, servos, poses"),
+    "demo": Command("cmd_kinematics", "print the three arms and solve one IK for each",
+                    single=True),
+    "info": Command("cmd_kinematics", "describe an arm: joints, limits, servos, poses",
+                    single=True),
     "fk": Command("cmd_kinematics", "forward kinematics: joint values (deg; mm for "
-                  "prismatic) to tool pose"),
-    "ik": Command("cmd_kinematics", "inverse kinematics: target x y z (mm) to joint values"),
+                  "prismatic) to tool pose", single=True),
+    "ik": Command("cmd_kinematics", "inverse kinematics: target x y z (mm) to joint values",
+                  single=True),
     "dynamics": Command("cmd_dynamics", "inverse dynamics τ = D·q̈ + H + C at one state "
-                        "(deg, deg/s, deg/s²; N·m out)"),
+                        "(deg, deg/s, deg/s²; N·m out)", single=True),
     "equations": Command("cmd_equations", "the dynamics τ = D·q̈ + H + C as formulas (g kept "
                          "as a symbol): Markdown, LaTeX or generated numpy code"),
     "size": Command("cmd_size", "actuator sizing: holding, check-pose and trajectory "
@@ -74,7 +81,7 @@ COMMANDS: dict[str, Command] = {
     "workspace": Command("cmd_workspace", "sample the workspace over the joint limits; the "
                          "document's radii beside the sampled extremes, and the volume"),
     "reach": Command("cmd_workspace", "exact reachability of a target through the IK: exit "
-                     "0 when reachable, 1 with the reason when not"),
+                     "0 when reachable, 1 with the reason when not", single=True),
     "urdf": Command("cmd_urdf", "export an arm as URDF (links, joints, limits, inertials; "
                     "SI units)"),
     "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
@@ -142,6 +149,15 @@ def exit_status(exc: ArmlabError) -> int:
     raise AssertionError("unreachable: ArmlabError is in the table")  # pragma: no cover
 
 
+def _kernels_for(command: str | None) -> contextlib.AbstractContextManager[None]:
+    """Interpreted kernels for a single-configuration command, unless the user chose a
+    backend (``ARMLAB_KERNELS``)."""
+    if command is None or not COMMANDS[command].single or "ARMLAB_KERNELS" in os.environ:
+        return contextlib.nullcontext()
+    from armlab.kinematics.kernels import backend
+    return backend("python")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -149,7 +165,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser(() if command is None else (command,)).parse_args(argv)
     handler: Handler = args.handler
     try:
-        data, text = handler(args)
+        with _kernels_for(command):
+            data, text = handler(args)
     except ArmlabError as exc:
         status = exit_status(exc)
         print(f"armlab: {'error: ' if status == 2 else ''}{exc}", file=sys.stderr)

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from armlab.errors import InputError, NumericIKError
 from armlab.kinematics._lm import descend
 from armlab.kinematics.fk import fk_packed, joint_array, packed
 from armlab.model import RobotModel
+from armlab.spatial import rotation_angle
 
 __all__ = ["NumericIKResult", "solve_numeric", "solve_numeric_or_raise"]
 
@@ -39,11 +39,11 @@ class NumericIKResult:
 
 def _measured_errors(model: RobotModel, q: FloatArray, T_target: FloatArray,
                      orientation: bool) -> tuple[float, float]:
-    """Position and rotation error at ``q``, measured afresh (scipy's rotation angle)."""
+    """Position and rotation error at ``q``, measured afresh (the rotation angle between
+    the reached and the target orientation)."""
     T = fk_packed(packed(model), q)
     pos = float(np.linalg.norm(T[:3, 3] - T_target[:3, 3]))
-    ori = float(Rotation.from_matrix(T[:3, :3].T @ T_target[:3, :3]).magnitude()) \
-        if orientation else 0.0
+    ori = float(rotation_angle(T[:3, :3], T_target[:3, :3])) if orientation else 0.0
     return pos, ori
 
 
