@@ -19,6 +19,13 @@ Runs, one process each side, medians of three runs:
 CPU use is the client process's CPU time over the elapsed time (100 % = one core busy); in
 process that includes the simulator's own work.
 Goals: ≥ 90 % of the wire limit in-process, ≥ 70 % over a pty, < 25 % of a core.
+
+Streaming, in real time: the driver's ``Arm.move_to`` of the PUMA, back and forth (torque
+on, then 0.6 s moves of 10 ms samples), over a pty to ``armlab sim-bus puma --pty --pace``
+and over TCP to a server in a thread: how many ticks started late (past their deadline +
+2 ms) and how many samples were skipped, the worst lateness, and the retries and timeouts
+the clean link cost. Goal: none of either. (The tests assert the clean link's zero
+retries on the simulated clock, where the count is the code's and not the host's.)
 """
 
 from __future__ import annotations
@@ -139,6 +146,46 @@ def sdk_over_pty(cycles: int) -> tuple[float, float]:
     return result
 
 
+STREAM_GOALS = ((20, 15, -25, 30, -20, 40), (-15, -10, 20, -25, 35, -30))   # degrees
+
+
+def stream(url: str, moves: int) -> tuple[str, ...]:
+    """A row: ``moves`` streamed PUMA moves on ``url``, in real time, with their ticks'
+    lateness and the link's retries and timeouts (torque-on included)."""
+    import numpy as np
+
+    from armlab.bus import Arm
+    with Arm.connect("puma", url) as arm:
+        stats = arm.link.stats
+        retries0, timeouts0 = stats.retries, stats.timeouts
+        arm.torque(True)
+        samples = late = skipped = 0
+        worst = 0.0
+        for k in range(moves):
+            report = arm.move_to(np.radians(STREAM_GOALS[k % 2]), 0.6)
+            samples += report.samples
+            late += report.ticks.late
+            skipped += report.ticks.skipped
+            worst = max(worst, report.ticks.max_lateness)
+        return (f"{samples}", f"{late}", f"{skipped}", f"{worst * 1e3:.1f} ms",
+                f"{stats.retries - retries0}", f"{stats.timeouts - timeouts0}")
+
+
+def run_streams(moves: int) -> list[tuple[str, ...]]:
+    from armlab.bus.sim import SimBus
+    from armlab.bus.sim.server import start_tcp
+    from armlab.model import load_model
+
+    with SimBusProcess() as path:
+        rows = [("over a pty, sim-bus in another process", *stream(path, moves))]
+    server = start_tcp(SimBus(load_model("puma")))
+    try:
+        rows.append(("over TCP, a server in a thread", *stream(server.url, moves)))
+    finally:
+        server.close()
+    return rows
+
+
 def _median(fn: Callable[[int], tuple[float, float]], cycles: int) -> tuple[float, float]:
     runs = [fn(cycles) for _ in range(3)]
     return (statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs))
@@ -159,6 +206,7 @@ def run(cycles: int) -> list[tuple[str, str, str, str]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--cycles", type=int, default=1500)
+    parser.add_argument("--moves", type=int, default=10)
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
     table = run(args.cycles)
@@ -168,6 +216,9 @@ def main() -> None:
           f"{platform.python_version()}; medians")
     print_table(("cycle", "cycles/s", "of wire limit", "client CPU (one core = 100 %)"),
                 table, args.markdown)
+    print(f"\nstreamed moves, {args.moves} × 0.6 s of the PUMA, in real time")
+    print_table(("link", "samples", "late ticks", "skipped", "worst lateness", "retries",
+                 "timeouts"), run_streams(args.moves), args.markdown)
 
 
 if __name__ == "__main__":

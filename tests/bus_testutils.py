@@ -1,12 +1,21 @@
 """Shared by the bus tests: ``armlab sim-bus`` as a subprocess, a simulated arm served
-over TCP in a thread, and a recorder of every instruction packet the server was sent."""
+over TCP in a thread, a recorder of every instruction packet the server was sent, a
+clock a test can hold, and hang guards that scale with the machine.
+
+A hang guard (:data:`STARTUP`, :data:`DEADLINE`, :func:`scaled`) only ends a wait that
+would otherwise never end; it is never a claim about speed. It stretches with the load
+per core (at least 1) and with ``ARMLAB_TEST_TIME_SCALE`` (a factor, default 1), so a
+busy machine waits longer instead of failing.
+"""
 
 from __future__ import annotations
 
+import os
 import select
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -14,12 +23,28 @@ from typing import Any
 import pytest
 
 from armlab.bus.protocol import Decoder, Instruction
-from armlab.bus.sim import SimBus
+from armlab.bus.sim import SimBus, VirtualClock
 from armlab.bus.sim.server import RunningServer, start_tcp
 from armlab.model import load_model
 
-STARTUP = 60.0     # s for the subprocess to print its first line (imports, numba caches)
-DEADLINE = 10.0    # s for anything polled or waited on
+
+def time_scale() -> float:
+    """How much longer than on an idle machine a hang guard waits here."""
+    factor = float(os.environ.get("ARMLAB_TEST_TIME_SCALE", "1"))
+    try:
+        per_core = os.getloadavg()[0] / (os.cpu_count() or 1)
+    except (AttributeError, OSError):      # no load average on this platform
+        per_core = 1.0
+    return factor * max(1.0, per_core)
+
+
+def scaled(seconds: float) -> float:
+    """A hang guard of ``seconds`` on an idle machine, stretched for this one."""
+    return seconds * time_scale()
+
+
+STARTUP = scaled(60.0)    # s for the subprocess to print its first line (numba caches)
+DEADLINE = scaled(10.0)   # s for anything polled or waited on
 
 
 def start_sim_bus(*options: str, robot: str = "puma") -> tuple[subprocess.Popen[str], str]:
@@ -29,7 +54,7 @@ def start_sim_bus(*options: str, robot: str = "puma") -> tuple[subprocess.Popen[
     assert proc.stdout is not None
     if not select.select([proc.stdout], [], [], STARTUP)[0]:
         proc.kill()
-        pytest.fail(f"sim-bus printed nothing in {STARTUP} s: {proc.communicate()}")
+        pytest.fail(f"sim-bus printed nothing in {STARTUP:.0f} s: {proc.communicate()}")
     first = proc.stdout.readline().strip()
     if not first:
         proc.kill()
@@ -90,3 +115,37 @@ def serve_tcp(name: str) -> Iterator[Tcp]:
         yield Tcp(server, sim, recorder)
     finally:
         server.close()
+
+
+class HeldClock(VirtualClock):
+    """A virtual clock a test can stop at a time it chose, to act in the middle of a move.
+
+    After :meth:`hold_at` ``(t)``, the thread whose sleep would pass ``t`` stops exactly
+    there and waits; :attr:`reached` is set then, and :meth:`release` lets it go on. The
+    move is in progress for as long as the test likes, at a point it knows, however slow
+    the machine.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reached = threading.Event()
+        self._released = threading.Event()
+        self._hold: float | None = None
+
+    def hold_at(self, t: float) -> None:
+        self.reached.clear()
+        self._released.clear()
+        self._hold = t
+
+    def release(self) -> None:
+        self._hold = None
+        self._released.set()
+
+    def sleep_until(self, t: float) -> None:
+        hold = self._hold
+        if hold is not None and t >= hold:
+            super().sleep_until(hold)
+            self.reached.set()
+            if not self._released.wait(DEADLINE):
+                raise RuntimeError(f"the clock held at {hold} s was never released")
+        super().sleep_until(t)

@@ -107,6 +107,21 @@ def test_move_to_arrives(name: str) -> None:
         assert np.allclose(arm.link.simulator.joint_positions(), goal, atol=6e-3)
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_a_stream_on_a_clean_link_needs_no_retries(name: str) -> None:
+    """Every exchange of a streamed move (torque on, each tick's SYNC_WRITE and READ, the
+    settling reads) is answered within the client's timeout, at the wire time of 1 Mbps
+    and the servos' return delay: a clean link costs no retry. On the simulated clock, so
+    this is the driver's and the client's doing, not the host's speed."""
+    with connect(name, pace=True) as arm:
+        stats = arm.link.stats
+        arm.torque(True)
+        report = arm.move_to(arm.model.pose("rest"), 1.0, fit=True)
+        assert report.arrived, report.summary()
+        assert report.ticks.late == 0 and report.sent == report.samples
+        assert (stats.retries, stats.timeouts, stats.corrupted) == (0, 0, 0), stats
+
+
 def test_follow_streams_one_sync_write_per_sample() -> None:
     with connect("puma") as arm:
         arm.torque(True)

@@ -12,7 +12,7 @@ second of real time; waits poll with a deadline.
 
 from __future__ import annotations
 
-import contextlib
+import socket
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -26,11 +26,13 @@ from armlab.bus import (
     BusError,
     DriverError,
     Feature,
+    FollowReport,
     GoalLimitError,
     UnsupportedError,
     open_bus,
 )
 from armlab.bus.sim import Faults, FaultyBus, VirtualClock
+from armlab.trajectory import Trajectory
 from bus_testutils import DEADLINE, Tcp, serve_tcp, start_sim_bus, stop_sim_bus
 
 pytestmark = pytest.mark.slow   # sim-bus processes on a pty and TCP
@@ -120,6 +122,19 @@ def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> 
         assert time.monotonic() < deadline, f"{message}: last {value}"
 
 
+def followed(arm: Arm) -> list[Trajectory]:
+    """Every trajectory ``arm`` is asked to follow from now on, kept in the list returned."""
+    plans: list[Trajectory] = []
+    follow = arm.follow
+
+    def keeping(plan: Trajectory, **options: Any) -> FollowReport:
+        plans.append(plan)
+        return follow(plan, **options)
+
+    arm.follow = keeping  # type: ignore[method-assign]
+    return plans
+
+
 def other_goal(arm: Arm) -> np.ndarray:
     """The PUMA goal further from where the arm is now (so every test really moves it)."""
     here = arm.joints()
@@ -185,38 +200,28 @@ def test_move_to_arrives_and_the_servos_are_there(remote: tuple[str, Tcp | None]
         assert np.all(np.abs(arm.joints() - goal) <= 1.5 * np.array(
             [j.servo.model.resolution for j in PUMA.joints]))
         if tcp is not None:
-            # the simulated servos themselves, not what the bus says about them
-            assert np.allclose(tcp.sim.joint_positions(), goal, atol=1.5 * np.radians(0.3))
+            # the simulated servos themselves, not what the bus says about them: "arrived"
+            # is the present position within 1.5 units, and a servo that lagged its stream
+            # (a loaded host skips samples) covers its last units after that
+            poll(tcp.sim.joint_positions,
+                 lambda q: np.allclose(q, goal, atol=1.5 * np.radians(0.3)),
+                 "the simulated servos at the goal")
             assert all(tcp.sim.devices[sid].value("torque_enable") == 1 for sid in range(1, 7))
 
 
-def test_a_stream_on_a_clean_link_needs_no_retries(remote: tuple[str, Tcp | None]) -> None:
-    url, _ = remote
-    with Arm.connect("puma", url) as arm:
+def test_socket_urls_send_each_packet_at_once(tcp_puma: Tcp) -> None:
+    """Nagle's algorithm off on ``socket://``: with it, a streamed tick's READ right after
+    its unanswered SYNC_WRITE waits for a delayed ACK (~40 ms, past the client's timeout).
+    How fast a link answers is bench_bus.py's business; here, that the option is set and
+    the tick's exchange is answered."""
+    with Arm.connect("puma", tcp_puma.url) as arm:
+        sock = arm.link.transport.port._socket       # type: ignore[union-attr]
+        assert sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) != 0
         arm.torque(True)
-        arm.joints()                     # the first torque-on costs the simulator time
-        report = arm.move_to(other_goal(arm), 0.6)
-        assert report.arrived, report.summary()
-        assert (report.timeouts, report.retries) == (0, 0), report.summary()
-
-
-def test_a_read_right_after_a_sync_write_over_tcp_needs_no_retry() -> None:
-    """Without the workaround: SYNC_WRITE (no reply) then READ, as every streamed tick."""
-    gen = serve_tcp("puma")
-    tcp = next(gen)
-    try:
-        with Arm.connect("puma", tcp.url) as arm:
-            arm.torque(True)
-            arm.joints()
-            stats = arm.link.stats
-            before = stats.timeouts
-            for _ in range(5):
-                with contextlib.suppress(BusError):   # counted in the stats either way
-                    arm.stop()                        # one SYNC_WRITE of the present pose
-                    arm.link.read(1, PRESENT_POSITION, 2)
-            assert stats.timeouts == before, f"{stats.timeouts - before} timeouts"
-    finally:
-        gen.close()
+        held = arm.stop()                             # one SYNC_WRITE of the present pose
+        present = arm.link.read_value(1, PRESENT_POSITION, 2)
+        binding = servos(PUMA)[1][1]
+        assert abs(present - raw_of(binding, float(held[0]))) <= 0.5 + 1e-9
 
 
 def test_out_of_limit_goal_raises_and_nothing_moves(remote: tuple[str, Tcp | None]) -> None:
@@ -259,9 +264,12 @@ def test_scara_prismatic_axis_through_the_board_over_tcp(tcp_scara: Tcp) -> None
     with Arm.connect("scara", tcp_scara.url) as arm:
         assert arm.link.model_number(BOARD_ID) == BOARD_MODEL_NUMBER
         assert abs(arm.joints()[2] - 0.020) <= 2e-3         # the ultrasonic sensor is noisy
+        plans = followed(arm)
         report = arm.move_to(goal, 0.5, fit=True)          # fit: 50 mm/s needs ~0.75 s
         assert report.arrived, report.summary()
-        assert report.duration >= 1.875 * 0.020 / 0.050    # quintic peak speed 1.875·d/T
+        (plan,) = plans
+        assert plan.duration > 0.5 and report.samples == len(plan.t)
+        assert np.max(np.abs(plan.qd[:, 2])) <= 0.050 + 1e-12   # the axis's 50 mm/s
         assert arm.link.read_value(BOARD_ID, GOAL_POSITION, 2) == 400     # 0.1 mm units
         length = poll(lambda: arm.link.read_value(BOARD_ID, PRESENT_POSITION, 2),
                       lambda v: abs(v - 400) <= 20, "board's present length")

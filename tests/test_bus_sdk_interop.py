@@ -88,12 +88,12 @@ def test_an_absent_id_fails_to_ping(sdk: tuple[Any, Any]) -> None:
 
 def test_an_out_of_range_write_answers_the_range_error_bit(sdk: tuple[Any, Any]) -> None:
     port, ph = sdk
-    before, result, error = ph.read1ByteTxRx(port, 1, TORQUE_ENABLE)
+    before, result, error = retried(ph.read1ByteTxRx, port, 1, TORQUE_ENABLE)
     check(result, error)
-    result, error = ph.write1ByteTxRx(port, 1, TORQUE_ENABLE, 2)   # writable range 0..1
+    result, error = retried(ph.write1ByteTxRx, port, 1, TORQUE_ENABLE, 2)   # range 0..1
     assert result == dx.COMM_SUCCESS
     assert error & ERRBIT_RANGE, ph.getRxPacketError(error)
-    after, result, error = ph.read1ByteTxRx(port, 1, TORQUE_ENABLE)
+    after, result, error = retried(ph.read1ByteTxRx, port, 1, TORQUE_ENABLE)
     check(result, error)
     assert after == before                                         # not written
 
@@ -112,7 +112,7 @@ def test_a_servo_at_status_return_level_0_fails_the_sdks_ping(sdk: tuple[Any, An
     finally:
         result, _ = ph.write1ByteTxRx(port, 6, STATUS_RETURN_LEVEL, 2)
         assert result in (dx.COMM_SUCCESS, dx.COMM_RX_TIMEOUT)
-    _, result, error = ph.ping(port, 6)
+    _, result, error = retried(ph.ping, port, 6)
     check(result, error)
 
 

@@ -15,9 +15,10 @@ from armlab.bus.sim import VirtualClock
 from armlab.errors import KinematicsError
 from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
+from bus_testutils import DEADLINE, HeldClock
 
 
-def wait_for(cond: Callable[[], bool], timeout: float = 10.0) -> None:
+def wait_for(cond: Callable[[], bool], timeout: float = DEADLINE) -> None:
     deadline = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < deadline, "timed out"
@@ -100,7 +101,7 @@ def test_forward_panel_and_limits(session: Session) -> None:
 
 def test_named_poses_move_the_arm(session: Session) -> None:
     session.named_pose("rest")
-    wait_for(lambda: not session.moving and session.worker.wait_idle(5))
+    wait_for(lambda: not session.moving and session.worker.wait_idle(DEADLINE))
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
     assert np.allclose(sim.joint_positions(), session.robot.pose("rest"),
                        atol=one_unit(session))
@@ -130,29 +131,45 @@ def test_switching_robot_reconnects_to_its_simulated_arm(session: Session) -> No
 
 
 @pytest.mark.slow
-def test_stop_halts_a_real_time_move() -> None:
-    s = Session("puma")              # real clock: a 3 s move takes 3 s
+def test_stop_halts_a_move_in_progress_and_the_arm_holds() -> None:
+    """STOP from another thread while the bus worker streams a move: the move ends at its
+    next sample, said as a warning, not an error; the arm holds there, short of the goal,
+    and Move is enabled again. The clock holds the move 1.005 s in (the first sample due
+    after that is 101, at 1.01 s) for as long as the test takes to press STOP."""
+    clock = HeldClock()
+    s = Session("puma", connect_options={"clock": clock})
     try:
         wait_for(lambda: s.connected)
         s.set_period(3.0)
         s.set_joints([90, 45, -45, 0, 60, 0])
+        plan, goal = s.plan, s.commanded.copy()
+        assert plan is not None
+        clock.hold_at(clock.now() + 1.005)
         assert s.move()
-        wait_for(lambda: s.measured is not None and abs(s.measured[0]) > 0.2)
+        assert clock.reached.wait(DEADLINE), "the move never got 1 s in"
+        assert s.moving
         s.stop()
+        clock.release()
         wait_for(lambda: not s.moving)
-        assert s.worker.wait_idle(5)
+        assert s.worker.wait_idle(DEADLINE)
         # the move reports itself stopped (MoveStopped), a warning and no failure
-        assert s.message.kind == "warning"
-        assert s.message.text.startswith("puma: stopped on request at sample ")
-        held = s.measured.copy()  # type: ignore[union-attr]
-        assert abs(held[0]) < np.radians(85)
-        # the arm must stay put: watch the measured pose (read by the worker, which owns
-        # the bus) for ten more readings
-        seen = []
-        s.subscribe(lambda what: seen.append(s.measured) if what == "measured" else None)
-        wait_for(lambda: len(seen) >= 10)
-        assert all(np.allclose(q, held, atol=0.01) for q in seen)
+        assert s.message.kind == "warning", s.message
+        assert s.message.text == "puma: stopped on request at sample 101 (t = 1.010 s); " \
+                                 "the arm holds where it is", s.message
+        assert s.can_move
+        sim = s.worker._arm.link.simulator  # type: ignore[union-attr]
+        clock.advance(1.0)                 # the hold (goal = present, rounded) is reached
+        held = sim.joint_positions()
+        at_stop = plan.q[100]              # the last sample sent: where the servos went
+        assert np.allclose(held, at_stop, atol=one_unit(s)), (held, at_stop)
+        assert abs(goal[0] - held[0]) > np.radians(30)        # far short of the goal
+        clock.advance(1.0)                 # and a second later it has not moved
+        assert np.array_equal(sim.joint_positions(), held)
+        # and the measured arm (the worker's reads) shows it there
+        wait_for(lambda: s.measured is not None
+                 and np.allclose(s.measured, held, atol=one_unit(s)))
     finally:
+        clock.release()
         s.close()
 
 
@@ -166,7 +183,7 @@ def test_stop_before_a_queued_move_starts_frees_the_move_button(session: Session
 
     def slow(job: object) -> None:
         if getattr(job, "kind", "") == "torque":
-            release.wait(5)              # the bus thread busy with an earlier job
+            release.wait(DEADLINE)       # the bus thread busy with an earlier job
         original(job)  # type: ignore[arg-type]
 
     worker._do = slow  # type: ignore[method-assign]
@@ -178,7 +195,7 @@ def test_stop_before_a_queued_move_starts_frees_the_move_button(session: Session
     wait_for(lambda: not session.moving)
     assert session.message.kind == "warning"
     assert "stopped before the move started" in session.message.text
-    assert worker.wait_idle(5) and session.can_move
+    assert worker.wait_idle(DEADLINE) and session.can_move
 
 
 def _join_all(threads: list[threading.Thread], timeout: float = 20.0) -> list[str]:
@@ -212,7 +229,7 @@ def test_worker_events_wait_for_the_sessions_lock(session: Session) -> None:
         assert not worker.wait_idle(0.2)              # ... its event waits for the lock
         assert session.connected_url == "sim://puma"
     wait_for(lambda: not session.connected)
-    assert worker.wait_idle(5)
+    assert worker.wait_idle(DEADLINE)
 
 
 def test_a_given_motion_is_plotted_and_followed(session: Session) -> None:

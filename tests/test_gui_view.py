@@ -26,8 +26,10 @@ from armlab.app.gui.panels import PORT_ACTIONS, assign
 from armlab.app.gui.session import Session
 from armlab.app.gui.view import WATCHING, GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
+from bus_testutils import DEADLINE as BUS_DEADLINE
+from bus_testutils import HeldClock
 
-DEADLINE = 20.0     # s, for anything that involves the bus worker
+DEADLINE = 2 * BUS_DEADLINE     # s, for anything that involves the bus worker
 GOAL_TOL = 1.0      # degrees (mm for the prismatic joint): servo resolution is ~0.3°
 
 
@@ -87,8 +89,8 @@ class Tab:
 def make_app() -> Iterator[Callable[..., tuple[GuiApp, Waiter]]]:
     made: list[tuple[GuiApp, Session]] = []
 
-    def make(robot: str = "puma", *, clock: Any = "virtual") -> tuple[GuiApp, Waiter]:
-        options = {"clock": VirtualClock()} if clock == "virtual" else {}
+    def make(robot: str = "puma", *, clock: Any = None) -> tuple[GuiApp, Waiter]:
+        options = {"clock": VirtualClock() if clock is None else clock}
         session = Session(robot, connect_options=options)
         app = serve_gui(session, port=0, open_browser=False)
         waiter = Waiter(session)     # after the view: it has shown what the waiter sees
@@ -304,29 +306,32 @@ def test_gizmo_drag_previews_the_ik(make_app: Callable[..., tuple[GuiApp, Waiter
 @pytest.mark.slow
 def test_stop_during_a_move_halts_the_arm(
         make_app: Callable[..., tuple[GuiApp, Waiter]]) -> None:
-    app, wait = make_app(clock="real")
+    """The STOP button while the arm is under way (the clock holds the 4 s move 1 s in
+    until STOP is pressed): the move ends there, the panel says so, the arm holds short of
+    the goal and the measured arm shows it there."""
+    clock = HeldClock()
+    app, wait = make_app(clock=clock)
     s, p = app.session, app.panels
     assign(p.period, 4.0)
     calculate(app, (300.0, 100.0, 200.0))
     goal = s.commanded_user()
+    clock.hold_at(clock.now() + 1.0)
     assign(p.move, True)
-    wait.until(lambda: s.moving, "the move to start")
-    start = _user(s, s.measured) if s.measured is not None else [0.0] * s.robot.n
-    wait.until(lambda: max(abs(a - b) for a, b in zip(_user(s, s.measured), start,
-                                                      strict=True)) > 3.0,
-               "the arm to be under way")
+    assert clock.reached.wait(DEADLINE), "the move never got 1 s in"
+    assert s.moving
     assign(p.stop, True)
+    clock.release()
     wait.until(lambda: not s.moving and "stopped" in p.message.content, "the move stopped")
-    held = _user(s, s.measured)
-    seen = [0]
-
-    def count(what: str) -> None:
-        seen[0] += what == "measured"
-    s.subscribe(count)
-    wait.until(lambda: seen[0] >= 10, "ten more joint reads")   # 0.4 s at 25 Hz
-    now = _user(s, s.measured)
-    assert max(abs(a - b) for a, b in zip(now, held, strict=True)) < 1.0   # it holds
-    assert max(abs(a - b) for a, b in zip(now, goal, strict=True)) > 5.0   # short of it
+    assert s.worker.wait_idle(DEADLINE)      # the worker has sent the hold too
+    clock.advance(1.0)                       # time for the hold to be reached, and more
+    sim = s.worker._arm.link.simulator  # type: ignore[union-attr]
+    held = _user(s, sim.joint_positions())
+    clock.advance(1.0)
+    assert _user(s, sim.joint_positions()) == held                      # it holds
+    assert max(abs(a - b) for a, b in zip(held, goal, strict=True)) > 5.0   # short of it
+    wait.until(lambda: max(abs(a - b) for a, b in zip(_user(s, s.measured), held,
+                                                      strict=True)) < GOAL_TOL,
+               "the measured arm at the held pose")
 
 
 def test_only_the_controlling_tab_acts(make_app: Callable[..., tuple[GuiApp, Waiter]]) -> None:
