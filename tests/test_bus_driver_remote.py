@@ -7,7 +7,10 @@ Expected values come from ROBOTIS's manuals (model numbers, addresses, 512 = cen
 the project's board: the board at ID 100, model number 2816, lengths in 0.1 mm, the gripper in
 degrees) and from the model files (which servo sits at which ID, limits, the gripper's
 linear calibration 0..180° ↔ 0..80 mm and pulses 600..2400 µs). Each move lasts under a
-second of real time; waits poll with a deadline.
+second of real time; waits poll with a deadline. Nothing here depends on the host being
+fast: a loaded host's late ticks, skipped samples and retried reads are bench_bus.py's to
+measure, and the clean link's zero retries is checked on the simulated clock
+(test_bus_arm.py).
 """
 
 from __future__ import annotations
