@@ -86,6 +86,8 @@ def test_move_reaches_the_goal(session: Session) -> None:
     goal = session.commanded.copy()
     assert session.move()
     wait_for(lambda: not session.moving)
+    # moving is cleared before the report is said: wait for the worker to finish the job
+    assert session.worker.wait_idle(DEADLINE)
     assert session.message.text.startswith("arrived"), session.message
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
     assert np.allclose(sim.joint_positions(), goal, atol=one_unit(session))
