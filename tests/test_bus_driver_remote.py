@@ -35,7 +35,7 @@ from armlab.bus import (
     open_bus,
 )
 from armlab.bus.sim import Faults, FaultyBus, VirtualClock
-from armlab.trajectory import Trajectory
+from armlab.model import Motion
 from bus_testutils import DEADLINE, Tcp, serve_tcp, start_sim_bus, stop_sim_bus
 
 pytestmark = pytest.mark.slow   # sim-bus processes on a pty and TCP
@@ -125,12 +125,12 @@ def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> 
         assert time.monotonic() < deadline, f"{message}: last {value}"
 
 
-def followed(arm: Arm) -> list[Trajectory]:
-    """Every trajectory ``arm`` is asked to follow from now on, kept in the list returned."""
-    plans: list[Trajectory] = []
+def followed(arm: Arm) -> list[Motion]:
+    """Every motion ``arm`` is asked to follow from now on, kept in the list returned."""
+    plans: list[Motion] = []
     follow = arm.follow
 
-    def keeping(plan: Trajectory, **options: Any) -> FollowReport:
+    def keeping(plan: Motion, **options: Any) -> FollowReport:
         plans.append(plan)
         return follow(plan, **options)
 
@@ -271,7 +271,7 @@ def test_scara_prismatic_axis_through_the_board_over_tcp(tcp_scara: Tcp) -> None
         report = arm.move_to(goal, 0.5, fit=True)          # fit: 50 mm/s needs ~0.75 s
         assert report.arrived, report.summary()
         (plan,) = plans
-        assert plan.duration > 0.5 and report.samples == len(plan.t)
+        assert plan.t[-1] - plan.t[0] > 0.5 and report.samples == len(plan.t)
         assert np.max(np.abs(plan.qd[:, 2])) <= 0.050 + 1e-12   # the axis's 50 mm/s
         assert arm.link.read_value(BOARD_ID, GOAL_POSITION, 2) == 400     # 0.1 mm units
         length = poll(lambda: arm.link.read_value(BOARD_ID, PRESENT_POSITION, 2),

@@ -252,6 +252,7 @@ def test_a_given_motion_is_plotted_and_followed(session: Session) -> None:
     assert np.array_equal(session.commanded, goal) and session.can_move
     assert session.move()
     wait_for(lambda: not session.moving)
+    assert session.worker.wait_idle(DEADLINE)      # the report said (see the move test)
     assert session.message.text.startswith("arrived"), session.message
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
     assert np.allclose(sim.joint_positions(), goal, atol=one_unit(session))
