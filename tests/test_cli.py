@@ -695,3 +695,11 @@ def test_a_line_out_of_reach_exits_1(capsys: pytest.CaptureFixture[str]) -> None
                          "--to-xyz", "1350", "100", "200")
     assert (code, out) == (1, "")
     assert err.startswith("armlab: puma: line sample ") and "workspace: target out of " in err
+
+
+def test_a_pose_that_rounds_to_zero_prints_no_minus_sign() -> None:
+    from armlab.app.operations import Pose
+    from armlab.app.text import format_pose
+    text = format_pose(Pose([-1e-13, 0.0, 1.0], [180.0, -1e-15, -0.0004], []))
+    assert text == ("x 0.000 mm, y 0.000 mm, z 1.000 mm; roll 180.000°, pitch 0.000°, "
+                    "yaw 0.000°")

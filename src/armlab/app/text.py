@@ -11,11 +11,15 @@ def _num(v: float, width: int = 9, digits: int = 3) -> str:
     return f"{v:{width}.{digits}f}"
 
 
+def _fixed(value: float) -> str:
+    """Three decimals, and no "-0.000" for a value that rounds to zero."""
+    return f"{round(value, 3) + 0.0:.3f}"
+
+
 def format_pose(pose: Pose) -> str:
-    x, y, z = pose.xyz
-    r, p, w = pose.rpy
-    return (f"x {x:.3f} mm, y {y:.3f} mm, z {z:.3f} mm; "
-            f"roll {r:.3f}°, pitch {p:.3f}°, yaw {w:.3f}°")
+    x, y, z = map(_fixed, pose.xyz)
+    r, p, w = map(_fixed, pose.rpy)
+    return f"x {x} mm, y {y} mm, z {z} mm; roll {r}°, pitch {p}°, yaw {w}°"
 
 
 def format_describe(d: Description) -> str:
