@@ -30,10 +30,9 @@ __all__ = ["TrajectoryReport", "format_trajectory", "register", "trajectory_repo
 @dataclass(frozen=True)
 class TrajectoryReport:
     """``armlab traj``: the trajectory's export (:meth:`Trajectory.to_dict`, degrees and
-    mm) and, per joint, its prismatic flag and its peak speed over the limit (``speed_use``);
-    ``csv``/``plot`` the files written."""
+    mm; it carries each joint's prismatic flag) and, per joint, its peak speed over the
+    limit (``speed_use``); ``csv``/``plot`` the files written."""
     export: dict[str, JSON] = field(metadata=INLINE)
-    prismatic: list[bool]
     fitted: bool
     speed_use: list[float]
     csv: str | None = None
@@ -111,8 +110,7 @@ def trajectory_report(traj: Trajectory, csv: str | None = None, plot: str | None
     joint, its peak speed against the limit."""
     speed_use = ([] if traj.limits is None
                  else (traj.peaks()[0] / traj.limits.velocity).tolist())
-    return TrajectoryReport(traj.to_dict(degrees=True), list(traj.model.prismatic),
-                            traj.fitted, speed_use, csv, plot)
+    return TrajectoryReport(traj.to_dict(degrees=True), traj.fitted, speed_use, csv, plot)
 
 
 def _unit(prismatic: bool) -> str:
@@ -135,7 +133,7 @@ def format_trajectory(traj: Trajectory, d: TrajectoryReport) -> str:
     vmax, amax = (_user(traj, v) for v in traj.peaks())
     vlim, alim = _user(traj, traj.limits.velocity), _user(traj, traj.limits.acceleration)
     for j, name in enumerate(traj.model.joint_names):
-        u = _unit(d.prismatic[j])
+        u = _unit(traj.model.prismatic[j])
         lines.append(
             f"  {name:<8} {ends[0, j]:10.3f} {ends[1, j]:10.3f} {vmax[j]:12.3f} "
             f"{vlim[j]:10.3f} {100 * d.speed_use[j]:4.0f}% {amax[j]:12.3f} "
