@@ -278,16 +278,17 @@ def test_tcp_exact_bytes_and_split_packets() -> None:
         assert recv_exact(sock, 6) == STATUS_1
 
 
-def test_tcp_serves_one_client_at_a_time_and_the_next_after_a_disconnect() -> None:
+def test_tcp_serves_a_second_client_while_the_first_is_connected_and_after() -> None:
+    # this pinned one client at a time (the second waited in the listen queue); issue 11
+    # made the server take many at once, each with its own decoder
     with start_tcp(ScriptedBus()) as server:
         first = connect(server)
         first.sendall(PING_1)
         assert recv_exact(first, 6) == STATUS_1
-        second = connect(server)                   # waits in the listen queue
+        second = connect(server)
         second.sendall(PING_1)
-        assert nothing_more(second.fileno(), 0.1)
+        assert recv_exact(second, 6) == STATUS_1   # while the first is still connected
         first.close()
-        assert recv_exact(second, 6) == STATUS_1   # served once the first has gone
         second.close()
         third = connect(server)
         third.sendall(PING_1)

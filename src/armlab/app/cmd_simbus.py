@@ -1,12 +1,19 @@
 """``armlab sim-bus``: serve a simulated arm's Dynamixel bus to other programs.
 
-``armlab sim-bus ROBOT [--pty | --tcp PORT] [--host H] [--baud B] [--pace/--no-pace]
-[--faults SPEC] [--seed N]`` prints, on its first line, the pty's device path (default)
+``armlab sim-bus ROBOT [--pty | --tcp PORT] [--host H] [--max-clients N]
+[--idle-timeout S] [--packet-timeout S] [--baud B] [--pace/--no-pace] [--faults SPEC]
+[--seed N]`` prints, on its first line, the pty's device path (default)
 or the TCP URL ``socket://HOST:PORT`` (``--tcp 0``: any free port), then serves until
 Ctrl-C or SIGTERM and exits 0. Any program that opens a serial port can talk to it: the
 official dynamixel-sdk (pty only: it does not take pyserial URLs), a terminal, or
 ``armlab bus scan /dev/pts/N``. With ``--json`` the first line is a one-line JSON object
 ``{"robot", "transport", "url"}``. After shutdown it prints what it served (text or JSON).
+
+On TCP up to ``--max-clients`` (default 16) clients share the one bus at once, each with
+its own packet decoder; the bus runs one transaction at a time, the clients taking
+turns. A half packet not complete ``--packet-timeout`` s after its first byte (default
+0.1) is discarded, a client silent for ``--idle-timeout`` s (default 600) is disconnected,
+and a client past the limit is closed before any byte is sent, with one line on stderr.
 
 ``--pace`` (default) holds every reply until the wire time of ``--baud`` and the servo's
 return delay have passed, as a real bus would; ``--no-pace`` answers at once.
@@ -23,7 +30,7 @@ import json
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from types import FrameType
@@ -35,6 +42,7 @@ from armlab.errors import InputError
 from armlab.robot import load_robot
 
 if TYPE_CHECKING:
+    from armlab.bus.sim.connection import Framer
     from armlab.bus.sim.server import Transactor
 
 __all__ = ["Served", "Serving", "build_bus", "register"]
@@ -56,6 +64,9 @@ class Served(Serving):
     replies: int = 0
     dropped_bytes: int = 0
     clients: int = 0
+    refused_clients: int = 0
+    idle_closed: int = 0
+    partials_discarded: int = 0
 
 
 def register(sub: Subcommands) -> None:
@@ -66,9 +77,19 @@ def register(sub: Subcommands) -> None:
     where.add_argument("--pty", action="store_true",
                        help="serve on a new pseudo-terminal (the default)")
     where.add_argument("--tcp", type=int, default=None, metavar="PORT",
-                       help="serve on TCP port PORT, one client at a time (0: any free port)")
+                       help="serve on TCP port PORT, to several clients at once (0: any "
+                       "free port)")
     p.add_argument("--host", default=None, metavar="H",
                    help="address to listen on with --tcp (default 127.0.0.1)")
+    p.add_argument("--max-clients", type=int, default=None, metavar="N",
+                   help="TCP clients served at once; one more is closed unserved "
+                   "(default 16)")
+    p.add_argument("--idle-timeout", type=float, default=None, metavar="S",
+                   help="disconnect a TCP client that sends nothing for S seconds "
+                   "(default 600)")
+    p.add_argument("--packet-timeout", type=float, default=None, metavar="S",
+                   help="discard a TCP client's half packet S seconds after its first byte "
+                   "(default 0.1, a servo's own rule)")
     p.add_argument("--baud", type=int, default=1_000_000, metavar="B",
                    help="the bus's baud rate, for the wire-time pacing (default 1000000; "
                    "the baud a client sets on the pty changes nothing)")
@@ -86,10 +107,20 @@ def register(sub: Subcommands) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    from armlab.bus.sim.server import MAX_CLIENTS_CAP, MAX_TIMEOUT
     if args.tcp is not None and not 0 <= args.tcp <= 65535:
         raise InputError(f"--tcp port must be in 0..65535; got {args.tcp}")
-    if args.host is not None and args.tcp is None:
-        raise InputError("--host needs --tcp PORT")
+    for option in ("host", "max_clients", "idle_timeout", "packet_timeout"):
+        if getattr(args, option) is not None and args.tcp is None:
+            raise InputError(f"--{option.replace('_', '-')} needs --tcp PORT")
+    if args.max_clients is not None and not 1 <= args.max_clients <= MAX_CLIENTS_CAP:
+        raise InputError(f"--max-clients must be in 1..{MAX_CLIENTS_CAP}; "
+                         f"got {args.max_clients}")
+    for option in ("idle_timeout", "packet_timeout"):
+        value = getattr(args, option)
+        if value is not None and not 0 < value <= MAX_TIMEOUT:
+            raise InputError(f"--{option.replace('_', '-')} must be a number of seconds in "
+                             f"(0, {MAX_TIMEOUT:g}]; got {value:g}")
     if args.baud <= 0:
         raise InputError(f"--baud must be positive; got {args.baud}")
 
@@ -142,7 +173,14 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
 
 
 def _run(args: argparse.Namespace) -> tuple[Serving, str]:
-    from armlab.bus.sim.server import DEFAULT_HOST, serve
+    from armlab.bus.sim.connection import PacketFramer
+    from armlab.bus.sim.server import (
+        DEFAULT_HOST,
+        IDLE_TIMEOUT,
+        MAX_CLIENTS,
+        PACKET_TIMEOUT,
+        serve,
+    )
     _check(args)
     where = Serving(args.robot, "pty" if args.tcp is None else "tcp")
 
@@ -160,12 +198,20 @@ def _run(args: argparse.Namespace) -> tuple[Serving, str]:
                         seed=args.seed, legacy=args.legacy)
         if stop.is_set():
             return where, "sim-bus: interrupted before serving"
+        framing: Callable[[], Framer] = PacketFramer
+        if args.legacy:
+            from armlab.bus.legacy.commands import CommandFramer
+            framing = CommandFramer
         try:
             stats = serve(bus, stop, tcp=args.tcp, host=args.host or DEFAULT_HOST,
-                          ready=ready)
+                          ready=ready, max_clients=args.max_clients or MAX_CLIENTS,
+                          idle_timeout=args.idle_timeout or IDLE_TIMEOUT,
+                          packet_timeout=args.packet_timeout or PACKET_TIMEOUT,
+                          framing=framing)
         except OSError as exc:
             raise InputError(f"cannot serve on {where.transport}: "
                              f"{exc.strerror or exc}") from exc
     data = Served(where.robot, where.transport, where.url, stats.received, stats.sent,
-                  stats.replies, stats.dropped, stats.clients)
+                  stats.replies, stats.dropped, stats.clients, stats.refused,
+                  stats.idle_closed, stats.partials_discarded)
     return data, f"sim-bus: stopped after {stats.replies} replies"

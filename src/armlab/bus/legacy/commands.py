@@ -48,6 +48,7 @@ __all__ = [
     "SERVO_IDS",
     "SYNC_COMMAND",
     "Command",
+    "CommandFramer",
     "CommandKind",
     "CommandParser",
     "encode_goal",
@@ -195,6 +196,37 @@ class CommandParser:
                 out.append((i, Command(kind, servo_id, bytes(self._payload))))
                 self.reset()
         return out
+
+
+class CommandFramer:
+    """Whole commands out of one PC's byte stream, each as its bytes (with any ignored
+    bytes in front): the framing a server with several PCs on one emulated board uses, so
+    that one PC's half command is never completed by another's bytes."""
+
+    def __init__(self) -> None:
+        self._parser = CommandParser()
+        self._held = bytearray()
+
+    @property
+    def pending(self) -> int:
+        """Bytes of the command that waits for its parameters (0: none)."""
+        return len(self._held) if self._parser.pending else 0
+
+    def feed(self, data: bytes) -> list[bytes]:
+        units: list[bytes] = []
+        start = 0
+        for end, _ in self._parser.feed(data):
+            units.append(bytes(self._held) + data[start:end])
+            self._held.clear()
+            start = end
+        self._held += data[start:]
+        if not self._parser.pending:
+            self._held.clear()         # bytes the board ignores; nothing to complete
+        return units
+
+    def reset(self) -> None:
+        self._parser.reset()
+        self._held.clear()
 
 
 def to_packet(command: Command) -> bytes | None:
