@@ -4,6 +4,7 @@ split of a stream into chunks, and a hypothesis-fuzzed decoder."""
 from __future__ import annotations
 
 import itertools
+import random
 
 import pytest
 from hypothesis import given, settings
@@ -211,3 +212,85 @@ def test_fuzz_random_bytes_never_crash(blob: bytes) -> None:
         assert isinstance(p, Packet)
         assert p.raw() in blob
     assert d.pending <= 259
+
+
+# -- seeded stream fuzz: 10⁴ streams in the quick suite, 10⁶ in the slow one ------------
+# Each stream is valid packets, garbage and damaged packets (a byte changed, cut short,
+# an FF put in), fed whole and again in random chunks. Invariants: the two feeds agree
+# (chunking never changes what comes out); every byte is accounted for (skipped, in a
+# packet, or pending); every packet put out is one that the stream holds with its right
+# checksum; nothing pending is longer than a packet. Streams whose garbage holds no FF
+# byte and whose packets are intact must give back exactly their packets.
+
+def _packet_pool(rng: random.Random, size: int = 4096) -> list[bytes]:
+    """Valid instruction packets of every ID and code, 0..39 parameter bytes (most short,
+    as on a real bus), made once: drawing from them keeps a million streams fast."""
+    return [encode_instruction(rng.randrange(255), rng.randrange(256),
+                               rng.randbytes(rng.choice((0, 1, 2, 3, rng.randrange(40)))))
+            for _ in range(size)]
+
+
+def _damaged(rng: random.Random, packet: bytes) -> bytes:
+    out = bytearray(packet)
+    how = rng.random()
+    if how < 1 / 3:
+        out[int(rng.random() * len(out))] ^= rng.randrange(1, 256)
+    elif how < 2 / 3:
+        del out[1 + int(rng.random() * (len(out) - 1)):]
+    else:
+        out.insert(int(rng.random() * (len(out) + 1)), 0xFF)
+    return bytes(out)
+
+
+_JUNK = (0, 0, 1, 3, 8)
+
+
+def _fuzz_stream(rng: random.Random, pool: list[bytes]) -> tuple[bytes, list[bytes] | None]:
+    """A stream and, when it is clean, the packets it must decode to."""
+    clean = rng.random() < 0.5
+    parts: list[bytes] = []
+    packets = rng.choices(pool, k=1 + int(rng.random() * 4))
+    for i, packet in enumerate(packets):
+        junk = rng.randbytes(_JUNK[int(rng.random() * 5)])
+        if clean:
+            junk = junk.translate(None, b"\xff")
+        elif rng.random() < 0.4:
+            packets[i] = packet = _damaged(rng, packet)
+        parts += (junk, packet)
+    return b"".join(parts), packets if clean else None
+
+
+def _check_stream(rng: random.Random, stream: bytes, expected: list[bytes] | None) -> None:
+    whole = Decoder()
+    packets = whole.feed(stream)
+    got = [p.raw() for p in packets]
+    assert whole.skipped + sum(map(len, got)) + whole.pending == len(stream)
+    assert whole.pending <= 258
+    assert all(g in stream for g in got)
+    n = len(stream)
+    cuts = sorted({1 + int(rng.random() * (n - 1)) for _ in range(int(rng.random() * 5))})
+    chunked = Decoder()
+    again: list[Packet] = []
+    for a, b in itertools.pairwise([0, *cuts, n]):
+        again += chunked.feed(stream[a:b])
+    assert again == packets, (stream.hex(" "), cuts)
+    assert (chunked.skipped, chunked.pending) == (whole.skipped, whole.pending)
+    if expected is not None:
+        assert got == expected, stream.hex(" ")
+
+
+def _fuzz(streams: int, seed: int) -> None:
+    rng = random.Random(seed)
+    pool = _packet_pool(rng)
+    for _ in range(streams):
+        stream, expected = _fuzz_stream(rng, pool)
+        _check_stream(rng, stream, expected)
+
+
+def test_fuzz_seeded_streams() -> None:
+    _fuzz(10_000, seed=11)
+
+
+@pytest.mark.slow
+def test_fuzz_a_million_seeded_streams() -> None:
+    _fuzz(1_000_000, seed=1_000_011)
