@@ -239,7 +239,7 @@ def test_fifty_clients_at_once_each_get_their_own_replies() -> None:
 def test_fifty_clients_against_the_default_limit(caplog: pytest.LogCaptureFixture,
                                                 ids: tuple[RunningServer, IdBus]) -> None:
     server, _ = ids
-    caplog.set_level(logging.WARNING, logger="armlab.bus.sim.server")
+    caplog.set_level(logging.WARNING, logger="armlab.bus.sim.tcp")
     socks = [connect(server) for _ in range(50)]
     try:
         served = []
