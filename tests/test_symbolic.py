@@ -255,8 +255,10 @@ def _random_model_text(seed: int) -> str:
     lines = ["format = 1", "[robot]", f'name = "random{seed}"', 'title = "random arm"',
              'ik = "numeric"', "supply_voltage = 12.0", "[units]", 'length = "mm"',
              'angle = "deg"', 'mass = "g"']
+    home = []
     for i in range(n):
         prismatic = rng.random() < 0.3
+        home.append(20 if prismatic else 0)     # the board's axis reaches 20..200 mm
         A = rng.normal(size=(3, 3))
         I = A @ A.T * 2e4
         inertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
@@ -267,14 +269,14 @@ def _random_model_text(seed: int) -> str:
             f"dh = {{ d = {0 if prismatic else d:.6g}, theta = {angle() if prismatic else 0},"
             f" a = {a:.6g}, alpha = {angle()} }}",
             f"sign = {int(rng.choice([1, -1]))}", f"offset = {angle() if not prismatic else 0}",
-            f"limits = {[-100, 100] if prismatic else [-150, 150]}", 'actuator = "board"',
+            f"limits = {[20, 200] if prismatic else [-150, 150]}", 'actuator = "board"',
             f"link = {{ mass = {rng.uniform(20, 500):.6g}, com = [{triple(100)}]"
             + (f", inertia = [{', '.join(f'{v:.8g}' for v in inertia)}] }}"
                if rng.random() < 0.7 else " }"),
         ]
     lines += ["[base]", f"xyz = [{triple(100)}]", f"rpy = [{triple(180)}]", "[tool]",
               f"xyz = [{triple(80)}]", "rpy = [0, 0, 0]", "[poses]",
-              f"home = {[0] * n}"]
+              f"home = {home}"]
     return "\n".join(lines) + "\n"
 
 

@@ -72,7 +72,7 @@ name = "j2"
 type = "prismatic"
 dh = { d = 0, theta = 25, a = 40, alpha = 90 }
 offset = 15
-limits = [0, 150]
+limits = [20, 150]
 actuator = "board"
 link = { mass = 250, com = [5, 10, -30], inertia = [300000, 250000, 150000, -20000, 10000, 5000] }
 

@@ -12,6 +12,9 @@
         │   └── JointLimitError            every branch violates a joint's limit (.violations)
         └── NumericIKError                 the numeric solver did not converge (errors reached)
 
+    ModelWarning (a UserWarning)           a model file loads but says something unusual
+                                           (a supply voltage outside a servo's rating)
+
     Other layers add their branches next to their code:
     armlab.trajectory.errors: TrajectoryError → JointRangeError (.violation),
     SpeedLimitError → PeriodTooShortError, LineError;
@@ -36,6 +39,7 @@ quantity, its value and the limit. Low-level errors are translated once, with
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -57,8 +61,10 @@ __all__ = [
     "KinematicsError",
     "LimitViolation",
     "ModelError",
+    "ModelWarning",
     "NumericIKError",
     "OutOfReachError",
+    "short_repr",
 ]
 
 
@@ -83,7 +89,32 @@ class ModelError(ArmlabError, ValueError):
         self.value = value
         self.problem = problem
         where = f"{self.path}: " if self.path is not None else ""
-        super().__init__(f"{where}{field} = {value!r}: {problem}")
+        super().__init__(f"{where}{field} = {short_repr(value)}: {problem}")
+
+
+class ModelWarning(UserWarning):
+    """A model file loads, but a value is outside what its hardware is rated for."""
+
+
+class _ShortRepr(reprlib.Repr):
+    """repr() cut short: a few items, a few levels, a bounded string, and no decimal
+    conversion of a huge integer (Python refuses those past 4300 digits)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.maxlevel, self.maxlist, self.maxtuple, self.maxdict = 3, 8, 8, 6
+        self.maxstring = self.maxother = 60
+
+    def repr_int(self, x: int, level: int) -> str:
+        if x.bit_length() > 128:
+            return f"<an integer of about {int(x.bit_length() * math.log10(2)) + 1} digits>"
+        return super().repr_int(x, level)
+
+
+def short_repr(value: object) -> str:
+    """``repr(value)`` bounded to about 60 characters per item, for error messages that
+    quote a user's input without echoing it at length."""
+    return _ShortRepr().repr(value)
 
 
 class KinematicsError(ArmlabError):

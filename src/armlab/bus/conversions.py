@@ -48,18 +48,14 @@ BOARD_SPEED_UNIT = 1e-4       # m/s per unit of the board's speed registers (0.1
 SPEED_MAX_RAW = 1023
 
 
-def _direction(binding: ServoBinding) -> float:
-    return -1.0 if binding.reversed else 1.0
-
-
 def joint_to_raw(binding: ServoBinding, q: float) -> float:
     """Raw position (unrounded) for joint angle ``q`` (rad)."""
-    return binding.zero_position + _direction(binding) * q / binding.model.resolution
+    return binding.raw_position(q)
 
 
 def raw_to_joint(binding: ServoBinding, raw: float) -> float:
     """Joint angle (rad) of raw position ``raw``."""
-    return _direction(binding) * (raw - binding.zero_position) * binding.model.resolution
+    return binding.joint_value(raw)
 
 
 def encode_directional(value: int) -> int:

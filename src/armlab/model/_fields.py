@@ -1,27 +1,127 @@
-"""Validated reading of TOML tables: every failure is a ModelError naming file and field."""
+"""Validated reading of TOML tables: every failure is a ModelError naming file and field.
+
+A file is read as a bounded, regular, UTF-8 text file (:func:`read_toml`): at most
+:data:`MAX_FILE_BYTES`, never a device or a pipe (which could be read for ever), nesting
+at most :data:`MAX_NESTING` levels deep (arrays, inline tables and dotted keys; the TOML
+parser recurses, and a long dotted key costs it time quadratic in its length). Every
+number is finite and within a bound its field names; names are non-empty, printable and
+short.
+"""
 
 from __future__ import annotations
 
 import math
+import os
+import re
+import stat
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from armlab.errors import ModelError
+from armlab.errors import ModelError, short_repr
 
 _REQUIRED: Any = object()  # sentinel: the field must be present
 
+#: bytes: the largest model or catalog file read (the shipped ones are under 10 kB)
+MAX_FILE_BYTES = 1 << 20
+#: levels of arrays, inline tables and dotted-key parts, each counted on its own
+MAX_NESTING = 16
+#: characters of a name (robot, joint, pose, parameter, servo model)
+MAX_NAME = 64
+#: characters of a free text (title, limit source)
+MAX_TEXT = 200
+
+# One token of TOML text: a string of any of the four kinds, a comment, a bracket or brace,
+# or a run of other characters. Text the patterns do not close (an unterminated string)
+# falls to the last, one character: it is then scanned as structure, never skipped.
+_TOKEN = re.compile(r'''
+    "{3}(?:[^"\\]|\\.|"(?!""))*"{3,5} | \'{3}.*?\'{3,5}
+  | "(?:[^"\\\n]|\\.)*" | \'[^\'\n]*\' | \#[^\n]*
+  | [\[\]{}] | [=,\n] | [^\s"\'\#\[\]{}=,]+ | \S''', re.VERBOSE | re.DOTALL)
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
+_FLOAT = re.compile(r"[+-]?\d[\d_]*\.\d[\d_]*(?:[eE][+-]?\d[\d_]*)?")
+
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file; syntax errors become ModelError with the parser's location."""
+    """Parse a TOML file; every failure (unreadable, too large, not UTF-8, nested too
+    deeply, a syntax error with the parser's location) is a ModelError on ``<file>``."""
+    text = _decode(path, _read_bounded(path))
+    depth = nesting_depth(text)
+    if depth > MAX_NESTING:
+        raise ModelError(path, "<file>", path.name,
+                         f"nested {depth} levels deep; at most {MAX_NESTING} are read")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
+        return tomllib.loads(text)
+    except ValueError as exc:   # TOMLDecodeError, or an integer too long to convert
         raise ModelError(path, "<file>", path.name, f"not valid TOML: {exc}") from exc
+    except RecursionError as exc:   # a nesting the scan did not see: the parser unwound
+        raise ModelError(path, "<file>", path.name, "nested too deeply to read") from exc
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The file's bytes: a regular file of at most MAX_FILE_BYTES (one byte more is read
+    to tell). Opened without blocking, so a FIFO is refused rather than waited on."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as exc:
         raise ModelError(path, "<file>", str(path), f"cannot be read: {exc.strerror}") from exc
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = "a directory" if stat.S_ISDIR(mode) else "a device, pipe or socket"
+            raise ModelError(path, "<file>", str(path),
+                             f"cannot be read: not a regular file ({kind})")
+        data = _read_at_most(fd, MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ModelError(path, "<file>", str(path), f"cannot be read: {exc.strerror}") from exc
+    finally:
+        os.close(fd)
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelError(path, "<file>", path.name, f"larger than {MAX_FILE_BYTES} bytes; "
+                         "a model file is a few kilobytes of text")
+    return data
+
+
+def _read_at_most(fd: int, size: int) -> bytes:
+    chunks: list[bytes] = []
+    while size > 0:
+        chunk = os.read(fd, size)
+        if not chunk:
+            break
+        chunks.append(chunk)
+        size -= len(chunk)
+    return b"".join(chunks)
+
+
+def _decode(path: Path, data: bytes) -> str:
+    """UTF-8 text (a leading byte-order mark allowed); anything else is refused."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ModelError(path, "<file>", path.name,
+                         f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset "
+                         f"{exc.start} (save the file as UTF-8)") from exc
+
+
+def nesting_depth(text: str) -> int:
+    """How deeply ``text`` nests: the deepest bracket and brace level, or the most parts
+    of one dotted key (dots outside strings, comments and floats), whichever is larger."""
+    deepest = level = dots = 0
+    for match in _TOKEN.finditer(text):
+        token = match.group()
+        first = token[0]
+        if first in "[{":
+            level += 1
+            deepest = max(deepest, level)
+        elif first in "]}":
+            level = max(level - 1, 0)
+        if first in "[]{}=,\n":
+            dots = 0
+        elif first not in "\"\'#" and not _FLOAT.fullmatch(token):
+            dots += token.count(".")
+            deepest = max(deepest, dots + 1)
+    return deepest
 
 
 class Fields:
@@ -33,6 +133,10 @@ class Fields:
         self.where = where
 
     def name(self, key: str) -> str:
+        """The dotted field path of ``key``; a key that is not a plain word is quoted and
+        cut short (keys come from the file)."""
+        if not _BARE_KEY.fullmatch(key):
+            key = short_repr(key)
         return f"{self.where}.{key}" if self.where else key
 
     def error(self, key: str, value: object, problem: str) -> ModelError:
@@ -54,10 +158,12 @@ class Fields:
             raise self.error(key, value, "expected a table")
         return Fields(value, self.path, self.name(key))
 
-    def tables(self, key: str) -> list[Fields]:
+    def tables(self, key: str, most: int | None = None) -> list[Fields]:
         value = self._get(key, _REQUIRED)
         if not isinstance(value, list) or not value:
             raise self.error(key, value, "expected a non-empty array of tables")
+        if most is not None and len(value) > most:
+            raise self.error(key, f"{len(value)} tables", f"at most {most} are read")
         out = []
         for i, item in enumerate(value):
             if not isinstance(item, Mapping):
@@ -66,26 +172,49 @@ class Fields:
         return out
 
     def string(self, key: str, default: str | None = None,
-               choices: Sequence[str] | None = None) -> str:
+               choices: Sequence[str] | None = None, max_length: int = MAX_TEXT) -> str:
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, str):
             raise self.error(key, value, "expected a string")
         if choices is not None and value not in choices:
             raise self.error(key, value, f"expected one of {', '.join(map(repr, choices))}")
+        if len(value) > max_length:
+            raise self.error(key, value, f"longer than {max_length} characters")
         return value
 
+    def label(self, key: str, default: str | None = None) -> str:
+        """A name: non-empty, printable (no control characters), at most MAX_NAME long."""
+        value = self.string(key, default, max_length=MAX_NAME)
+        self.check_label(key, value)
+        return value
+
+    def check_label(self, key: str, value: str) -> None:
+        if not value.strip():
+            raise self.error(key, value, "must not be empty")
+        if not value.isprintable():
+            raise self.error(key, value, "must not contain control characters")
+
     def number(self, key: str, default: float | None = None, *, positive: bool = False,
-               nonnegative: bool = False) -> float:
+               nonnegative: bool = False, at_most: float | None = None) -> float:
         value = self._get(key, _REQUIRED if default is None else default)
-        return self.check_number(key, value, positive=positive, nonnegative=nonnegative)
+        return self.check_number(key, value, positive=positive, nonnegative=nonnegative,
+                                 at_most=at_most)
 
     def check_number(self, key: str, value: object, *, positive: bool = False,
-                     nonnegative: bool = False) -> float:
+                     nonnegative: bool = False, at_most: float | None = None) -> float:
+        """``value`` as a finite float: a number (not a boolean), no larger in magnitude
+        than ``at_most`` (the file's units) when given, and positive or non-negative when
+        asked."""
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(key, value, "expected a number")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:      # an integer beyond the largest float
+            x = math.inf
         if not math.isfinite(x):
             raise self.error(key, value, "expected a finite number")
+        if at_most is not None and abs(x) > at_most:
+            raise self.error(key, value, f"expected a magnitude of at most {at_most:g}")
         if positive and x <= 0:
             raise self.error(key, value, "must be positive")
         if nonnegative and x < 0:
@@ -98,7 +227,9 @@ class Fields:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, value, "expected an integer")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise self.error(key, value, f"expected an integer in {lo}..{hi}")
+            span = (f"in {lo}..{hi}" if lo is not None and hi is not None
+                    else f"of at least {lo}" if lo is not None else f"of at most {hi}")
+            raise self.error(key, value, f"expected an integer {span}")
         return value
 
     def boolean(self, key: str, default: bool) -> bool:
@@ -108,13 +239,14 @@ class Fields:
         return value
 
     def numbers(self, key: str, length: int | None = None,
-                default: Sequence[float] | None = None) -> list[float]:
+                default: Sequence[float] | None = None, *,
+                at_most: float | None = None) -> list[float]:
         value = self._get(key, _REQUIRED if default is None else list(default))
         if not isinstance(value, list):
             raise self.error(key, value, "expected an array of numbers")
         if length is not None and len(value) != length:
             raise self.error(key, value, f"expected {length} numbers, got {len(value)}")
-        return [self.check_number(key, v) for v in value]
+        return [self.check_number(key, v, at_most=at_most) for v in value]
 
     def strings(self, key: str, default: Sequence[str] = ()) -> list[str]:
         value = self._get(key, list(default))

@@ -28,7 +28,16 @@ A Dynamixel joint may leave ``gear_ratio`` out (its servo's) or all of it (its s
 catalog estimate); any other joint without these fields has none (0).
 
 Every malformed entry raises :class:`~armlab.errors.ModelError` naming the file, the
-field and the bad value; nothing is half-loaded.
+field and the bad value; nothing is half-loaded. Beyond the file's form (a bounded UTF-8
+file, see :mod:`armlab.model._fields`), every number must be finite and inside a sane
+bound: lengths (DH ``d`` and ``a``, parameters, COMs, base and tool offsets, prismatic
+limits) within ±10 m, angles within ±360°, a link's mass 0..1000 kg (0: a frame that
+carries no body), inertia components and armatures within 1000 kg·m², gear ratios up to
+10⁶, at most 32 joints. DH ``d`` and ``a`` are signed (a negative offset along z or x is
+a legal DH row); a ``[parameters]`` entry is a length, so it must be positive (a row
+negates it as ``"-l6"``). Names (robot, joints, poses, parameters) are non-empty and
+printable; joint names and servo IDs are unique. Then the hardware: limits the servo or
+the board can reach and a supply voltage the servos can report (:mod:`armlab.model.hardware`).
 """
 
 from __future__ import annotations
@@ -43,6 +52,7 @@ import numpy as np
 from armlab import spatial, units
 from armlab.errors import InputError, ModelError
 from armlab.model._fields import Fields, read_toml
+from armlab.model.hardware import check_reach, check_supply
 from armlab.model.limits import JointLimits
 from armlab.model.robot import (
     DHRow,
@@ -61,6 +71,16 @@ __all__ = ["SHIPPED_ROBOTS", "load_model", "model_path"]
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 IK_FAMILIES = ("scara", "anthropomorphic", "puma", "numeric")
 _DH_KEYS = ("d", "theta", "a", "alpha")
+
+# Sane bounds, SI: far beyond any servo-built arm, near enough to catch a slipped unit or
+# a mangled number before it reaches the kinematics or a control-table register.
+MAX_LENGTH = 10.0              # m
+MAX_ANGLE = 2.0 * math.pi      # rad
+MAX_MASS = 1000.0              # kg
+MAX_INERTIA = 1000.0           # kg·m² (an armature: kg·m², or kg for a prismatic joint)
+MAX_GEAR_RATIO = 1e6
+MAX_JOINTS = 32
+MAX_PULSE = 20000.0            # µs: the whole period of the gripper's 50 Hz PWM
 
 
 class _Units:
@@ -101,10 +121,13 @@ def load_model(name_or_path: str | Path) -> RobotModel:
         if p not in params:
             raise robot.error("placeholders", p, "names no entry of [parameters]")
     catalog = servo_catalog()
-    joints = tuple(_joint(f, u, params, catalog) for f in root.tables("joints"))
+    joints = tuple(_joint(f, u, params, catalog)
+                   for f in root.tables("joints", most=MAX_JOINTS))
     _check_unique(root, joints)
+    volts = robot.number("supply_voltage", positive=True)
+    check_supply(robot, volts, joints)
     model = RobotModel(
-        name=robot.string("name"),
+        name=robot.label("name"),
         title=robot.string("title", default=""),
         joints=joints,
         base=_transform(root.table("base", required=False), u, params),
@@ -112,7 +135,7 @@ def load_model(name_or_path: str | Path) -> RobotModel:
         poses=_poses(root.table("poses"), joints, u),
         gripper=_gripper(root.table("gripper"), u, catalog) if root.has("gripper") else None,
         ik_family=_ik_family(robot),
-        supply_voltage=robot.number("supply_voltage", positive=True),
+        supply_voltage=volts,
         parameters=MappingProxyType(params),
         placeholders=placeholders,
         source=path,
@@ -126,7 +149,14 @@ def _ik_family(robot: Fields) -> str | None:
 
 
 def _parameters(f: Fields, u: _Units) -> dict[str, float]:
-    return {key: f.number(key) * u.length for key in f.data}
+    out = {}
+    for key in f.data:
+        f.check_label(key, key)
+        if key.startswith("-"):
+            raise f.error(key, f.data[key], "a parameter's name must not start with '-' "
+                          "(a DH entry negates a parameter as \"-name\")")
+        out[key] = f.number(key, positive=True, at_most=MAX_LENGTH / u.length) * u.length
+    return out
 
 
 def _length(f: Fields, key: str, value: object, u: _Units, params: dict[str, float]) -> float:
@@ -136,7 +166,7 @@ def _length(f: Fields, key: str, value: object, u: _Units, params: dict[str, flo
         if name not in params:
             raise f.error(key, value, "names no entry of [parameters]")
         return sign * params[name]
-    return f.check_number(key, value) * u.length
+    return f.check_number(key, value, at_most=MAX_LENGTH / u.length) * u.length
 
 
 def _dh(f: Fields, u: _Units, params: dict[str, float]) -> DHRow:
@@ -149,7 +179,7 @@ def _dh(f: Fields, u: _Units, params: dict[str, float]) -> DHRow:
         if key in ("d", "a"):
             values[key] = _length(f, key, raw, u, params)
         else:
-            values[key] = f.check_number(key, raw) * u.angle
+            values[key] = f.check_number(key, raw, at_most=MAX_ANGLE / u.angle) * u.angle
     return DHRow(**values)
 
 
@@ -159,20 +189,21 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
                       "servo", "actuator", "link", "armature", "motor_inertia", "gear_ratio"])
     kind = JointKind(f.string("type", choices=[k.value for k in JointKind]))
     scale = u.length if kind is JointKind.PRISMATIC else u.angle
+    bound = (MAX_LENGTH if kind is JointKind.PRISMATIC else MAX_ANGLE) / scale
     sign = f.number("sign", default=1.0)
     if sign not in (1.0, -1.0):
         raise f.error("sign", f.data["sign"], "expected 1 or -1")
-    limits = f.numbers("limits", length=2)
+    limits = f.numbers("limits", length=2, at_most=bound)
     if not limits[0] < limits[1]:
         raise f.error("limits", limits, "expected [lower, upper] with lower < upper")
-    name = f.string("name")
+    name = f.label("name")
     servo, actuator = _servo(f, catalog)
-    return Joint(
+    joint = Joint(
         name=name,
         kind=kind,
         dh=_dh(f.table("dh"), u, params),
         sign=sign,
-        offset=f.number("offset", default=0.0) * scale,
+        offset=f.number("offset", default=0.0, at_most=bound) * scale,
         lower=limits[0] * scale,
         upper=limits[1] * scale,
         limit_source=f.string("limit_source", default=""),
@@ -181,6 +212,8 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
         actuator=actuator,
         armature=_armature(f, u, kind, servo),
     )
+    check_reach(f, joint, f.data["limits"])
+    return joint
 
 
 def _armature(f: Fields, u: _Units, kind: JointKind, servo: ServoBinding | None) -> float:
@@ -191,15 +224,20 @@ def _armature(f: Fields, u: _Units, kind: JointKind, servo: ServoBinding | None)
             if f.has(other):
                 raise f.error(other, f.data[other], "give either armature or "
                               "motor_inertia (with gear_ratio), not both")
-        return f.number("armature", nonnegative=True) * scale
+        return f.number("armature", nonnegative=True, at_most=MAX_INERTIA / scale) * scale
     if f.has("motor_inertia"):
-        inertia = f.number("motor_inertia", nonnegative=True)
+        inertia = f.number("motor_inertia", nonnegative=True, at_most=MAX_INERTIA / scale)
         if f.has("gear_ratio") or servo is None:
-            ratio = f.number("gear_ratio", positive=True)
+            ratio = f.number("gear_ratio", positive=True, at_most=MAX_GEAR_RATIO)
         else:
             ratio = servo.model.gear_ratio
         # a prismatic joint's ratio is per file length unit: inertia·ratio² is a mass
-        return inertia * ratio**2 * scale
+        armature = inertia * ratio**2 * scale
+        if armature > MAX_INERTIA:
+            raise f.error("motor_inertia", f.data["motor_inertia"],
+                          f"gives an armature of {armature:.3g} (SI) with gear ratio "
+                          f"{ratio:g}; at most {MAX_INERTIA:g}")
+        return armature
     if f.has("gear_ratio"):
         raise f.error("gear_ratio", f.data["gear_ratio"], "needs motor_inertia (the "
                       "armature is motor_inertia × gear_ratio²)")
@@ -218,6 +256,9 @@ def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | No
             raise s.error("model", model,
                           f"not in the servo catalog ({', '.join(sorted(catalog))})")
         spec = catalog[model]
+        if spec.kind != "dynamixel":
+            raise s.error("model", model, f"a {spec.kind} servo has no bus ID; a joint "
+                          "takes a Dynamixel servo (the board drives the PWM gripper servo)")
         zero = s.integer("zero", lo=0, hi=spec.position_max) if s.has("zero") else None
         binding = ServoBinding(spec, s.integer("id", lo=0, hi=253),
                                s.boolean("reversed", False), zero)
@@ -230,11 +271,13 @@ def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | No
 
 def _link(f: Fields, u: _Units) -> Link:
     f.reject_unknown(["mass", "com", "inertia"])
-    mass = f.number("mass", nonnegative=True) * u.mass
-    com = frozen_array(np.array(f.numbers("com", length=3)) * u.length)
+    mass = f.number("mass", nonnegative=True, at_most=MAX_MASS / u.mass) * u.mass
+    com = frozen_array(np.array(f.numbers("com", length=3, at_most=MAX_LENGTH / u.length))
+                       * u.length)
     inertia = None
     if f.has("inertia"):
-        ixx, iyy, izz, ixy, ixz, iyz = (v * u.mass * u.length**2 for v in _inertia(f))
+        scale = u.mass * u.length**2
+        ixx, iyy, izz, ixy, ixz, iyz = (v * scale for v in _inertia(f, MAX_INERTIA / scale))
         tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         eig = np.linalg.eigvalsh(tensor)
         if eig[0] < -1e-12 * max(1.0, abs(eig[-1])):
@@ -246,14 +289,15 @@ def _link(f: Fields, u: _Units) -> Link:
 INERTIA_COMPONENTS = ("xx", "yy", "zz", "xy", "xz", "yz")
 
 
-def _inertia(f: Fields) -> list[float]:
+def _inertia(f: Fields, bound: float) -> list[float]:
     """The six components in the order ``xx, yy, zz, xy, xz, yz``, from an array in that
-    order or from a table naming them (the diagonal required, products default 0)."""
+    order or from a table naming them (the diagonal required, products default 0), each
+    of magnitude at most ``bound`` (file units)."""
     if not f.has("inertia") or not isinstance(f.data["inertia"], dict):
-        return f.numbers("inertia", length=6)
+        return f.numbers("inertia", length=6, at_most=bound)
     t = f.table("inertia")
     t.reject_unknown(INERTIA_COMPONENTS)
-    return [t.number(c, default=None if c in ("xx", "yy", "zz") else 0.0)
+    return [t.number(c, default=None if c in ("xx", "yy", "zz") else 0.0, at_most=bound)
             for c in INERTIA_COMPONENTS]
 
 
@@ -265,8 +309,10 @@ def _transform(f: Fields, u: _Units, params: dict[str, float]) -> np.ndarray:
         row = _dh(f.table("dh"), u, params)
         T = spatial.dh_transform(row.d, row.theta, row.a, row.alpha)
     else:
-        xyz = np.array(f.numbers("xyz", length=3, default=[0.0, 0.0, 0.0])) * u.length
-        rpy = np.array(f.numbers("rpy", length=3, default=[0.0, 0.0, 0.0])) * u.angle
+        xyz = np.array(f.numbers("xyz", length=3, default=[0.0, 0.0, 0.0],
+                                 at_most=MAX_LENGTH / u.length)) * u.length
+        rpy = np.array(f.numbers("rpy", length=3, default=[0.0, 0.0, 0.0],
+                                 at_most=MAX_ANGLE / u.angle)) * u.angle
         T = spatial.transform_from_pose(xyz, rpy)
     # exact zeros and ones where the rotation is a right-angle one
     T[np.abs(T) < 1e-15] = 0.0
@@ -280,6 +326,7 @@ def _poses(f: Fields, joints: tuple[Joint, ...], u: _Units) -> MappingProxyType[
     limits = JointLimits.of("", joints)
     poses = {}
     for name in f.data:
+        f.check_label(name, name)
         q = np.array(f.numbers(name, length=len(joints))) * scales
         for j, value, scale, out in zip(joints, q, scales, limits.outside(q), strict=True):
             if out:
@@ -295,11 +342,16 @@ def _gripper(f: Fields, u: _Units, catalog: dict[str, ServoModel]) -> Gripper:
     model = f.string("servo")
     if model not in catalog:
         raise f.error("servo", model, "not in the servo catalog")
-    max_aperture = f.number("max_aperture", positive=True) * u.length
+    if catalog[model].kind != "pwm":
+        raise f.error("servo", model, "the board drives the gripper with a PWM pulse; "
+                      f"expected a PWM servo, not a {catalog[model].kind} one")
+    max_aperture = f.number("max_aperture", positive=True,
+                            at_most=MAX_LENGTH / u.length) * u.length
     pulses = f.numbers("pulse_range", length=2)
-    if not 0 < pulses[0] < pulses[1]:
+    if not 0 < pulses[0] < pulses[1] <= MAX_PULSE:
         raise f.error("pulse_range", f.data["pulse_range"],
-                      "expected [pulse at 0°, pulse at full angle] in µs, 0 < first < second")
+                      "expected [pulse at 0°, pulse at full angle] in µs, 0 < first < second "
+                      f"<= {MAX_PULSE:g} (the 50 Hz period)")
     servo = catalog[model]
     cal = f.table("calibration")
     cal.reject_unknown(["angle", "aperture"])

@@ -79,6 +79,20 @@ class ServoBinding:
     def zero_position(self) -> int:
         return self.model.position_centre if self.zero is None else self.zero
 
+    @property
+    def direction(self) -> float:
+        """+1, or −1 for a ``reversed`` servo (raw positions fall as the joint rises)."""
+        return -1.0 if self.reversed else 1.0
+
+    def raw_position(self, q: float) -> float:
+        """Raw position (unrounded) for joint value ``q`` (rad):
+        ``zero + direction·q / resolution``."""
+        return self.zero_position + self.direction * q / self.model.resolution
+
+    def joint_value(self, raw: float) -> float:
+        """Joint value (rad) at raw position ``raw``, the inverse of :meth:`raw_position`."""
+        return self.direction * (raw - self.zero_position) * self.model.resolution
+
 
 @dataclass(frozen=True, eq=False)
 class Joint:

@@ -88,54 +88,117 @@ class ServoModel:
         raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _load_rating(f: Fields, i: int) -> Rating:
-    where = Fields(f.data["ratings"][i], f.path, f"{f.where}.ratings[{i}]")
+# Sane bounds, SI, for catalog entries (far beyond any hobby or Dynamixel servo)
+MAX_TORQUE = 1000.0        # N·m
+MAX_SPEED = 1000.0         # rad/s
+MAX_SERVO_MASS = 100.0     # kg
+MAX_GEAR_RATIO = 1e6
+MAX_ARMATURE = 1000.0      # kg·m²
+MAX_RAW_POSITION = 65535   # a two-byte register
+#: V: what the servos' present-voltage register (one byte of 0.1 V) can report
+SUPPLY_VOLTAGE_RANGE = (0.1, 25.5)
+
+_SERVO_KEYS = ("model", "number", "kind", "protocol", "bus", "gear_ratio", "mass",
+               "position_max", "position_centre", "position_range", "voltage_range",
+               "armature", "ratings", "nominal_torque", "nominal_torque_unit", "pulse_range")
+_RATING_KEYS = ("voltage", "stall_torque", "torque_unit", "no_load_speed", "speed_unit",
+                "source")
+
+
+def _si(f: Fields, key: str, value: float, most: float, unit: str) -> float:
+    """A converted value, refused (naming the file's value) past ``most`` SI."""
+    if not value <= most:       # also inf, e.g. s/60deg of a tiny time
+        raise f.error(key, f.data[key], f"{value:.3g} {unit} after conversion; at most "
+                      f"{most:g} {unit}")
+    return value
+
+
+def _load_rating(where: Fields) -> Rating:
+    where.reject_unknown(_RATING_KEYS)
     torque_unit = where.string("torque_unit", choices=list(units.TORQUE_UNITS))
     speed_unit = where.string("speed_unit", choices=list(units.SPEED_UNITS))
+    torque = units.to_si(where.number("stall_torque", positive=True), torque_unit,
+                         units.TORQUE_UNITS, "torque")
+    speed = units.speed_to_si(where.number("no_load_speed", positive=True), speed_unit)
     return Rating(
-        voltage=where.number("voltage", positive=True),
-        stall_torque=units.to_si(where.number("stall_torque", positive=True), torque_unit,
-                                 units.TORQUE_UNITS, "torque"),
-        no_load_speed=units.speed_to_si(where.number("no_load_speed", positive=True),
-                                        speed_unit),
+        voltage=_volts(where, "voltage"),
+        stall_torque=_si(where, "stall_torque", torque, MAX_TORQUE, "N·m"),
+        no_load_speed=_si(where, "no_load_speed", speed, MAX_SPEED, "rad/s"),
         source=where.string("source"),
     )
 
 
+def _volts(f: Fields, key: str) -> float:
+    lo, hi = SUPPLY_VOLTAGE_RANGE
+    volts = f.number(key, positive=True)
+    if not lo <= volts <= hi:
+        raise f.error(key, volts, f"outside {lo:g}..{hi:g} V, what a servo can report")
+    return volts
+
+
+def _voltage_range(f: Fields) -> tuple[float, float]:
+    vr = f.numbers("voltage_range", length=2)
+    lo, hi = SUPPLY_VOLTAGE_RANGE
+    if not lo <= vr[0] < vr[1] <= hi:
+        raise f.error("voltage_range", f.data["voltage_range"],
+                      f"expected [lowest, highest] V, {lo:g} <= lowest < highest <= {hi:g}")
+    return vr[0], vr[1]
+
+
+def _ratings(f: Fields, kind: str) -> tuple[Rating, ...]:
+    if kind == "pwm" and not f.data.get("ratings"):
+        return ()
+    return tuple(_load_rating(r) for r in f.tables("ratings"))
+
+
 def _load_servo(f: Fields) -> ServoModel:
-    ratings = f.data.get("ratings", [])
-    if not isinstance(ratings, list):
-        raise f.error("ratings", ratings, "expected an array of tables")
+    f.reject_unknown(_SERVO_KEYS)
     nominal = None
     if f.has("nominal_torque"):
         unit = f.string("nominal_torque_unit", choices=list(units.TORQUE_UNITS))
-        nominal = units.to_si(f.number("nominal_torque", positive=True), unit,
-                              units.TORQUE_UNITS, "torque")
-    vr = f.numbers("voltage_range", length=2)
+        nominal = _si(f, "nominal_torque", units.to_si(
+            f.number("nominal_torque", positive=True), unit, units.TORQUE_UNITS, "torque"),
+            MAX_TORQUE, "N·m")
+    if f.has("pulse_range"):
+        f.numbers("pulse_range", length=2, at_most=MAX_RAW_POSITION)
+    kind = f.string("kind", choices=["dynamixel", "pwm"])
+    position_max = f.integer("position_max", lo=1, hi=MAX_RAW_POSITION)
     return ServoModel(
-        model=f.string("model"),
+        model=f.label("model"),
         number=f.integer("number", lo=0, hi=65535),
-        kind=f.string("kind", choices=["dynamixel", "pwm"]),
+        kind=kind,
         protocol=f.integer("protocol", lo=0, hi=2),
         bus=f.string("bus"),
-        gear_ratio=f.number("gear_ratio", nonnegative=True),
-        mass=units.to_si(f.number("mass", positive=True), "g", units.MASS_UNITS, "mass"),
-        position_max=f.integer("position_max", lo=1),
-        position_centre=f.integer("position_centre", lo=0),
-        position_range=units.to_si(f.number("position_range", positive=True), "deg",
-                                   units.ANGLE_UNITS, "angle"),
-        voltage_range=(vr[0], vr[1]),
-        armature=f.number("armature", nonnegative=True),
-        ratings=tuple(_load_rating(f, i) for i in range(len(ratings))),
+        gear_ratio=f.number("gear_ratio", nonnegative=True, at_most=MAX_GEAR_RATIO),
+        mass=units.to_si(f.number("mass", positive=True, at_most=MAX_SERVO_MASS * 1e3), "g",
+                         units.MASS_UNITS, "mass"),
+        position_max=position_max,
+        position_centre=f.integer("position_centre", lo=0, hi=position_max),
+        position_range=units.to_si(f.number("position_range", positive=True, at_most=360.0),
+                                   "deg", units.ANGLE_UNITS, "angle"),
+        voltage_range=_voltage_range(f),
+        armature=f.number("armature", nonnegative=True, at_most=MAX_ARMATURE),
+        ratings=_ratings(f, kind),
         nominal_torque=nominal,
     )
 
 
 def load_catalog(path: Path) -> dict[str, ServoModel]:
-    """Read a servo catalog file into ``{model name: ServoModel}``."""
+    """Read a servo catalog file into ``{model name: ServoModel}``; model names are
+    unique, every number finite and in a sane range, voltages within what the servos'
+    voltage register can report (ModelError naming the file and field otherwise)."""
     root = Fields(read_toml(path), path)
-    servos = [_load_servo(f) for f in root.tables("servo")]
-    return {s.model: s for s in servos}
+    root.reject_unknown(["format", "servo"])
+    root.integer("format", lo=1, hi=1)
+    catalog: dict[str, ServoModel] = {}
+    index: dict[str, int] = {}
+    for i, f in enumerate(root.tables("servo", most=256)):
+        servo = _load_servo(f)
+        if servo.model in catalog:
+            raise f.error("model", servo.model,
+                          f"duplicate servo model (also servo[{index[servo.model]}])")
+        catalog[servo.model], index[servo.model] = servo, i
+    return catalog
 
 
 @cache
