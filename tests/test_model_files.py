@@ -5,6 +5,7 @@ an AX-12A spans 300° over 0..1023, centre 512, so one unit is 300/1023°."""
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import warnings
@@ -121,7 +122,7 @@ def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path: Path) -> None:
         try:
             armlab.load_robot(fifo)
             outcome.append(None)
-        except BaseException as exc:     # noqa: BLE001 - the test inspects it
+        except BaseException as exc:
             outcome.append(exc)
 
     worker = threading.Thread(target=load, daemon=True)
@@ -162,7 +163,7 @@ def test_a_reversed_servo_is_checked_in_its_own_direction(tmp_path: Path) -> Non
     text = fits.read_text(encoding="utf-8")
     first = text.index("limits = [-150, 150]")
     fits.write_text(text[:first] + "limits = [0, 300]" + text[first + 20:], encoding="utf-8")
-    assert armlab.load_robot(fits).model.joints[0].upper == pytest.approx(5 * 3.141592653589793 / 3)
+    assert armlab.load_robot(fits).model.joints[0].upper == pytest.approx(5 * math.pi / 3)
     bad = edited(tmp_path, "scara", SCARA_THETA1,
                  SCARA_THETA1.replace(" }", ", zero = 1023, reversed = true }"))
     refused(bad, "joints[0].limits", "raw position 1534.5", "reversed")
@@ -186,7 +187,7 @@ def test_the_board_range_is_the_boards_limit_registers() -> None:
     lower, upper = table.register("prismatic_lower_limit"), table.register(
         "prismatic_upper_limit")
     assert (lower.lo, upper.hi) == (200, 2000)                  # 0.1 mm units
-    assert BOARD_AXIS_RANGE == pytest.approx((lower.lo * 1e-4, upper.hi * 1e-4))
+    assert pytest.approx((lower.lo * 1e-4, upper.hi * 1e-4)) == BOARD_AXIS_RANGE
 
 
 @pytest.mark.parametrize(("old", "new", "field"), [
