@@ -101,8 +101,8 @@ def test_deep_nesting_is_refused_before_parsing(tmp_path: Path, nesting: str) ->
 
 def test_a_large_file_is_refused_after_reading_its_bound(tmp_path: Path) -> None:
     path = tmp_path / "large.toml"
-    path.write_text(shipped_model_text("scara") + "# padding\n" * 200_000, encoding="utf-8")
-    refused(path, "<file>", "larger than 1048576 bytes")
+    path.write_text(shipped_model_text("scara") + "# padding\n" * 30_000, encoding="utf-8")
+    refused(path, "<file>", "larger than 262144 bytes")
 
 
 @pytest.mark.skipif(not Path("/dev/zero").exists(), reason="no /dev/zero")

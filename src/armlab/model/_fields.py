@@ -24,7 +24,7 @@ from armlab.errors import ModelError, short_repr
 _REQUIRED: Any = object()  # sentinel: the field must be present
 
 #: bytes: the largest model or catalog file read (the shipped ones are under 10 kB)
-MAX_FILE_BYTES = 1 << 20
+MAX_FILE_BYTES = 1 << 18
 #: levels of arrays, inline tables and dotted-key parts, each counted on its own
 MAX_NESTING = 16
 #: characters of a name (robot, joint, pose, parameter, servo model)
@@ -32,15 +32,15 @@ MAX_NAME = 64
 #: characters of a free text (title, limit source)
 MAX_TEXT = 200
 
-# One token of TOML text: a string of any of the four kinds, a comment, a bracket or brace,
-# or a run of other characters. Text the patterns do not close (an unterminated string)
-# falls to the last, one character: it is then scanned as structure, never skipped.
-_TOKEN = re.compile(r'''
-    "{3}(?:[^"\\]|\\.|"(?!""))*"{3,5} | \'{3}.*?\'{3,5}
-  | "(?:[^"\\\n]|\\.)*" | \'[^\'\n]*\' | \#[^\n]*
-  | [\[\]{}] | [=,\n] | [^\s"\'\#\[\]{}=,]+ | \S''', re.VERBOSE | re.DOTALL)
+# What nesting_depth skips: strings of the four kinds and comments. Possessive repeats keep
+# an unterminated string linear; its quote then stays in the text, scanned as structure.
+_SKIP = re.compile(r'''
+    "{3}(?:[^"\\]++|\\.|"(?!""))*+"{3,5} | \'{3}(?:[^\']++|\'(?!\'\'))*+\'{3,5}
+  | "(?:[^"\\\n]++|\\.)*+" | \'[^\'\n]*+\' | \#[^\n]*+''', re.VERBOSE)
+_FLOAT = re.compile(r"(?<![\w.])[+-]?\d[\d_]*\.\d[\d_]*(?:[eE][+-]?\d[\d_]*)?(?![\w.])")
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
-_FLOAT = re.compile(r"[+-]?\d[\d_]*\.\d[\d_]*(?:[eE][+-]?\d[\d_]*)?")
+_BRACKETS = re.compile(r"[\[\]{}]")
+_SEPARATORS = re.compile(r"[=,\n\[\]{}]")
 
 
 def read_toml(path: Path) -> dict[str, Any]:
@@ -107,21 +107,13 @@ def _decode(path: Path, data: bytes) -> str:
 def nesting_depth(text: str) -> int:
     """How deeply ``text`` nests: the deepest bracket and brace level, or the most parts
     of one dotted key (dots outside strings, comments and floats), whichever is larger."""
-    deepest = level = dots = 0
-    for match in _TOKEN.finditer(text):
-        token = match.group()
-        first = token[0]
-        if first in "[{":
-            level += 1
-            deepest = max(deepest, level)
-        elif first in "]}":
-            level = max(level - 1, 0)
-        if first in "[]{}=,\n":
-            dots = 0
-        elif first not in "\"\'#" and not _FLOAT.fullmatch(token):
-            dots += token.count(".")
-            deepest = max(deepest, dots + 1)
-    return deepest
+    bare = _FLOAT.sub("0", _SKIP.sub(" ", text))
+    deepest = level = 0
+    for bracket in _BRACKETS.findall(bare):
+        level = level + 1 if bracket in "[{" else max(level - 1, 0)
+        deepest = max(deepest, level)
+    parts = max(run.count(".") + 1 for run in _SEPARATORS.split(bare))
+    return max(deepest, parts)
 
 
 class Fields:
