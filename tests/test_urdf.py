@@ -37,6 +37,10 @@ ARMS = (*SHIPPED, "user")
 PAYLOADS = (0.0, 0.25)
 STATES = 200
 G = 9.81
+# the user arm runs its AX-12As at 14 V on purpose (extrapolated ratings): the loader's
+# ModelWarning about it is expected here
+pytestmark = pytest.mark.filterwarnings("ignore::armlab.errors.ModelWarning")
+
 FK_TOL = 1e-12
 DYN_REL = 1e-9
 
