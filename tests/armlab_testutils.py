@@ -1,11 +1,18 @@
-"""Small independent helpers shared by the kinematics tests (imported as a module).
+"""Small independent helpers shared by the tests (imported as a module).
 
-The helpers here are written from the founding document, not from armlab's sources, so
-that the tests check the package against an independent statement of the geometry.
+The geometry helpers are written from the founding document, not from armlab's sources,
+so that the tests check the package against an independent statement of the geometry.
+
+Every wait on real time in the tests goes through :func:`scaled`: a hang guard, which only
+ends a wait that would otherwise never end and is never a claim about speed. It stretches
+with the load per core (at least 1) and with ``ARMLAB_TEST_TIME_SCALE`` (a factor, default
+1), so a busy machine waits longer instead of failing. Durations a test reasons about run
+on a simulated clock instead. tests/test_package.py keeps literal timeouts out of tests/.
 """
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,6 +28,39 @@ ARMS = ("scara", "anthropomorphic", "puma")
 BRANCH_COUNT = {"scara": 2, "anthropomorphic": 4, "puma": 8}
 
 _ROBOTS: dict[str, armlab.Robot] = {}
+
+
+# ------------------------------------------------------------------ hang guards
+
+
+def time_scale() -> float:
+    """How much longer than on an idle machine a hang guard waits here."""
+    text = os.environ.get("ARMLAB_TEST_TIME_SCALE", "1")
+    try:
+        factor = float(text)
+    except ValueError:
+        factor = float("nan")
+    if not 0.0 < factor < float("inf"):
+        raise ValueError(f"ARMLAB_TEST_TIME_SCALE must be a positive number; got {text!r}")
+    try:
+        per_core = os.getloadavg()[0] / (os.cpu_count() or 1)
+    except (AttributeError, OSError):      # no load average on this platform
+        per_core = 1.0
+    return factor * max(1.0, per_core)
+
+
+def scaled(seconds: float) -> float:
+    """A hang guard of ``seconds`` on an idle machine, stretched for this one (s)."""
+    return seconds * time_scale()
+
+
+def scaled_ms(seconds: float) -> float:
+    """:func:`scaled` in milliseconds, as Playwright takes its timeouts."""
+    return 1e3 * scaled(seconds)
+
+
+STARTUP = scaled(60.0)    # s for a subprocess to print its first line (numba caches)
+DEADLINE = scaled(10.0)   # s for anything polled or waited on
 
 
 def get_robot(name: str) -> armlab.Robot:

@@ -1,16 +1,13 @@
 """Shared by the bus tests: ``armlab sim-bus`` as a subprocess, a simulated arm served
 over TCP in a thread, a recorder of every instruction packet the server was sent, a
-clock a test can hold, and hang guards that scale with the machine.
+clock a test can hold, and the bus client's reply timeout made a hang guard.
 
-A hang guard (:data:`STARTUP`, :data:`DEADLINE`, :func:`scaled`) only ends a wait that
-would otherwise never end; it is never a claim about speed. It stretches with the load
-per core (at least 1) and with ``ARMLAB_TEST_TIME_SCALE`` (a factor, default 1), so a
-busy machine waits longer instead of failing.
+The hang guards (:data:`STARTUP`, :data:`DEADLINE`, :func:`scaled`) are armlab_testutils'
+(one factor for every test), re-exported here for the bus tests.
 """
 
 from __future__ import annotations
 
-import os
 import select
 import signal
 import subprocess
@@ -26,25 +23,16 @@ from armlab.bus.protocol import Decoder, Instruction
 from armlab.bus.sim import SimBus, VirtualClock
 from armlab.bus.sim.server import RunningServer, start_tcp
 from armlab.model import load_model
+from armlab_testutils import DEADLINE, STARTUP, scaled
 
+__all__ = ["DEADLINE", "REPLY_MARGIN", "STARTUP", "HeldClock", "Recorder", "Tcp", "scaled",
+           "serve_tcp", "start_sim_bus", "stop_sim_bus"]
 
-def time_scale() -> float:
-    """How much longer than on an idle machine a hang guard waits here."""
-    factor = float(os.environ.get("ARMLAB_TEST_TIME_SCALE", "1"))
-    try:
-        per_core = os.getloadavg()[0] / (os.cpu_count() or 1)
-    except (AttributeError, OSError):      # no load average on this platform
-        per_core = 1.0
-    return factor * max(1.0, per_core)
-
-
-def scaled(seconds: float) -> float:
-    """A hang guard of ``seconds`` on an idle machine, stretched for this one."""
-    return seconds * time_scale()
-
-
-STARTUP = scaled(60.0)    # s for the subprocess to print its first line (numba caches)
-DEADLINE = scaled(10.0)   # s for anything polled or waited on
+#: s the bus client allows the operating system on a reply over a pty or TCP, in the tests
+#: (conftest.py sets it for every test). The library's 10 ms suits a host that runs little
+#: else; a simulator sharing two busy cores with the test overran it three times running
+#: (a READ of servo 1 over TCP), so here it is a hang guard like any other wait.
+REPLY_MARGIN = scaled(0.1)
 
 
 def start_sim_bus(*options: str, robot: str = "puma") -> tuple[subprocess.Popen[str], str]:

@@ -196,3 +196,17 @@ def test_an_echoing_line_streams_without_timeouts() -> None:
         bus.sync_write(30, 4, {1: bytes((0, 2, 0, 1))})
         assert bus.read_value(1, 30, 2) == 512
     assert bus.stats.timeouts == 0 and bus.stats.retries == 0
+
+
+def test_in_the_tests_a_real_ports_reply_timeout_is_a_hang_guard() -> None:
+    """conftest.py makes the allowance for the operating system on a pty or TCP a hang
+    guard (a READ over TCP once overran the library's 10 ms three times on a loaded
+    machine); the in-process simulator keeps its own, and ``margin=`` still wins."""
+    from armlab.bus import client
+    from armlab.bus.sim import VirtualClock
+    from bus_testutils import REPLY_MARGIN
+    assert client.OS_MARGIN == REPLY_MARGIN >= 0.1
+    with open_bus("loop://") as bus:
+        assert bus.timeout(8, 8) > REPLY_MARGIN
+    assert open_bus("sim://puma", clock=VirtualClock()).margin == client.SIM_MARGIN
+    assert Bus(ScriptedTransport([]), margin=0.0).margin == 0.0

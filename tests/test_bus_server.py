@@ -29,10 +29,10 @@ from armlab.bus.clock import RealClock
 from armlab.bus.protocol import Decoder, encode_instruction, encode_ping, encode_status
 from armlab.bus.sim.clock import VirtualClock
 from armlab.bus.sim.server import RunningServer, serve, start_pty, start_tcp
+from armlab_testutils import DEADLINE, STARTUP, scaled
 
 PING_1 = bytes.fromhex("FF FF 01 02 01 FB")        # ROBOTIS's Protocol 1.0 manual test vectors
 STATUS_1 = bytes.fromhex("FF FF 01 02 00 FC")
-DEADLINE = 10.0                                     # s, for anything that must happen
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,9 @@ def read_exact(fd: int, n: int, timeout: float = DEADLINE) -> bytes:
     return bytes(out)
 
 
-def nothing_more(fd: int, wait: float = 0.05) -> bool:
+def nothing_more(fd: int, wait: float = scaled(0.05)) -> bool:
+    """Nothing more arrives for ``wait`` s (longer on a busy machine, where a stray byte
+    would be late too)."""
     return not select.select([fd], [], [], wait)[0]
 
 
@@ -110,7 +112,7 @@ def test_bytes_that_look_like_control_characters_pass_untouched(pty_server: Runn
 @pytest.mark.parametrize("cut", range(1, len(PING_1)))
 def test_a_packet_split_across_writes_gets_one_reply(client: int, cut: int) -> None:
     os.write(client, PING_1[:cut])
-    assert nothing_more(client, 0.01)
+    assert nothing_more(client, scaled(0.01))
     os.write(client, PING_1[cut:])
     assert read_exact(client, 6) == STATUS_1
     assert nothing_more(client)
@@ -186,10 +188,8 @@ def test_close_reraises_what_the_serving_thread_raised() -> None:
     assert server.path is not None
     fd = os.open(server.path, os.O_RDWR | os.O_NOCTTY)
     os.write(fd, PING_1)
-    deadline = time.monotonic() + DEADLINE
-    while server._thread.is_alive():
-        assert time.monotonic() < deadline
-        server._thread.join(0.01)
+    server._thread.join(DEADLINE)
+    assert not server._thread.is_alive()
     os.close(fd)
     with pytest.raises(RuntimeError, match="the bus broke"):
         server.close()
@@ -354,7 +354,7 @@ def test_cli_json_first_line_and_quiet_ctrl_c() -> None:
                             text=True)
     try:
         assert proc.stdout is not None
-        assert select.select([proc.stdout], [], [], 60)[0], "no first line"
+        assert select.select([proc.stdout], [], [], STARTUP)[0], "no first line"
         import json
         first = json.loads(proc.stdout.readline())
         assert first["robot"] == "puma" and first["transport"] == "tcp"

@@ -22,7 +22,7 @@ import pytest
 
 import armlab
 from armlab.app.cli import main
-from armlab_testutils import run_cli
+from armlab_testutils import run_cli, scaled
 
 # the document's lengths, mm
 SCARA = {"l1": 375.0, "l2": 40.0, "l3": 250.0, "l4": 247.5, "l6": 192.5}
@@ -594,7 +594,7 @@ def console_script() -> str:
 
 def script(*argv: str, **kwargs: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run([console_script(), *argv], capture_output=True, text=True,
-                          timeout=120, check=False, **kwargs)
+                          timeout=scaled(120), check=False, **kwargs)
 
 
 @pytest.mark.slow
@@ -630,11 +630,12 @@ def test_script_errors() -> None:
 @pytest.mark.parametrize("module", ["armlab", "armlab.app.cli"])
 def test_module_entry_points(module: str) -> None:
     proc = subprocess.run([sys.executable, "-m", module, "fk", "scara", "0", "0", "20", "0",
-                           "--json"], capture_output=True, text=True, timeout=120, check=False)
+                           "--json"], capture_output=True, text=True, timeout=scaled(120),
+                          check=False)
     assert (proc.returncode, proc.stderr) == (0, "")
     assert json.loads(proc.stdout)["tool"]["xyz"] == pytest.approx([497.5, 0, 202.5])
     proc = subprocess.run([sys.executable, "-m", module, "fk", "scara", "0"],
-                          capture_output=True, text=True, timeout=120, check=False)
+                          capture_output=True, text=True, timeout=scaled(120), check=False)
     assert (proc.returncode, proc.stdout) == (2, "")
     assert proc.stderr.startswith("armlab: error: scara has 4 joints")
 
@@ -646,7 +647,7 @@ def test_script_closed_stdout_gives_no_traceback() -> None:
     try:
         proc = subprocess.run([console_script(), "fk", "puma", "0", "0", "0", "0", "0", "0"],
                               stdout=write_end, stderr=subprocess.PIPE, text=True,
-                              timeout=120, check=False)
+                              timeout=scaled(120), check=False)
     finally:
         os.close(write_end)
     assert "Traceback" not in proc.stderr

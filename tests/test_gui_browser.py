@@ -28,19 +28,26 @@ from typing import Any
 import pytest
 
 from armlab.app.gui.view import WATCHING
+from armlab_testutils import scaled, scaled_ms
 
 pytestmark = pytest.mark.slow   # starts Chromium
 
 CHROMIUM = shutil.which("chromium")
-COMPILE_TIMEOUT = 90_000      # ms
 UNDER_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 SCREENSHOTS = Path(__file__).resolve().parent / "screenshots"
 VIEWPORT = {"width": 1600, "height": 1000}
 TARGETS = {"puma": (300, 100, 200), "scara": (300, 200, 150),
            "anthropomorphic": (200, 100, 50)}
 TITLES = {"puma": "PUMA", "scara": "SCARA", "anthropomorphic": "Anthropomorphic"}
-START_TIMEOUT = 30.0      # s: the subprocess's first line (its URL)
-MOVE_TIMEOUT = 20_000     # ms: a 2 s move, its settling and the report
+# Hang guards (armlab_testutils.scaled): Playwright's own defaults (5 s for an expect, 30 s
+# for an action) are claims about speed that software WebGL on two busy cores breaks
+START_TIMEOUT = scaled(30.0)       # s: the subprocess's first line (its URL)
+EXPECT_TIMEOUT = scaled_ms(15.0)   # ms: what the page shows after an action
+ACTION_TIMEOUT = scaled_ms(60.0)   # ms: a click or a fill (each waits for animation frames)
+PAGE_TIMEOUT = scaled_ms(60.0)     # ms: the page's first render, the GUI's first reply
+COMPILE_TIMEOUT = scaled_ms(90.0)  # ms: the first IK of an arm compiles its numba kernel
+MOVE_TIMEOUT = scaled_ms(20.0)     # ms: a 2 s move, its settling and the report
+TABLE_TIMEOUT = scaled(5.0)        # s: the joints table catching up with the servos
 GOAL_TOL = 1.0            # degrees (mm): the servos' resolution is ~0.3°
 
 
@@ -58,6 +65,8 @@ def browser() -> Iterator[Any]:
         from playwright.sync_api import sync_playwright
     except ImportError:
         _missing("playwright not installed: pip install -e '.[test]'")
+    from playwright.sync_api import expect
+    expect.set_options(timeout=EXPECT_TIMEOUT)
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
             executable_path=CHROMIUM, headless=True,
@@ -89,7 +98,7 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         finally:
             proc.terminate()
             try:
-                proc.wait(timeout=15)
+                proc.wait(timeout=START_TIMEOUT)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
@@ -98,13 +107,21 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 @pytest.fixture(scope="module")
 def page(browser: Any, gui_url: str) -> Iterator[Any]:
     from playwright.sync_api import expect
-    page = browser.new_page(viewport=VIEWPORT)
+    page = new_page(browser)
     page.goto(gui_url)
-    expect(page.get_by_label("X (mm)", exact=True)).to_be_visible(timeout=30_000)
+    expect(page.get_by_label("X (mm)", exact=True)).to_be_visible(timeout=PAGE_TIMEOUT)
     expect(page.get_by_text("this tab controls the arm")).to_be_visible()
     dismiss_notifications(page)
     yield page
     page.close()
+
+
+def new_page(browser: Any) -> Any:
+    """A tab whose actions (click, fill, goto) wait :data:`ACTION_TIMEOUT` at most."""
+    page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(ACTION_TIMEOUT)
+    page.set_default_navigation_timeout(PAGE_TIMEOUT)
+    return page
 
 
 def joints_table(page: Any) -> list[tuple[str, float, float | None]]:
@@ -136,10 +153,11 @@ def move_to(page: Any, xyz: tuple[float, float, float], moving: Path | None = No
     if moving is not None:
         expect(page.get_by_text("moving…")).to_be_visible()
         _wait_table(page, lambda c, m: abs(c) < 1 or (m is not None and abs(m) > abs(c) / 3),
-                    3.0)
+                    TABLE_TIMEOUT)
         keep_screenshot(page, moving)
     expect(message).to_contain_text("arrived: ", timeout=MOVE_TIMEOUT)
-    return _wait_table(page, lambda c, m: m is not None and abs(c - m) < GOAL_TOL, 5.0)
+    return _wait_table(page, lambda c, m: m is not None and abs(c - m) < GOAL_TOL,
+                       TABLE_TIMEOUT)
 
 
 def _wait_table(page: Any, joint_ok: Any, timeout: float
@@ -179,7 +197,8 @@ def select_robot(page: Any, name: str) -> None:
     from playwright.sync_api import expect
     page.get_by_label("Robot", exact=True).click()
     page.get_by_role("option", name=name, exact=True).click()
-    expect(page.get_by_text(f"port open: sim://{name}").first).to_be_visible(timeout=15_000)
+    expect(page.get_by_text(f"port open: sim://{name}").first).to_be_visible(
+        timeout=PAGE_TIMEOUT)
     expect(page.get_by_text("armlab — " + TITLES[name])).to_be_visible()
 
 
@@ -202,10 +221,10 @@ def test_robot_selector_then_move(page: Any, tmp_path: Path, robot: str) -> None
 
 def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) -> None:
     from playwright.sync_api import expect
-    other = browser.new_page(viewport=VIEWPORT)
+    other = new_page(browser)
     try:
         other.goto(page.url)
-        expect(other.get_by_text(WATCHING)).to_be_visible(timeout=30_000)
+        expect(other.get_by_text(WATCHING)).to_be_visible(timeout=PAGE_TIMEOUT)
         x_here, x_there = (p.get_by_label("X (mm)", exact=True) for p in (page, other))
         before = float(x_here.input_value())
         x_there.fill("123")
@@ -218,4 +237,4 @@ def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) ->
         expect(page.get_by_text(WATCHING)).to_be_visible()
     finally:
         other.close()
-    expect(page.get_by_text("this tab controls the arm")).to_be_visible(timeout=10_000)
+    expect(page.get_by_text("this tab controls the arm")).to_be_visible()

@@ -15,7 +15,7 @@ from armlab.bus.sim import VirtualClock
 from armlab.errors import KinematicsError
 from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
-from bus_testutils import DEADLINE, HeldClock
+from bus_testutils import DEADLINE, STARTUP, HeldClock, scaled
 
 
 def wait_for(cond: Callable[[], bool], timeout: float = DEADLINE) -> None:
@@ -200,7 +200,7 @@ def test_stop_before_a_queued_move_starts_frees_the_move_button(session: Session
     assert worker.wait_idle(DEADLINE) and session.can_move
 
 
-def _join_all(threads: list[threading.Thread], timeout: float = 20.0) -> list[str]:
+def _join_all(threads: list[threading.Thread], timeout: float = 2 * DEADLINE) -> list[str]:
     """Wait (up to ``timeout`` s in all) for ``threads`` to end; the names of those alive."""
     deadline = time.monotonic() + timeout
     for t in threads:
@@ -211,9 +211,9 @@ def _join_all(threads: list[threading.Thread], timeout: float = 20.0) -> list[st
 def test_closing_a_session_stops_every_thread_it_started() -> None:
     before = set(threading.enumerate())
     s = Session("puma", connect_options={"clock": VirtualClock()})
-    wait_for(lambda: s.connected, 60)
+    wait_for(lambda: s.connected, STARTUP)
     s.set_robot("scara")              # a second worker and warm-up
-    wait_for(lambda: s.connected, 60)
+    wait_for(lambda: s.connected, STARTUP)
     started = [t for t in threading.enumerate() if t not in before]
     assert {"armlab-measured", "armlab-bus"} <= {t.name for t in started}
     s.close()
@@ -228,7 +228,7 @@ def test_worker_events_wait_for_the_sessions_lock(session: Session) -> None:
     with session._lock:
         session.close_port()
         wait_for(lambda: not worker.connected)        # the arm is dropped ...
-        assert not worker.wait_idle(0.2)              # ... its event waits for the lock
+        assert not worker.wait_idle(scaled(0.2))      # ... its event waits for the lock
         assert session.connected_url == "sim://puma"
     wait_for(lambda: not session.connected)
     assert worker.wait_idle(DEADLINE)

@@ -143,7 +143,7 @@ def test_serves_on_localhost_and_keeps_stdout_for_the_url(
     assert app.server.get_host() == "127.0.0.1"
     assert app.url == f"http://127.0.0.1:{app.server.get_port()}"
     assert app.server.get_port() != 0
-    with urllib.request.urlopen(app.url, timeout=10) as response:
+    with urllib.request.urlopen(app.url, timeout=DEADLINE) as response:
         assert response.status == 200
         assert b"<html" in response.read(4096).lower()
 

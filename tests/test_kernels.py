@@ -24,7 +24,7 @@ import pytest
 
 import armlab
 from armlab.kinematics import kernels
-from armlab_testutils import ARMS, get_robot, random_q
+from armlab_testutils import ARMS, get_robot, random_q, scaled
 
 # every test here compiles kernels or starts interpreters
 pytestmark = pytest.mark.slow
@@ -37,7 +37,7 @@ SRC = Path(armlab.__file__).resolve().parent.parent
 
 def _run(code: str, env: dict[str, str] | None = None) -> str:
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                          text=True, timeout=600, env=env, check=False)
+                          text=True, timeout=scaled(600), env=env, check=False)
     assert done.returncode == 0, done.stderr
     return done.stdout.strip()
 

@@ -24,7 +24,7 @@ from armlab.model import TOLERANCE, JointLimits, load_model
 from armlab.robot import Robot
 from armlab.trajectory import Trajectory
 from armlab.units import joints_to_user
-from armlab_testutils import run_cli
+from armlab_testutils import DEADLINE, run_cli
 
 PUMA = load_robot("puma")
 
@@ -110,7 +110,7 @@ def test_the_model_and_the_facade_use_the_one_value() -> None:
 # ------------------------------------------------------------------ the same answer everywhere
 
 
-def wait_for(cond: Callable[[], bool], timeout: float = 20.0) -> None:
+def wait_for(cond: Callable[[], bool], timeout: float = 2 * DEADLINE) -> None:
     deadline = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < deadline, "timed out"

@@ -8,6 +8,7 @@ import importlib
 import importlib.metadata
 import importlib.util
 import io
+import os
 import re
 import shutil
 import subprocess
@@ -19,6 +20,7 @@ from pathlib import Path
 import pytest
 
 import armlab
+from armlab_testutils import scaled
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
@@ -363,7 +365,7 @@ def test_no_unit_conversion_outside_units(path: Path) -> None:
 
 def _tool(module: str, *argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", module, *argv], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600, check=False)
+                          text=True, timeout=scaled(600), check=False)
 
 
 def _require(module: str) -> None:
@@ -400,7 +402,7 @@ def test_there_are_examples() -> None:
 @pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.name)
 def test_example_runs(path: Path, tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=300, check=False)
+                          text=True, timeout=scaled(300), check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout.strip(), "an example should show what it does"
     assert "Traceback" not in proc.stderr
@@ -517,3 +519,132 @@ def test_the_slow_mark_check_sees_helpers_and_module_marks() -> None:
             "def test_quick():\n    assert 1\n")
     assert _unmarked_process_tests(ast.parse(code)) == ["test_direct", "test_through_helper"]
     assert _unmarked_process_tests(ast.parse("pytestmark = pytest.mark.slow\n" + code)) == []
+
+
+# --------------------------------------------------------------------------------------
+# Waits on real time are hang guards that scale with the machine
+# --------------------------------------------------------------------------------------
+# A literal number of seconds (or ms) in a timeout is a claim that this machine is fast
+# enough; every such wait goes through armlab_testutils.scaled (or DEADLINE, STARTUP, ...
+# built from it), and durations a test reasons about run on a simulated clock. The scan
+# finds literals (numbers and arithmetic on them only) where a test waits on real time:
+# a keyword timeout / *_timeout / deadline, the timeout argument of wait, join, select,
+# ..., a parameter default or a name called *timeout* / *deadline*, and the clock plus a
+# literal; also a sleep outside a polling loop (sleep-to-wait), and a Playwright file that
+# leaves Playwright's own 5 s / 30 s defaults in place.
+
+#: method name -> index of its timeout argument
+TIMEOUT_ARGUMENTS = {"wait": 0, "join": 0, "wait_idle": 0, "wait_for": 1, "result": 0,
+                     "select": 3, "create_connection": 1, "communicate": 1}
+TIMEOUT_NAME = re.compile(r"(?i)(^|_)(timeout|deadline)s?$|^wait$")
+WALL_CLOCKS = {"time.monotonic", "time.perf_counter", "time.time", "monotonic",
+               "perf_counter"}
+SLEEPS = {"time.sleep", "sleep"}
+#: (file, code) of literals that are not waits on real time, each with why
+TIMING_ALLOWED = {
+    # the CPU burnt to show that a virtual clock's sleep costs no wall time
+    ("test_bus_sim_faults.py", "time.perf_counter() + 0.002"),
+}
+
+
+def _is_literal(node: ast.AST | None) -> bool:
+    """A number, or arithmetic on numbers only (``2 * 60``, ``-1.5``)."""
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, int | float) and not isinstance(node.value, bool)
+    if isinstance(node, ast.UnaryOp):
+        return _is_literal(node.operand)
+    if isinstance(node, ast.BinOp):
+        return _is_literal(node.left) and _is_literal(node.right)
+    return False
+
+
+def _literal_waits(tree: ast.Module) -> list[tuple[int, str]]:
+    """(line, code) of every literal wait on real time in a test module."""
+    hits: list[ast.AST] = []
+    # in a polling loop (a while that checks its deadline) a short wait is the poll's period
+    loops = {id(n) for loop in ast.walk(tree) if isinstance(loop, ast.While)
+             for n in ast.walk(loop)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            if id(node) in loops:
+                continue
+            hits += [k.value for k in node.keywords
+                     if k.arg and TIMEOUT_NAME.search(k.arg) and _is_literal(k.value)]
+            name = ast.unparse(node.func)
+            index = TIMEOUT_ARGUMENTS.get(name.rsplit(".", 1)[-1])
+            if index is not None and index < len(node.args) and _is_literal(node.args[index]):
+                hits.append(node.args[index])
+            if name in SLEEPS or name.endswith(".wait_for_timeout"):
+                hits.append(node)
+        elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add):
+            sides = (node.left, node.right)
+            if any(isinstance(s, ast.Call) and ast.unparse(s.func) in WALL_CLOCKS
+                   for s in sides) and any(_is_literal(s) for s in sides):
+                hits.append(node)
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            args = node.args
+            positional = [*args.posonlyargs, *args.args]
+            pairs = [*zip(positional[len(positional) - len(args.defaults):], args.defaults,
+                          strict=True), *zip(args.kwonlyargs, args.kw_defaults, strict=True)]
+            hits += [d for a, d in pairs if TIMEOUT_NAME.search(a.arg) and _is_literal(d)]
+        elif isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            if any(isinstance(t, ast.Name) and TIMEOUT_NAME.search(t.id) for t in targets) \
+                    and _is_literal(node.value):
+                hits.append(node)
+    return sorted({(n.lineno, ast.unparse(n)) for n in hits})
+
+
+def _playwright_defaults_left(source: str) -> list[str]:
+    """What a file that drives a browser leaves at Playwright's unscaled defaults."""
+    if "sync_playwright" not in source:
+        return []
+    needed = {"expect.set_options(timeout=": "expect's 5 s",
+              ".set_default_timeout(": "actions' 30 s"}
+    return [what for call, what in needed.items() if call not in source]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "tests").glob("*.py")), ids=lambda p: p.name)
+def test_waits_on_real_time_scale_with_the_machine(path: Path) -> None:
+    source = path.read_text(encoding="utf-8")
+    hits = [f"{path.name}:{line}: {code}" for line, code in _literal_waits(ast.parse(source))
+            if (path.name, code) not in TIMING_ALLOWED]
+    hits += [f"{path.name}: Playwright's default ({what}) is not scaled"
+             for what in _playwright_defaults_left(source)]
+    assert hits == [], ("a literal wait on real time: use armlab_testutils.scaled(seconds) "
+                        "(or DEADLINE), or a simulated clock", hits)
+
+
+def test_the_wait_scan_finds_literal_waits_and_passes_scaled_ones() -> None:
+    bad = ("import time\nTIMEOUT = 30\n"
+           "def f(timeout=20.0):\n    proc.wait(timeout=15)\n    t.join(0.5)\n"
+           "    select.select([a], [], [], 60)\n    cond.wait_for(ok, 2 * 5)\n"
+           "    deadline = time.monotonic() + 10\n    time.sleep(1)\n"
+           "    expect(x).to_be_visible(timeout=30_000)\n    page.wait_for_timeout(500)\n")
+    assert [line for line, _ in _literal_waits(ast.parse(bad))] == [2, 3, 4, 5, 6, 7, 8, 9,
+                                                                   10, 11]
+    good = ("TIMEOUT = scaled(30)\n"
+            "def f(timeout=DEADLINE):\n    proc.wait(timeout=scaled(15))\n    t.join(DEADLINE)\n"
+            "    select.select([a], [], [], STARTUP)\n    deadline = time.monotonic() + DEADLINE\n"
+            "    while not done():\n        time.sleep(0.005)\n        t.join(0.01)\n"
+            "    clock.sleep_until(1.0)\n    clock.advance(0.2)\n    ', '.join(names)\n"
+            "    d.get('k', 0)\n    settings(deadline=None)\n")
+    assert _literal_waits(ast.parse(good)) == []
+    assert _playwright_defaults_left("sync_playwright()\n") == ["expect's 5 s", "actions' 30 s"]
+
+
+def test_hang_guards_stretch_with_the_load_and_the_factor(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    import armlab_testutils as t
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (1.0, 0.0, 0.0))    # half of two cores
+    monkeypatch.delenv("ARMLAB_TEST_TIME_SCALE", raising=False)
+    assert t.scaled(10.0) == 10.0 and t.scaled_ms(2.0) == 2000.0      # never below 1
+    monkeypatch.setattr(os, "getloadavg", lambda: (5.0, 0.0, 0.0))    # 2.5 per core
+    assert t.scaled(10.0) == 25.0
+    monkeypatch.setenv("ARMLAB_TEST_TIME_SCALE", "3")
+    assert t.scaled(10.0) == 75.0
+    for bad in ("0", "-1", "nan", "inf", "fast"):
+        monkeypatch.setenv("ARMLAB_TEST_TIME_SCALE", bad)
+        with pytest.raises(ValueError, match=f"ARMLAB_TEST_TIME_SCALE .*'{bad}'"):
+            t.scaled(1.0)

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 import armlab
+from armlab_testutils import scaled
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,7 +24,7 @@ def loaded_after(code: str) -> list[str]:
     probe = (f"{code}\nimport json, sys\n"
              f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                          timeout=300, check=False)
+                          timeout=scaled(300), check=False)
     assert proc.returncode == 0, proc.stderr
     return list(json.loads(proc.stdout.splitlines()[-1]))
 
@@ -70,7 +71,7 @@ def test_every_facade_name_has_a_source() -> None:
 def test_the_startup_benchmark_prints_its_table() -> None:
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_startup.py"),
                            "--repeat", "1", "--markdown"], capture_output=True, text=True,
-                          timeout=600, check=False)
+                          timeout=scaled(600), check=False)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("| command |") and "ratio to the anchor" in lines[0]

@@ -51,6 +51,10 @@ if TYPE_CHECKING:
 __all__ = ["Bus", "Found", "open_bus"]
 
 MAX_RETURN_DELAY = 254 * 2e-6     # s, the longest a servo may wait before replying
+# s allowed beyond the wire time for the operating system to pass the reply on: a real
+# port (serial, pty, TCP) crosses a driver and the scheduler, an in-process sim:// does not
+OS_MARGIN = 0.010
+SIM_MARGIN = 0.002
 # read before the client knows a device's model, so not from its control table: every
 # Protocol 1.0 device keeps these two at the same addresses (ROBOTIS's Protocol 1.0 manual)
 STATUS_RETURN_LEVEL = 16
@@ -83,7 +87,9 @@ class Bus:
     def __init__(self, transport: Transport, *, retries: int = 2, margin: float | None = None):
         self.transport = transport
         self.retries = retries
-        self.margin = margin if margin is not None else (0.002 if _is_sim(transport) else 0.010)
+        if margin is None:
+            margin = SIM_MARGIN if _is_sim(transport) else OS_MARGIN
+        self.margin = margin
         self.status_return_level: dict[int, int] = {}
         self.stats = BusStats()
         self._decoder = Decoder()
