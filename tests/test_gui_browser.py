@@ -28,7 +28,7 @@ from typing import Any
 import pytest
 
 from armlab.app.gui.view import WATCHING
-from armlab_testutils import scaled, scaled_ms
+from armlab_testutils import DEADLINE, STARTUP, scaled, scaled_ms
 
 pytestmark = pytest.mark.slow   # starts Chromium
 
@@ -41,7 +41,6 @@ TARGETS = {"puma": (300, 100, 200), "scara": (300, 200, 150),
 TITLES = {"puma": "PUMA", "scara": "SCARA", "anthropomorphic": "Anthropomorphic"}
 # Hang guards (armlab_testutils.scaled): Playwright's own defaults (5 s for an expect, 30 s
 # for an action) are claims about speed that software WebGL on two busy cores breaks
-START_TIMEOUT = scaled(30.0)       # s: the subprocess's first line (its URL)
 EXPECT_TIMEOUT = scaled_ms(15.0)   # ms: what the page shows after an action
 ACTION_TIMEOUT = scaled_ms(60.0)   # ms: a click or a fill (each waits for animation frames)
 PAGE_TIMEOUT = scaled_ms(60.0)     # ms: the page's first render, the GUI's first reply
@@ -88,7 +87,7 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         threading.Thread(target=lambda: lines.put(proc.stdout.readline() if proc.stdout
                                                   else ""), daemon=True).start()
         try:
-            url = lines.get(timeout=START_TIMEOUT).strip()
+            url = lines.get(timeout=STARTUP).strip()
         except queue.Empty:
             url = ""
         try:
@@ -98,7 +97,7 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         finally:
             proc.terminate()
             try:
-                proc.wait(timeout=START_TIMEOUT)
+                proc.wait(timeout=DEADLINE)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
