@@ -200,8 +200,9 @@ def test_stop_before_a_queued_move_starts_frees_the_move_button(session: Session
     assert worker.wait_idle(DEADLINE) and session.can_move
 
 
-def _join_all(threads: list[threading.Thread], timeout: float = 2 * DEADLINE) -> list[str]:
-    """Wait (up to ``timeout`` s in all) for ``threads`` to end; the names of those alive."""
+def _join_all(threads: list[threading.Thread], timeout: float = STARTUP) -> list[str]:
+    """Wait (up to ``timeout`` s in all: a warm-up thread ends once the kernel it compiles
+    is done) for ``threads`` to end; the names of those alive."""
     deadline = time.monotonic() + timeout
     for t in threads:
         t.join(max(0.0, deadline - time.monotonic()))
