@@ -51,6 +51,9 @@ FAULTS = "drop=0.05,corrupt=0.01"
 PUMA = load_robot("puma").model
 PUMA_GOALS = (np.radians([20, 15, -25, 30, -20, 40]),
               np.radians([-15, -10, 20, -25, 35, -30]))
+# s the driver waits after the stream for the servos to arrive (its default, 1 s, is a
+# claim about the host: behind a lost packet's timeouts on a loaded machine, a hang guard)
+SETTLE = DEADLINE
 
 
 # --------------------------------------------------------------------------------------
@@ -194,7 +197,7 @@ def test_move_to_arrives_and_the_servos_are_there(remote: tuple[str, Tcp | None]
     url, tcp = remote
     with Arm.connect("puma", url) as arm:
         goal = other_goal(arm)
-        report = arm.move_to(goal, 0.6)
+        report = arm.move_to(goal, 0.6, settle=SETTLE)
         assert report.arrived, report.summary()
         assert np.allclose(report.goal, goal)
         assert report.error <= 1.5 * max(b.model.resolution for _, b in servos(PUMA).values())
@@ -268,7 +271,7 @@ def test_scara_prismatic_axis_through_the_board_over_tcp(tcp_scara: Tcp) -> None
         assert arm.link.model_number(BOARD_ID) == BOARD_MODEL_NUMBER
         assert abs(arm.joints()[2] - 0.020) <= 2e-3         # the ultrasonic sensor is noisy
         plans = followed(arm)
-        report = arm.move_to(goal, 0.5, fit=True)          # fit: 50 mm/s needs ~0.75 s
+        report = arm.move_to(goal, 0.5, fit=True, settle=SETTLE)  # 50 mm/s: ~0.75 s
         assert report.arrived, report.summary()
         (plan,) = plans
         assert plan.t[-1] - plan.t[0] > 0.5 and report.samples == len(plan.t)
@@ -308,7 +311,7 @@ def test_streamed_moves_with_faults_arrive_or_name_the_servo(faulty_pty_path: st
         for _ in range(2):
             goal = other_goal(arm)
             try:
-                report = arm.move_to(goal, 0.8)
+                report = arm.move_to(goal, 0.8, settle=SETTLE)
             except (DriverError, BusError) as exc:
                 text = str(exc)
                 assert "servo" in text, text

@@ -172,6 +172,16 @@ def _wait_table(page: Any, joint_ok: Any, timeout: float
         page.wait_for_timeout(50)
 
 
+#: from now on, the text of every alert the page shows, however briefly, in armlabAlerts
+RECORD_ALERTS = """() => {
+    window.armlabAlerts = [];
+    new MutationObserver(() => {
+        for (const alert of document.querySelectorAll('[role="alert"]'))
+            window.armlabAlerts.push(alert.textContent);
+    }).observe(document.body, {childList: true, subtree: true, characterData: true});
+}"""
+
+
 def dismiss_notifications(page: Any) -> None:
     """viser's "software WebGL rendering" note: true here, and not the GUI's to show."""
     for close in page.locator(".mantine-Notification-root button").all():
@@ -226,9 +236,14 @@ def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) ->
         expect(other.get_by_text(WATCHING)).to_be_visible(timeout=PAGE_TIMEOUT)
         x_here, x_there = (p.get_by_label("X (mm)", exact=True) for p in (page, other))
         before = float(x_here.input_value())
+        # the note closes itself after 4 s, which a loaded machine's typing can outlast:
+        # the page records that it was shown, rather than the test racing its lifetime
+        other.evaluate(RECORD_ALERTS)
         x_there.fill("123")
         x_there.press("Enter")           # ignored, and set back in both tabs
-        expect(other.get_by_role("alert").filter(has_text="Take control")).to_be_visible()
+        other.wait_for_function(
+            "() => window.armlabAlerts.some(text => text.includes('Take control'))",
+            timeout=EXPECT_TIMEOUT)
         for box in (x_here, x_there):
             expect(box).to_have_value(re.compile(rf"^{before:g}(\.0+)?$"))
         other.get_by_role("button", name="Take control").click()

@@ -595,22 +595,22 @@ def _literal_waits(tree: ast.Module) -> list[tuple[int, str]]:
     return sorted({(n.lineno, ast.unparse(n)) for n in hits})
 
 
-def _playwright_defaults_left(source: str) -> list[str]:
-    """What a file that drives a browser leaves at Playwright's unscaled defaults."""
-    if "sync_playwright" not in source:
+def _playwright_defaults_left(tree: ast.Module) -> list[str]:
+    """What a module that drives a browser leaves at Playwright's unscaled defaults."""
+    calls = _calls(tree)
+    if not any(c.endswith("sync_playwright") for c in calls):
         return []
-    needed = {"expect.set_options(timeout=": "expect's 5 s",
-              ".set_default_timeout(": "actions' 30 s"}
-    return [what for call, what in needed.items() if call not in source]
+    needed = {"expect.set_options": "expect's 5 s", ".set_default_timeout": "actions' 30 s"}
+    return [what for call, what in needed.items() if not any(c.endswith(call) for c in calls)]
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "tests").glob("*.py")), ids=lambda p: p.name)
 def test_waits_on_real_time_scale_with_the_machine(path: Path) -> None:
-    source = path.read_text(encoding="utf-8")
-    hits = [f"{path.name}:{line}: {code}" for line, code in _literal_waits(ast.parse(source))
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    hits = [f"{path.name}:{line}: {code}" for line, code in _literal_waits(tree)
             if (path.name, code) not in TIMING_ALLOWED]
     hits += [f"{path.name}: Playwright's default ({what}) is not scaled"
-             for what in _playwright_defaults_left(source)]
+             for what in _playwright_defaults_left(tree)]
     assert hits == [], ("a literal wait on real time: use armlab_testutils.scaled(seconds) "
                         "(or DEADLINE), or a simulated clock", hits)
 
@@ -630,7 +630,10 @@ def test_the_wait_scan_finds_literal_waits_and_passes_scaled_ones() -> None:
             "    clock.sleep_until(1.0)\n    clock.advance(0.2)\n    ', '.join(names)\n"
             "    d.get('k', 0)\n    settings(deadline=None)\n")
     assert _literal_waits(ast.parse(good)) == []
-    assert _playwright_defaults_left("sync_playwright()\n") == ["expect's 5 s", "actions' 30 s"]
+    browser = "with sync_playwright() as p:\n    page = p.chromium.launch().new_page()\n"
+    assert _playwright_defaults_left(ast.parse(browser)) == ["expect's 5 s", "actions' 30 s"]
+    browser += "    expect.set_options(timeout=T)\n    page.set_default_timeout(T)\n"
+    assert _playwright_defaults_left(ast.parse(browser)) == []
 
 
 def test_hang_guards_stretch_with_the_load_and_the_factor(monkeypatch: pytest.MonkeyPatch
