@@ -26,7 +26,7 @@ from armlab.bus.protocol import Decoder, encode_ping, encode_status, encode_writ
 from armlab.bus.sim import SimBus, VirtualClock
 from armlab.bus.sim.server import MAX_CLIENTS, RunningServer, start_tcp
 from armlab.model import load_model
-from bus_testutils import DEADLINE
+from bus_testutils import DEADLINE, scaled
 
 LED = 25                                   # the AX/RX control table's LED register
 
@@ -277,13 +277,13 @@ def _served(server: RunningServer) -> bool:
 # -- the timeouts ---------------------------------------------------------------------
 
 def test_an_idle_client_is_disconnected_after_the_idle_timeout() -> None:
-    with start_tcp(IdBus(), idle_timeout=0.05) as server, connect(server) as sock:
+    with start_tcp(IdBus(), idle_timeout=scaled(0.05)) as server, connect(server) as sock:
         assert closed_by_server(sock)          # within the socket's hang guard
     assert server.stats.idle_closed == 1
 
 
 def test_a_stalled_half_packet_is_discarded_and_the_connection_kept() -> None:
-    with start_tcp(IdBus(), packet_timeout=0.02) as server, connect(server) as sock:
+    with start_tcp(IdBus(), packet_timeout=scaled(0.02)) as server, connect(server) as sock:
         sock.sendall(encode_ping(1)[:3])
         wait_for(lambda: server.stats.partials_discarded == 1, "the half packet discarded")
         # were the 3 stale bytes kept, FF FF 01 FF would announce 255 bytes: no reply
