@@ -1,8 +1,12 @@
-"""``armlab gui [ROBOT] [--bus URL] [--http-port N] [--no-browser]``: the lab GUI.
+"""``armlab gui [ROBOT ...] [--bus URL] [--http-port N] [--no-browser]``: the lab GUI.
 
-Starts a local web server on 127.0.0.1 (``--host`` to change it), prints its URL, opens
-the browser unless ``--no-browser``, and is connected at start to the simulated arm
-(``sim://ROBOT`` in this process) unless ``--bus`` names a port. Ctrl-C stops it.
+Starts a local web server on 127.0.0.1 (``--host`` to change it: an IP address), prints
+its URL, opens the browser unless ``--no-browser``, and is connected at start to the
+simulated arm (``sim://ROBOT`` in this process) unless ``--bus`` names a port. The robot
+selector offers the shipped arms and the model files named here (the first ROBOT is the
+one shown at start). Only the page's own origin may open the GUI's websocket
+(``--allow-origin`` adds others); a tab's port URL reaches TCP on this machine only
+(``--allow-remote-bus`` for another host). Ctrl-C stops it.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ import threading
 from dataclasses import dataclass
 
 from armlab.app.cli import Subcommands, add_command
-from armlab.errors import InputError
 
 __all__ = ["Served", "register"]
 
@@ -26,31 +29,42 @@ class Served:
 
 def register(sub: Subcommands) -> None:
     p = add_command(sub, "gui", _run)
-    p.add_argument("robot", metavar="ROBOT", nargs="?", default="puma",
-                   help="scara, anthropomorphic, puma (default) or a model file")
+    p.add_argument("robot", metavar="ROBOT", nargs="*", default=["puma"],
+                   help="scara, anthropomorphic, puma (default) or model files: the first "
+                        "is shown, all are offered by the robot selector")
     p.add_argument("--bus", default=None, metavar="URL",
                    help="the arm's bus (default: sim://ROBOT, the simulated arm)")
     p.add_argument("--http-port", type=int, default=8080, metavar="N",
                    help="the web server's port (default 8080; 0: any free port)")
     p.add_argument("--host", default="127.0.0.1", metavar="H",
-                   help="address to listen on (default 127.0.0.1: this machine only)")
+                   help="IP address to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="also accept the GUI's websocket from pages of ORIGIN, e.g. "
+                        "http://192.168.1.5:8080 (repeatable)")
+    p.add_argument("--allow-remote-bus", action="store_true",
+                   help="let a tab's port URL reach socket:// on another host")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
 
 
 def _run(args: argparse.Namespace) -> tuple[Served, str]:
+    from armlab.app.gui.offer import Offer
+    from armlab.app.gui.server import check_origin, check_port, parse_host
     from armlab.app.gui.session import Session
     from armlab.app.gui.view import serve_gui
-    if not 0 <= args.http_port <= 65535:
-        raise InputError(f"--http-port must be in 0..65535; got {args.http_port}")
-    session = Session(args.robot, args.bus)
+    from armlab.robot import load_robot
+    parse_host(args.host)                   # before the arms load: a typo fails at once
+    check_port(args.http_port)
+    origins = [check_origin(o) for o in args.allow_origin]
+    robots = [load_robot(r) for r in args.robot]
+    offer = Offer(robots, bus=args.bus, allow_remote_bus=args.allow_remote_bus)
+    session = Session(robots[0], args.bus, offer=offer)
     stop = threading.Event()
     try:
         app = serve_gui(session, host=args.host, port=args.http_port,
-                        open_browser=not args.no_browser)
-    except OSError as exc:
+                        open_browser=not args.no_browser, allow_origins=origins)
+    except BaseException:
         session.close()
-        raise InputError(f"cannot serve on {args.host}:{args.http_port}: "
-                         f"{exc.strerror or exc}") from exc
+        raise
     print(app.url, flush=True)
     print(f"armlab gui: {session.robot.name} on "
           f"{args.bus or 'sim://' + session.robot.name}; Ctrl-C stops", file=sys.stderr,

@@ -23,6 +23,7 @@ value; writing needs permission on the sysfs file).
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import re
 import select
@@ -41,6 +42,7 @@ __all__ = [
     "SerialTransport",
     "SimTransport",
     "Transport",
+    "is_loopback_host",
     "latency_timer",
     "latency_timer_path",
     "latency_warning",
@@ -293,6 +295,19 @@ def split_url(url: str) -> SplitURL:
     raise TransportError(f"unknown scheme {scheme!r}; expected sim://ROBOT, a serial "
                          "device, socket://HOST:PORT, loop:// (or legacy+ one of these)",
                          url=url)
+
+
+def is_loopback_host(host: str) -> bool:
+    """``host`` names this machine by its text alone: an IP literal in 127.0.0.0/8 or
+    ``::1`` (brackets allowed), or the word ``localhost``. Any other name is not looked up
+    (resolving it could answer anything), so it counts as remote."""
+    text = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if text.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(text).is_loopback
+    except ValueError:
+        return False
 
 
 def open_transport(url: str, baud: int = DEFAULT_BAUD, *,

@@ -19,12 +19,14 @@ import viser.uplot
 
 from armlab import units
 from armlab.app.gui.session import Message, Session
+from armlab.app.gui.widgets import ANGLE_LIMIT_DEG, TARGET_LIMIT_MM
 from armlab.app.operations import Solution
 
-__all__ = ["ORIENTATIONS", "PORT_ACTIONS", "POSES", "ROBOTS", "Panels", "assign",
-           "solution_option"]
+__all__ = ["MESSAGE_LIMIT", "NO_SOLUTION", "ORIENTATIONS", "PERIOD_RANGE", "PORT_ACTIONS",
+           "POSES", "Panels", "assign", "solution_option"]
 
-ROBOTS = ("puma", "anthropomorphic", "scara")
+PERIOD_RANGE = (0.1, 60.0)          # s, the period a move may be asked for
+MESSAGE_LIMIT = 600                 # characters of a message shown (the rest: …)
 ORIENTATIONS = ("automatic", "manual")
 PORT_ACTIONS = ("Open", "Close")
 POSES = ("Initial position", "Rest position")
@@ -71,9 +73,9 @@ class Panels:
         self.plots_panel = gui.add_panel()
         with self.plots_panel.add_tab("Planned move", viser.Icon.CHART_LINE):
             self._build_plots(gui)
-        names = ROBOTS if session.robot.name in ROBOTS else (*ROBOTS, session.robot.name)
+        names = session.offer.names
         self.robot = gui.add_dropdown("Robot", names, initial_value=session.robot.name,
-                                      hint="switch arms: scara, anthropomorphic, puma")
+                                      hint="switch arms: " + ", ".join(names))
         with gui.add_folder("Port"):
             self._build_port(gui)
         with gui.add_folder("Inverse kinematics"):
@@ -113,31 +115,34 @@ class Panels:
     def _build_port(self, gui: viser.GuiApi) -> None:
         self.port_state = gui.add_markdown("closed")
         self.url = gui.add_text("URL", "", hint="empty: the simulated arm (sim://ROBOT); "
-                                "or /dev/ttyUSB0, socket://host:port")
+                                "or /dev/ttyUSB0, socket://127.0.0.1:PORT")
         self.port = gui.add_button_group("Open/close", PORT_ACTIONS)
 
     def _build_ik(self, gui: viser.GuiApi, session: Session) -> None:
         x, y, z = session.inputs.target_mm
-        self.x = gui.add_number("X (mm)", x, step=0.1)
-        self.y = gui.add_number("Y (mm)", y, step=0.1)
-        self.z = gui.add_number("Z (mm)", z, step=0.1)
+        far, turn = TARGET_LIMIT_MM, ANGLE_LIMIT_DEG
+        self.x = gui.add_number("X (mm)", x, min=-far, max=far, step=0.1)
+        self.y = gui.add_number("Y (mm)", y, min=-far, max=far, step=0.1)
+        self.z = gui.add_number("Z (mm)", z, min=-far, max=far, step=0.1)
         self.orientation = gui.add_dropdown(
             "Orientation", ORIENTATIONS,
             hint="automatic: the arm's own orientation (as the CLI); manual: roll, pitch, yaw")
         roll, pitch, yaw = session.inputs.rpy_deg
-        self.roll = gui.add_number("Roll (°)", roll, step=0.1)
-        self.pitch = gui.add_number("Pitch (°)", pitch, step=0.1)
-        self.yaw = gui.add_number("Yaw (°)", yaw, step=0.1)
+        self.roll = gui.add_number("Roll (°)", roll, min=-turn, max=turn, step=0.1)
+        self.pitch = gui.add_number("Pitch (°)", pitch, min=-turn, max=turn, step=0.1)
+        self.yaw = gui.add_number("Yaw (°)", yaw, min=-turn, max=turn, step=0.1)
         self.calculate = gui.add_button("Calculate", icon=viser.Icon.CALCULATOR,
                                         hint="every IK solution, and the move planned")
         self.clear = gui.add_button("Clear", color="gray", icon=viser.Icon.ERASER)
         self.solutions = gui.add_markdown("")
         self.solution = gui.add_dropdown("Solution", (NO_SOLUTION,), disabled=True,
                                          hint="the solutions that respect the joint limits")
+        self.solution_choices: tuple[str, ...] = (NO_SOLUTION,)    # what it may send
 
     def _build_move(self, gui: viser.GuiApi, session: Session) -> None:
-        self.period = gui.add_number("Period T (s)", session.inputs.period, min=0.1,
-                                     max=60.0, step=0.1)
+        lo, hi = PERIOD_RANGE
+        self.period = gui.add_number("Period T (s)", session.inputs.period, min=lo, max=hi,
+                                     step=0.1)
         self.gripper = gui.add_slider("Gripper (mm)", 0.0, 100.0, 1.0, 0.0,
                                       hint="aperture: 0 mm = closed")
         self.move = gui.add_button("Move", color="green", icon=viser.Icon.PLAYER_PLAY,
@@ -146,26 +151,34 @@ class Panels:
         self.go_to = gui.add_button_group("Go to", POSES, hint="initial: all joints zero; "
                                           "rest: a parked pose safe for power-off")
 
+    @staticmethod
+    def joint_ranges(session: Session) -> list[tuple[float, float]]:
+        """Each joint's limits in user units (degrees, mm), as its number shows them."""
+        robot = session.robot
+        lower = units.joints_to_user(robot.lower, robot.model.prismatic)
+        upper = units.joints_to_user(robot.upper, robot.model.prismatic)
+        return [(round(float(lo), 3), round(float(hi), 3))
+                for lo, hi in zip(lower, upper, strict=True)]
+
+    @staticmethod
+    def gripper_max(session: Session) -> float:
+        """The gripper slider's top (mm): the largest aperture, 100 without a gripper."""
+        gripper = session.robot.model.gripper
+        return 100.0 if gripper is None else float(units.length_to_user(
+            gripper.max_aperture))
+
     def rebuild_joints(self, session: Session) -> None:
         """One number per joint (degrees; mm for a prismatic joint), within its limits."""
         for handle in self.joints:
             handle.remove()
-        robot = session.robot
-        lower = units.joints_to_user(robot.lower, robot.model.prismatic)
-        upper = units.joints_to_user(robot.upper, robot.model.prismatic)
         values = session.commanded_user()
         with self.joints_group:
             self.joints = [
-                self.server.gui.add_number(label, round(value, 3), min=round(float(lo), 3),
-                                           max=round(float(hi), 3), step=0.1)
-                for label, value, lo, hi in zip(session.joint_labels, values, lower, upper,
-                                                strict=True)]
-        gripper = robot.model.gripper
-        if gripper is None:
-            self.gripper.disabled = True
-        else:
-            self.gripper.disabled = False
-            self.gripper.max = float(units.length_to_user(gripper.max_aperture))
+                self.server.gui.add_number(label, round(value, 3), min=lo, max=hi, step=0.1)
+                for label, value, (lo, hi) in zip(session.joint_labels, values,
+                                                  self.joint_ranges(session), strict=True)]
+        self.gripper.disabled = session.robot.model.gripper is None
+        self.gripper.max = self.gripper_max(session)
         assign(self.gripper, min(session.inputs.gripper_mm, self.gripper.max))
 
     def rebuild_plots(self, session: Session) -> None:
@@ -220,7 +233,8 @@ class Panels:
         solutions = session.solutions
         if not solutions:
             self.solutions.content = ""
-            self.solution.options = (NO_SOLUTION,)
+            self.solution_choices = (NO_SOLUTION,)
+            self.solution.options = self.solution_choices
             self.solution.disabled = True
             return
         unit = "mm, °" if any(session.robot.model.prismatic) else "°"
@@ -236,7 +250,8 @@ class Panels:
             rows.append(f"| {mark}{i + 1} | {s.branch} | {_fmt(s.q)} | {ok}{note} |{err}")
         self.solutions.content = "\n".join(rows)
         valid = [solution_option(i, s) for i, s in enumerate(solutions) if s.within_limits]
-        self.solution.options = valid or (NO_SOLUTION,)
+        self.solution_choices = tuple(valid) or (NO_SOLUTION,)
+        self.solution.options = self.solution_choices
         self.solution.disabled = not valid
         if session.selected is not None and solutions[session.selected].within_limits:
             assign(self.solution, solution_option(session.selected,
@@ -280,7 +295,9 @@ class Panels:
             self.message.content = ""
             return
         style = _MESSAGE_STYLE.get(message.kind, _MESSAGE_STYLE["info"])
+        text = message.text if len(message.text) <= MESSAGE_LIMIT else \
+            message.text[:MESSAGE_LIMIT - 1] + "…"
         self.message.content = (
             f'<div class="armlab-message" data-kind="{message.kind}" style="{style};'
             f'padding:6px 10px;margin:4px 0;border-radius:4px;font-size:0.85em;'
-            f'overflow-wrap:anywhere">{html.escape(message.text)}</div>')
+            f'overflow-wrap:anywhere">{html.escape(text)}</div>')

@@ -10,6 +10,10 @@ no robotics maths: IK, FK and planning are the same functions the CLI calls
 (:mod:`armlab.app.operations`, :func:`armlab.point_to_point`). User units (mm, degrees)
 stop here; the rest is SI.
 
+What a tab may choose is the session's :class:`~armlab.app.gui.offer.Offer`: the arms
+:meth:`Session.set_robot` switches to and the URLs :meth:`Session.open_port` opens (a
+refusal is an error message, and nothing changes).
+
 The view (:mod:`armlab.app.gui.view`) calls the actions and listens to ``on_change(what)``
 with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``,
 ``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``; listeners run
@@ -34,6 +38,7 @@ from numpy.typing import NDArray
 
 from armlab import units
 from armlab.app import operations
+from armlab.app.gui.offer import Offer
 from armlab.app.gui.worker import (
     ArmWorker,
     Cancelled,
@@ -95,12 +100,14 @@ class Session:
     """One robot, its inputs and results, and the worker that owns its bus.
 
     ``bus``: a URL, or None for the simulated arm (``sim://ROBOT``, in this process).
+    ``offer``: what a tab may choose (default: the shipped arms, ``robot`` and ``bus``).
     ``connect``: open the port at start. ``connect_options`` go to
     :meth:`armlab.bus.Arm.connect` (e.g. ``clock=`` for tests).
     """
 
     def __init__(self, robot: str | Robot = "puma", bus: str | None = None, *,
-                 connect: bool = True, connect_options: ConnectOptions | None = None):
+                 offer: Offer | None = None, connect: bool = True,
+                 connect_options: ConnectOptions | None = None):
         self._lock = threading.RLock()
         self._measured_lock = threading.Lock()
         self._listeners: list[Listener] = []
@@ -114,9 +121,11 @@ class Session:
         self._closed = threading.Event()
         self._threads: list[threading.Thread] = []
         self._generation = 0
+        first = load_robot(robot) if isinstance(robot, str) else robot
+        self.offer = Offer([first], bus=bus) if offer is None else offer
         self._start_thread(self._publish_measured, "armlab-measured")
         with self._lock:
-            self._setup(load_robot(robot) if isinstance(robot, str) else robot)
+            self._setup(first)
         if connect:
             self.open_port()
 
@@ -208,13 +217,18 @@ class Session:
         return operations.joints_to_user(self.robot, q)
 
     # --- actions: robot and port --------------------------------------------------------
-    def set_robot(self, name: str) -> None:
-        """Switch arms: a new session state, on the new arm's simulated bus (or the same
-        URL when one was given)."""
+    def set_robot(self, name: str) -> bool:
+        """Switch to the offered arm ``name``: a new session state, on the new arm's
+        simulated bus (or the same URL when one was given). False (and a message why)
+        for a name the offer does not hold."""
         with self._lock:
-            if name == self.robot.name:
-                return
-            robot = load_robot(name)
+            try:
+                robot = self.offer.robot(name)
+            except ArmlabError as exc:
+                self._say(str(exc), "error")
+                return False
+            if robot.name == self.robot.name:
+                return True
             was_connected = self.connected
             old = self.worker
             self._setup(robot)
@@ -223,15 +237,23 @@ class Session:
         if was_connected:
             self.open_port()
         self._say(f"{robot.model.title}")
+        return True
 
-    def open_port(self, url: str | None = None) -> None:
-        """Connect (default: this session's bus, or the simulated arm; "" = simulated)."""
+    def open_port(self, url: str | None = None) -> bool:
+        """Connect (default: this session's bus, or the simulated arm). ``url`` is what
+        a tab typed ("" = the simulated arm): False (and a message why) when the offer
+        does not accept it."""
         with self._lock:
             if url is not None:
-                self.bus_url = url or None
+                try:
+                    self.bus_url = self.offer.bus_url(url)
+                except ArmlabError as exc:
+                    self._say(str(exc), "error")
+                    return False
             target = self.bus_url or f"sim://{self.robot.name}"
             self._say(f"opening {target} …")
             self.worker.connect(self.bus_url)
+        return True
 
     def close_port(self) -> None:
         self.worker.stop()

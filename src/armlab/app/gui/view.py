@@ -8,6 +8,12 @@ worker's. The view takes its lock only to show the session (never while calling 
 session's actions, which hold the session's lock while they notify: one lock order), and
 marks the values it shows as its own (``_quiet``) so showing them fires no action.
 
+What a tab sends is checked first (:mod:`.widgets`: finite numbers in range, one of the
+options) against the view's own record of each control; a refused value is set back and
+the message says why, in one line. A failure of ours is logged in one line on
+``armlab.gui`` (:mod:`.server` guards the web server itself: same-origin websockets, no
+share tunnel).
+
 One tab controls, the others watch: the first browser tab to connect, or the one that
 presses "Take control", is the controller; an event from any other tab is ignored and its
 control set back, and that tab reads "watching — another tab has control".
@@ -19,9 +25,8 @@ import contextlib
 import sys
 import threading
 import time
-import traceback
 import webbrowser
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Protocol, TypeVar
 
 import numpy as np
@@ -29,16 +34,19 @@ import viser
 from numpy.typing import NDArray
 
 from armlab import units
+from armlab.app.gui import widgets
+from armlab.app.gui.offer import quoted
 from armlab.app.gui.panels import (
     ORIENTATIONS,
+    PERIOD_RANGE,
     PORT_ACTIONS,
     POSES,
-    ROBOTS,
     Panels,
     assign,
     solution_option,
 )
 from armlab.app.gui.scene import ArmScene
+from armlab.app.gui.server import LOG, GuiServer, open_server
 from armlab.app.gui.session import Message, Session
 from armlab.errors import ArmlabError
 from armlab.robot import Robot
@@ -66,15 +74,16 @@ class _Event(Protocol):
 
 
 E = TypeVar("E", bound=_Event)
+T = TypeVar("T")
 
 
 def serve_gui(session: Session, *, host: str = "127.0.0.1", port: int = 8080,
-              open_browser: bool = True) -> GuiApp:
-    """Serve the GUI for ``session`` on ``host:port`` (0: any free port; viser also moves
-    on to the next port when one is taken: :attr:`GuiApp.url` is the one bound) and open
-    the browser when asked."""
-    with contextlib.redirect_stdout(sys.stderr):     # viser prints a banner on stdout
-        server = viser.ViserServer(host=host, port=port, verbose=False)
+              open_browser: bool = True, allow_origins: Sequence[str] = ()) -> GuiApp:
+    """Serve the GUI for ``session`` on ``host:port`` (0: any free port, then
+    :attr:`GuiApp.url` is the one bound) and open the browser when asked. Websockets
+    from the page's own origin and ``allow_origins`` only (:func:`.server.open_server`);
+    InputError when the host or the port cannot be served."""
+    server = open_server(host, port, allow_origins)
     app = GuiApp(session, server)
     if open_browser:
         webbrowser.open(app.url)
@@ -86,7 +95,7 @@ class GuiApp:
     :attr:`scene` (the 3D view), :attr:`controller` (the client id of the controlling
     tab, None before any tab connects)."""
 
-    def __init__(self, session: Session, server: viser.ViserServer):
+    def __init__(self, session: Session, server: GuiServer):
         self.session = session
         self.server = server
         host = server.get_host()
@@ -98,6 +107,7 @@ class GuiApp:
         self._lock = threading.RLock()
         self._local = threading.local()
         self._accepted: dict[int, object] = {}       # id(handle) -> last value obeyed
+        self._checks: dict[int, widgets.Check] = {}  # id(handle) -> what it may send
         self._tabs: dict[int, tuple[viser.GuiMarkdownHandle, viser.GuiButtonHandle]] = {}
         self._warned: dict[int, float] = {}
         self._dragging = False
@@ -158,22 +168,46 @@ class GuiApp:
                 self.refused += 1
                 self._refuse(event)
                 return
+            try:
+                self._check(target)
+            except ArmlabError as exc:      # no control of ours sends that: set it back
+                self._refuse(event, notify=False)
+                self.panels.show_message(Message(str(exc), "error"))
+                return
             self._remember(target)
             try:
                 action(event)
             except Exception as exc:    # a bug must not leave the user without a word
-                traceback.print_exc()
-                self.panels.show_message(Message(f"internal error: {exc}", "error"))
+                LOG.error("armlab gui: internal error: %s: %s", type(exc).__name__,
+                          quoted(str(exc)))
+                self.panels.show_message(Message(
+                    f"internal error ({type(exc).__name__}); the terminal has a line "
+                    "about it", "error"))
         return callback
+
+    def _check(self, target: object) -> None:
+        """InputError when ``target``'s new value is not one its control may send."""
+        check = self._checks.get(id(target))
+        if check is not None:
+            value = (target.position if isinstance(target, viser.TransformControlsHandle)
+                     else getattr(target, "value", None))
+            check(value)
 
     def _remember(self, handle: object) -> None:
         if isinstance(handle, viser.GuiInputHandle):      # buttons have nothing to undo
             self._accepted[id(handle)] = handle.value
 
+    def _value(self, handle: viser.GuiInputHandle[T]) -> T:
+        """The control's last value obeyed (a tab's refused value may still be in the
+        handle while it is being set back)."""
+        value = self._accepted.get(id(handle), handle.value)
+        return value  # type: ignore[return-value]   # what the handle held
+
     def _refuse(self, event: _Event, notify: bool = True) -> None:
         target = event.target
         with self._lock, self._quiet():
             if isinstance(target, viser.TransformControlsHandle):
+                self._dragging = False
                 self.scene.move_target(self._target_m())
             elif id(target) in self._accepted:
                 assign(target, self._accepted[id(target)])
@@ -238,8 +272,9 @@ class GuiApp:
     # --- controls -> session ------------------------------------------------------------
     def _wire(self) -> None:
         p, s = self.panels, self.session
+        self._wire_checks()
         p.stop.on_click(self._control(lambda _: s.stop()))
-        p.robot.on_update(self._control(lambda _: s.set_robot(p.robot.value)))
+        p.robot.on_update(self._control(lambda _: s.set_robot(str(self._value(p.robot)))))
         p.port.on_click(self._control(self._on_port))
         for handle in (p.x, p.y, p.z, p.roll, p.pitch, p.yaw, p.orientation):
             handle.on_update(self._control(lambda _: self._set_target()))
@@ -247,8 +282,8 @@ class GuiApp:
         p.clear.on_click(self._control(lambda _: s.clear()))
         p.solution.on_update(self._control(self._on_solution))
         p.apply_fk.on_click(self._control(
-            lambda _: s.set_joints([h.value for h in self.panels.joints])))
-        p.period.on_update(self._control(lambda _: s.set_period(p.period.value)))
+            lambda _: s.set_joints([self._number(h) for h in self.panels.joints])))
+        p.period.on_update(self._control(lambda _: s.set_period(self._number(p.period))))
         p.gripper.on_update(self._control(self._on_gripper))
         p.move.on_click(self._control(lambda _: s.move()))
         p.go_to.on_click(self._control(
@@ -262,20 +297,40 @@ class GuiApp:
         for control in remembered:
             self._remember(control)
 
+    def _wire_checks(self) -> None:
+        """What each fixed control may send (the joints' and the gripper's follow the
+        robot: :meth:`_rebuild`)."""
+        p, s, c = self.panels, self.session, self._checks
+        far, turn = widgets.TARGET_LIMIT_MM, widgets.ANGLE_LIMIT_DEG
+        for handle in (p.x, p.y, p.z):
+            c[id(handle)] = widgets.number(handle.label, -far, far)
+        for handle in (p.roll, p.pitch, p.yaw):
+            c[id(handle)] = widgets.number(handle.label, -turn, turn)
+        c[id(p.period)] = widgets.number(p.period.label, *PERIOD_RANGE)
+        c[id(p.robot)] = widgets.choice("Robot", lambda: s.offer.names)
+        c[id(p.orientation)] = widgets.choice("Orientation", lambda: ORIENTATIONS)
+        c[id(p.solution)] = widgets.choice("Solution", lambda: p.solution_choices)
+        c[id(p.port)] = widgets.choice("Open/close", lambda: PORT_ACTIONS)
+        c[id(p.go_to)] = widgets.choice("Go to", lambda: POSES)
+        c[id(p.url)] = widgets.text("URL")
+        for box in (p.show_workspace, p.show_frames):
+            c[id(box)] = widgets.flag(box.label)
+        c[id(self.scene.gizmo)] = widgets.position("the target", far / 1000.0)
+
+    def _number(self, handle: viser.GuiInputHandle[float]) -> float:
+        return float(self._value(handle))          # checked on the way in: finite
+
     def _on_port(self, event: _Event) -> None:
         if self.panels.port.value != PORT_ACTIONS[0]:
             self.session.close_port()
             return
-        url = self.panels.url.value.strip()
-        if not url:
-            self.session.bus_url = None      # empty: the simulated arm
-        self.session.open_port(url or None)
+        self.session.open_port(str(self._value(self.panels.url)))    # "": simulated
 
     def _set_target(self) -> None:
         p = self.panels
-        self.session.set_target([p.x.value, p.y.value, p.z.value],
-                                [p.roll.value, p.pitch.value, p.yaw.value],
-                                automatic=p.orientation.value == ORIENTATIONS[0])
+        self.session.set_target([self._number(h) for h in (p.x, p.y, p.z)],
+                                [self._number(h) for h in (p.roll, p.pitch, p.yaw)],
+                                automatic=self._value(p.orientation) == ORIENTATIONS[0])
 
     def _calculate(self) -> None:
         self._set_target()        # the typed values, even if their own events are late
@@ -283,16 +338,16 @@ class GuiApp:
 
     def _on_solution(self, event: _Event) -> None:
         for i, s in enumerate(self.session.solutions):
-            if solution_option(i, s) == self.panels.solution.value:
+            if solution_option(i, s) == self._value(self.panels.solution):
                 if i != self.session.selected:
                     self.session.select(i)
                 return
 
     def _on_gripper(self, event: _Event) -> None:
-        self.session.set_gripper(self.panels.gripper.value)
+        self.session.set_gripper(self._number(self.panels.gripper))
         self._draw_commanded()
 
-    def _on_drag(self, event: viser.TransformControlsEvent) -> None:
+    def _on_drag(self, event: viser.TransformControlsEvent) -> None:  # checked: _control
         """The gizmo: a live IK preview while it is dragged (throttled), and at release."""
         self._dragging = event.phase != "end"
         now = time.monotonic()
@@ -304,7 +359,7 @@ class GuiApp:
         self.session.preview(xyz)
 
     def _toggle_workspace(self) -> None:
-        on = self.panels.show_workspace.value
+        on = bool(self._value(self.panels.show_workspace))
         robot = self.session.robot
         if not on or self._cloud_robot == robot.name or self._sampling:
             with self._lock:
@@ -327,7 +382,7 @@ class GuiApp:
             if robot is not self.session.robot:
                 return                       # switched arms meanwhile
             self._cloud_robot = robot.name
-            self.scene.show_workspace(points, self.panels.show_workspace.value)
+            self.scene.show_workspace(points, bool(self._value(self.panels.show_workspace)))
             self.panels.show_message(Message(f"workspace: {len(points):,} reachable tool "
                                              "positions"))
 
@@ -381,8 +436,7 @@ class GuiApp:
         s, p = self.session, self.panels
         robot = s.robot
         with self._quiet():
-            if robot.name not in p.robot.options:
-                p.robot.options = (*ROBOTS, robot.name)
+            p.robot.options = s.offer.names
             assign(p.robot, robot.name)
             assign(p.show_workspace, False)
             self.server.gui.set_panel_label(f"armlab — {robot.model.title.split(',')[0]}")
@@ -390,9 +444,12 @@ class GuiApp:
                 self.scene.rebuild(robot.n + 2)
                 self._drawn, self._cloud_robot = robot, None
             p.rebuild_joints(s)
-            for handle in p.joints:                       # read by Apply FK
-                handle.on_update(self._control(lambda _: None))
+            for handle, (lo, hi) in zip(p.joints, p.joint_ranges(s), strict=True):
+                self._checks[id(handle)] = widgets.number(handle.label, lo, hi)
+                handle.on_update(self._control(lambda _: None))    # read by Apply FK
                 self._remember(handle)
+            self._checks[id(p.gripper)] = widgets.number(p.gripper.label, 0.0,
+                                                         p.gripper_max(s))
             p.rebuild_plots(s)
             p.show_all(s)
             self._draw_commanded()
@@ -405,8 +462,8 @@ class GuiApp:
         with self._lock:
             frames = s.frames(s.commanded)
             self.scene.draw_commanded(frames, float(units.length_from_user(
-                self.panels.gripper.value)))
-            self.scene.show_frames(frames if self.panels.show_frames.value else None)
+                self._number(self.panels.gripper))))
+            self.scene.show_frames(frames if self._value(self.panels.show_frames) else None)
 
     def _target_m(self) -> NDArray[np.float64]:
         return units.length_from_user(self.session.inputs.target_mm)
