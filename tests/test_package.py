@@ -424,7 +424,7 @@ def test_the_readmes_main_job_is_a_command() -> None:
     from armlab.app.cli import _parser
     command = _quick_start()[0].split("python3 -m armlab ", 1)[1].split()
     args = _parser().parse_args([*command, "--no-browser"])
-    assert args.command == "gui" and args.robot == "puma" and args.bus is None
+    assert args.command == "gui" and args.robot == ["puma"] and args.bus is None
 
 
 # --------------------------------------------------------------------------------------
