@@ -63,6 +63,13 @@ def test_split_url() -> None:
     assert split_url("socket://127.0.0.1:9000").target == "127.0.0.1:9000"
     with pytest.raises(TransportError, match="unknown scheme 'http'"):
         split_url("http://x")
+    # pyserial reads schemes case-insensitively: an upper-case one is that scheme, never a
+    # serial device's path
+    upper = split_url("SOCKET://10.0.0.1:80")
+    assert (upper.scheme, upper.target) == ("socket", "10.0.0.1:80")
+    assert upper.url == "socket://10.0.0.1:80"
+    with pytest.raises(TransportError, match="unknown scheme 'http'"):
+        split_url("HTTP://x")
     with pytest.raises(TransportError, match="sim:// needs a robot"):
         split_url("sim://")
 

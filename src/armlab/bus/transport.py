@@ -282,12 +282,15 @@ def split_url(url: str) -> SplitURL:
     """Parse a bus URL (see the module docstring); TransportError for unknown schemes."""
     legacy = url.startswith("legacy+")
     inner = url[len("legacy+"):] if legacy else url
-    m = re.match(r"^([a-z][a-z0-9+.-]*)://(.*)$", inner)
+    # a scheme is case-insensitive (RFC 3986), as pyserial reads it: "SOCKET://host:80"
+    # is TCP, never a serial device's path
+    m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*)://(.*)$", inner)
     if m is None:
         if not inner:
             raise TransportError("empty bus URL", url=url)
         return SplitURL(legacy, "serial", inner, inner)
-    scheme, rest = m.group(1), m.group(2)
+    scheme, rest = m.group(1).lower(), m.group(2)
+    inner = f"{scheme}://{rest}"
     if scheme in ("sim", "socket", "loop", "rfc2217", "spy", "alt", "hwgrep"):
         if scheme == "sim" and not rest:
             raise TransportError("sim:// needs a robot, e.g. sim://puma", url=url)
