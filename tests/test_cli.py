@@ -504,7 +504,8 @@ BAD_INPUT = [
                  f"armlab: error: puma has 6 joints ({_PUMA_JOINTS}); got 2 values",
                  id="ik-near-wrong-count"),
     pytest.param(["fk", "puma", "nan", "0", "0", "0", "0", "0"], 2,
-                 "armlab: error: puma: q contains NaN or infinite values", id="fk-nan"),
+                 "armlab fk: error: argument Q: expected a finite number (deg or mm), got "
+                 "'nan' (usage: armlab fk --help)", id="fk-nan"),
     pytest.param(["info", "robotx"], 2,
                  "armlab: error: no robot 'robotx': not a shipped robot (scara, "
                  "anthropomorphic, puma) and no such file", id="info-unknown-robot"),
@@ -559,7 +560,8 @@ def test_user_model_file_works_from_the_cli(capsys: pytest.CaptureFixture[str],
 
 
 @pytest.mark.parametrize(("argv", "last_line"), [
-    (["fk", "puma", "a"], "armlab fk: error: argument Q: invalid float value: 'a'"),
+    (["fk", "puma", "a"], "armlab fk: error: argument Q: expected a number (deg or mm), got "
+                          "'a' (usage: armlab fk --help)"),
     ([], "armlab: error: the following arguments are required: COMMAND"),
     (["fk", "puma"], "armlab fk: error: the following arguments are required: Q"),
     (["ik", "puma", "1", "2", "3", "--rpy", "1", "2"],
@@ -571,13 +573,131 @@ def test_user_model_file_works_from_the_cli(capsys: pytest.CaptureFixture[str],
 ])
 def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str], argv: list[str],
                              last_line: str) -> None:
-    with pytest.raises(SystemExit) as info:
-        main(argv)
-    assert info.value.code == 2
+    """One line, no usage block; main returns the status argparse would exit with."""
+    assert main(argv) == 2
     out, err = capsys.readouterr()
     assert out == ""
-    assert err.splitlines()[-1].startswith(last_line)
-    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1 and err.startswith(last_line), err
+    assert err.rstrip("\n").endswith(" --help)")
+
+
+# --------------------------------------------------------------------------------------
+# bounds and bad numbers: each of these was a traceback, a TiB allocation or hours of work
+# --------------------------------------------------------------------------------------
+
+_TRAJ = ["traj", "puma", "--from", *["0"] * 6, "--to", "10", *["0"] * 5]
+_LINE = ["line", "scara", "--from-xyz", "300", "150", "150", "--to-xyz", "300", "100", "150"]
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    pytest.param([*_TRAJ, "--period", "1e6", "--dt", "1e-6"],
+                 "armlab: error: 1e+06 s sampled every 1e-06 s would be 1e+12 samples, more "
+                 "than the 1,000,000 a motion may hold (each keeps t, q, q̇ and q̈ per joint): "
+                 "choose a larger dt or a shorter motion", id="traj-7-TiB"),
+    pytest.param([*_LINE, "--rpy", "nan", "0", "0"],
+                 "armlab line: error: argument --rpy: expected a finite number (deg), got "
+                 "'nan' (usage: armlab line --help)", id="line-rpy-nan"),
+    pytest.param(["workspace", "scara", "--resolution", "1e-9"],
+                 "armlab: error: resolution must be a finite number ≥ 1e-06 m (finer cells "
+                 "would not fit the grid); got 1e-12 m", id="workspace-resolution"),
+    pytest.param(["workspace", "scara", "--seed", "-1"],
+                 "armlab workspace: error: argument --seed: expected a whole number ≥ 0, got "
+                 "'-1' (usage: armlab workspace --help)", id="workspace-seed"),
+    pytest.param(["workspace", "scara", "--samples", "3000000000"],
+                 "armlab: error: samples must be a whole number 1 .. 100,000,000 (more would "
+                 "run for many minutes and change no result); got 3000000000",
+                 id="workspace-samples"),
+    pytest.param(["size", "puma", "--samples", "3000000000"],
+                 "armlab: error: samples must be a whole number 1 .. 1,048,576 (evaluated in "
+                 "one batch; the refinement, not more samples, finds the maximum), got "
+                 "3000000000", id="size-samples"),
+    pytest.param([*_TRAJ, "--period", "1", "--csv", "/nonexistent-armlab/t.csv"],
+                 "armlab: error: cannot write the samples to '/nonexistent-armlab/t.csv': the "
+                 "directory '/nonexistent-armlab' does not exist", id="traj-csv-missing-dir"),
+    pytest.param([*_TRAJ, "--period", "1", "--plot", "/nonexistent-armlab/t.png"],
+                 "armlab: error: cannot write the plot to '/nonexistent-armlab/t.png': the "
+                 "directory '/nonexistent-armlab' does not exist", id="traj-plot-missing-dir"),
+    pytest.param(["dynamics", "puma", "--q", "nan", *["0"] * 5],
+                 "armlab dynamics: error: argument --q: expected a finite number (deg or mm), "
+                 "got 'nan' (usage: armlab dynamics --help)", id="dynamics-q-nan"),
+    pytest.param(["ik", "puma", "300", "100", "200", "--near", "nan", *["0"] * 5],
+                 "armlab ik: error: argument --near: expected a finite number (deg or mm), got "
+                 "'nan' (usage: armlab ik --help)", id="ik-near-nan-was-ignored"),
+    pytest.param(["fk", "puma", "1e308", *["0"] * 5],
+                 "armlab fk: error: argument Q: '1e308' is beyond ±1e+09 (deg or mm): no "
+                 "length, angle, time or mass of these arms comes near it (usage: armlab fk "
+                 "--help)", id="fk-1e308-was-accepted"),
+    pytest.param([*_TRAJ, "--period", "-1"],
+                 "armlab traj: error: argument --period: expected a positive number (s), got "
+                 "'-1' (usage: armlab traj --help)", id="traj-negative-period"),
+    pytest.param(["equations", "puma", "-o", "/nonexistent-armlab/e.md"],
+                 "armlab: error: cannot write the equations to '/nonexistent-armlab/e.md': the "
+                 "directory '/nonexistent-armlab' does not exist", id="equations-before-work"),
+])
+def test_bounds_and_bad_numbers_are_one_line(capsys: pytest.CaptureFixture[str],
+                                             argv: list[str], message: str) -> None:
+    code, out, err = run(capsys, *argv)
+    assert (code, out) == (2, "")
+    assert err == message + "\n"
+
+
+def test_usage_is_printed_only_on_help(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["traj", "--help"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("usage: armlab traj ") and "--period" in out and err == ""
+    assert main(["traj", "puma"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "usage:" not in err.replace("(usage: armlab traj --help)", "")
+    assert err == ("armlab traj: error: the following arguments are required: --from, --to "
+                   "(usage: armlab traj --help)\n")
+
+
+@pytest.mark.parametrize(("raised", "status", "line"), [
+    (KeyboardInterrupt(), 130, "armlab info: interrupted"),
+    (ZeroDivisionError("float division by zero"), 70,
+     "armlab info: internal error: ZeroDivisionError: float division by zero (a bug in "
+     "armlab; ARMLAB_TRACEBACK=1 shows where)"),
+    (MemoryError("line one\nline two"), 70,
+     "armlab info: internal error: MemoryError: line one; line two (a bug in armlab; "
+     "ARMLAB_TRACEBACK=1 shows where)"),
+])
+def test_an_interrupt_or_a_bug_is_one_line_not_a_traceback(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+        raised: BaseException, status: int, line: str) -> None:
+    from armlab.app import cmd_kinematics
+
+    def handler(args: object) -> Any:
+        raise raised
+    monkeypatch.delenv("ARMLAB_TRACEBACK", raising=False)
+    monkeypatch.setattr(cmd_kinematics, "_info", handler)
+    assert main(["info", "puma"]) == status
+    out, err = capsys.readouterr()
+    assert (out, err) == ("", line + "\n")
+    if status == 70:
+        monkeypatch.setenv("ARMLAB_TRACEBACK", "1")
+        with pytest.raises(type(raised)):
+            main(["info", "puma"])
+
+
+def test_number_and_count_options_say_what_they_expect() -> None:
+    import argparse
+
+    from armlab.app.cli import Count, Number
+    assert Number("s", "positive")("0.5") == 0.5
+    assert Number("kg", "non-negative")("0") == 0.0
+    assert Number()("-1e9") == -1e9
+    assert Count(0)("0") == 0
+    for parse, text, message in [
+            (Number("s", "positive"), "0", "expected a positive number (s), got '0'"),
+            (Number("kg", "non-negative"), "-1", "expected a non-negative number (kg), got "
+             "'-1'"),
+            (Number(), "inf", "expected a finite number, got 'inf'"),
+            (Number(), "1" * 80, "is beyond ±1e+09: no length"),
+            (Number(), "x" * 80, "expected a number, got '" + "x" * 39 + "…'"),
+            (Count(1), "1e6", "expected a whole number ≥ 1, got '1e6'"),
+            (Count(0), "-1", "expected a whole number ≥ 0, got '-1'")]:
+        with pytest.raises(argparse.ArgumentTypeError, match=re.escape(message)):
+            parse(text)
 
 
 # --------------------------------------------------------------------------------------

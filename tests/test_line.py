@@ -306,5 +306,17 @@ def test_cli_line_bad_input_exits_2(capsys: pytest.CaptureFixture[str],
                                     monkeypatch: pytest.MonkeyPatch) -> None:
     code, out, err = run(capsys, monkeypatch, "line", "puma", *_xyz("puma"), "--duration", "0")
     assert (code, out) == (2, "")
-    assert err == "armlab: error: duration must be a positive number of seconds; got 0.0\n"
+    assert err == ("armlab line: error: argument --duration: expected a positive number (s), "
+                   "got '0' (usage: armlab line --help)\n")
     assert armlab.load_robot("puma").n == 6
+
+
+@pytest.mark.parametrize("bad", [{"rpy": [math.nan, 0.0, 0.0]}, {"rpy": [0.0, math.inf, 0.0]},
+                                 {"start": [math.nan, 0.1, 0.1]}])
+def test_a_line_with_nan_or_inf_is_an_input_error(bad: dict[str, Any]) -> None:
+    """rpy = NaN reached scipy's Rotation and came out as LinAlgError."""
+    robot = get_robot("scara")
+    args: dict[str, Any] = {"start": [0.3, 0.15, 0.15], "goal": [0.3, 0.1, 0.15],
+                            "rpy": [0.0, 0.0, 0.0], **bad}
+    with pytest.raises(InputError, match="NaN or infinite"):
+        cartesian_line(robot, args["start"], args["goal"], 2.0, rpy=args["rpy"])

@@ -534,7 +534,8 @@ def test_a_trajectory_faster_than_a_servo_excludes_it() -> None:
     ({"required_factor": 0.0}, "required factor must be a positive number"),
     ({"supply": -3.0}, "supply voltage must be a positive number"),
     ({"basis": "peak"}, "factor basis must be one of stall, nominal, steady"),
-    ({"samples": 0}, "samples must be a positive integer"),
+    ({"samples": 0}, "samples must be a whole number 1 .. 1,048,576"),
+    ({"samples": 3_000_000_000}, "samples must be a whole number 1 .. 1,048,576"),
 ])
 def test_bad_arguments(kwargs: dict[str, Any], message: str) -> None:
     with pytest.raises(armlab.InputError, match=message):

@@ -290,6 +290,24 @@ def test_sample_times_each_once(puma: armlab.Robot, T: float, dt: float, count: 
     assert traj.samples(0.05).t[-1] == T
 
 
+def test_sampling_is_bounded_before_anything_is_allocated(puma: armlab.Robot) -> None:
+    """1e6 s every 1e-6 s tried to allocate 7 TiB (MemoryError); a period of 1e300 s made
+    numpy's "Maximum allowed size exceeded": both are one InputError saying the limit."""
+    from armlab.trajectory.trajectory import MAX_SAMPLES
+    message = (r"1e\+06 s sampled every 1e-06 s would be 1e\+12 samples, more than the "
+               r"1,000,000 a motion may hold \(each keeps t, q, q̇ and q̈ per joint\): "
+               r"choose a larger dt or a shorter motion")
+    with pytest.raises(InputError, match=message):
+        point_to_point(puma, np.zeros(6), np.full(6, 0.1), period=1e6, dt=1e-6)
+    with pytest.raises(InputError, match="samples, more than the 1,000,000"):
+        point_to_point(puma, np.zeros(6), np.full(6, 0.1), period=1e300)
+    with pytest.raises(InputError, match="a motion's times must be finite"):
+        sample_times(0.0, math.inf, 0.01)
+    assert sample_times(0.0, (MAX_SAMPLES - 1) * 1e-3, 1e-3).size == MAX_SAMPLES
+    with pytest.raises(InputError, match="more than the 1,000,000"):
+        sample_times(0.0, MAX_SAMPLES * 1e-3, 1e-3)
+
+
 @pytest.mark.parametrize("profile", PROFILES)
 def test_fast_evaluation_equals_plain_polynomials(puma: armlab.Robot, profile: str) -> None:
     rng = np.random.default_rng(10)

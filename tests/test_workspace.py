@@ -251,10 +251,32 @@ def test_sampling_is_deterministic_and_reports_progress() -> None:
 
 def test_sampling_rejects_bad_arguments() -> None:
     robot = get_robot("scara")
-    with pytest.raises(InputError, match="must be positive"):
+    with pytest.raises(InputError, match=r"samples must be a whole number 1 \.\. 100,000,000"):
         sample_workspace(robot, 0)
     with pytest.raises(InputError, match=r"limits must be \(lower, upper\), each \(4,\)"):
         sample_workspace(robot, 10, limits=(robot.lower[:3], robot.upper[:3]))
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    # 3e9 samples ran for hours; a negative seed was numpy's ValueError; a 1e-12 m cell
+    # overflowed the grid's int64 size check into numpy's "array is too big"
+    ({"samples": 3_000_000_000}, r"samples must be a whole number 1 \.\. 100,000,000 \(more "
+     r"would run for many minutes and change no result\); got 3000000000"),
+    ({"samples": 10.5}, "samples must be a whole number"),
+    ({"seed": -1}, r"seed must be a whole number ≥ 0; got -1"),
+    ({"seed": 1.5}, r"seed must be a whole number ≥ 0; got 1.5"),
+    ({"resolution": 1e-12}, r"resolution must be a finite number ≥ 1e-06 m \(finer cells "
+     r"would not fit the grid\); got 1e-12 m"),
+    ({"resolution": math.inf}, "resolution must be a finite number"),
+    ({"resolution": math.nan}, "resolution must be a finite number"),
+    ({"angle_resolution": 0.0}, "angle_resolution must be a finite number ≥ 1e-05 rad"),
+    ({"resolution": 2e-6}, r"the workspace grid would need [\d,]+ cells, more than the "
+     r"400,000,000 \(400 MB\) it may use: choose a coarser resolution"),
+])
+def test_sampling_bounds_the_work_it_is_asked_for(kwargs: dict[str, Any], message: str
+                                                  ) -> None:
+    with pytest.raises(InputError, match=message):
+        sample_workspace(get_robot("scara"), **{"samples": 1000, **kwargs})
 
 
 # ------------------------------------------------------------------ reach
@@ -392,4 +414,5 @@ def test_cli_workspace_bad_input(capsys: pytest.CaptureFixture[str],
                                  monkeypatch: pytest.MonkeyPatch) -> None:
     code, out, err = run(capsys, monkeypatch, "workspace", "scara", "--samples", "0")
     assert (code, out) == (2, "")
-    assert err == "armlab: error: --samples (0) and --resolution (5.0 mm) must be positive\n"
+    assert err == ("armlab workspace: error: argument --samples: expected a whole number ≥ 1, "
+                   "got '0' (usage: armlab workspace --help)\n")

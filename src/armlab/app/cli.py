@@ -1,8 +1,14 @@
 """The ``armlab`` command line. Millimetres and degrees, like the founding document.
 
-Every command takes ``--json``. An error prints one line and exits with the status
-:data:`EXIT_STATUS` gives its class: 1 (``armlab: ...``) for a target or a line that
-cannot be solved, 2 (``armlab: error: ...``) for bad input and everything else.
+Every command takes ``--json``. An error prints one line on stderr, never a traceback,
+and exits with the status :data:`EXIT_STATUS` gives its class: 1 (``armlab: ...``) for a
+target or a line that cannot be solved, 2 (``armlab: error: ...``) for bad input and
+everything else. A usage error (an unknown option, a missing argument, a number option
+given NaN, infinity, a negative or absurdly large value: :class:`Number`, :class:`Count`)
+is one line too, ``armlab traj: error: argument --dt: ...``, exit 2; the usage text comes
+only with ``--help``. Ctrl-C exits 130 (:data:`INTERRUPTED`) with one line; an exception
+armlab did not mean to raise is a bug, reported in one line with exit 70
+(:data:`INTERNAL_ERROR`; ``ARMLAB_TRACEBACK=1`` shows the traceback).
 
 Each command lives in a module of its own (:data:`COMMANDS`), imported only when that
 command runs: ``armlab fk`` never loads the plotting, symbolic, bus or GUI stacks.
@@ -14,17 +20,19 @@ import argparse
 import contextlib
 import importlib
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from types import ModuleType
-from typing import Protocol
+from typing import Literal, NoReturn, Protocol
 
 from armlab.app.results import Report, to_json
 from armlab.errors import ArmlabError
 
-__all__ = ["COMMANDS", "EXIT_STATUS", "Command", "Handler", "Subcommands", "add_command",
+__all__ = ["COMMANDS", "EXIT_STATUS", "INTERNAL_ERROR", "INTERRUPTED", "MAX_MAGNITUDE",
+           "Command", "Count", "Handler", "Number", "Parser", "Subcommands", "add_command",
            "exit_status", "main"]
 
 #: the exit status of an error, by the first of its classes (most specific first, along
@@ -34,6 +42,83 @@ EXIT_STATUS: dict[str, int] = {
     "armlab.trajectory.errors.LineError": 1,    # a Cartesian line leaves the workspace
     "armlab.errors.ArmlabError": 2,             # bad input, files, plans, limits, the bus
 }
+
+#: exit status after Ctrl-C (the shell's 128 + SIGINT)
+INTERRUPTED = 130
+#: exit status of an exception armlab did not mean to raise (sysexits' EX_SOFTWARE)
+INTERNAL_ERROR = 70
+#: the largest magnitude a real-valued option takes: no length (mm), angle (°), time (s),
+#: mass (kg) or rate of a desk-sized arm comes near it, and beyond it the kinematics
+#: lose every digit (an angle of 10¹⁷° has no meaningful cosine)
+MAX_MAGNITUDE = 1e9
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with the one line that matters: a usage error prints
+    ``armlab traj: error: ...`` and exits 2, without the usage block (``--help`` shows it)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {_one_line(message)} (usage: {self.prog} "
+                  f"--help)\n")
+
+
+def _one_line(text: str, limit: int = 300) -> str:
+    """``text`` on one line (its lines joined by "; "), cut to ``limit`` characters."""
+    flat = "; ".join(part.strip() for part in text.splitlines() if part.strip())
+    return flat if len(flat) <= limit else flat[:limit - 1] + "…"
+
+
+def _quote(text: str) -> str:
+    return repr(_one_line(text, 40))
+
+
+@dataclass(frozen=True)
+class Number:
+    """An argparse ``type``: a finite real of magnitude at most :data:`MAX_MAGNITUDE`,
+    positive or non-negative when ``sign`` says so; ``unit`` goes into the message
+    (argparse adds the option's name: ``argument --dt: expected a positive number (s),
+    got 'nan'``)."""
+    unit: str = ""
+    sign: Literal["any", "positive", "non-negative"] = "any"
+
+    def __call__(self, text: str) -> float:
+        kind = "" if self.sign == "any" else f"{self.sign} "
+        unit = f" ({self.unit})" if self.unit else ""
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a {kind}number{unit}, got {_quote(text)}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected a finite {kind}number{unit}, got "
+                                             f"{_quote(text)}")
+        if abs(value) > MAX_MAGNITUDE:
+            raise argparse.ArgumentTypeError(
+                f"{_quote(text)} is beyond ±{MAX_MAGNITUDE:g}{unit}: no length, angle, "
+                f"time or mass of these arms comes near it")
+        if (self.sign == "positive" and value <= 0) or (self.sign == "non-negative"
+                                                       and value < 0):
+            raise argparse.ArgumentTypeError(f"expected a {kind}number{unit}, got {_quote(text)}")
+        return value
+
+
+@dataclass(frozen=True)
+class Count:
+    """An argparse ``type``: a whole number ≥ ``minimum``, given in digits (``1000000``,
+    not ``1e6``). An upper bound belongs to the library that does the work."""
+    minimum: int = 1
+
+    def __call__(self, text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number ≥ {self.minimum}, got {_quote(text)}"
+            ) from None
+        if value < self.minimum:
+            raise argparse.ArgumentTypeError(f"expected a whole number ≥ {self.minimum}, "
+                                             f"got {_quote(text)}")
+        return value
 
 
 #: a command's handler takes the parsed arguments and returns (its result, its text)
@@ -118,7 +203,7 @@ def _parser(load: Collection[str] | None = None) -> argparse.ArgumentParser:
     """The command line with every command's arguments, or only with those of the
     commands in ``load`` (the others listed by name and help, their modules not
     imported)."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="armlab", description="Design, analyse and drive small servo-built arms. "
         "ROBOT is scara, anthropomorphic, puma or the path of a model file.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -159,24 +244,44 @@ def _kernels_for(command: str | None) -> contextlib.AbstractContextManager[None]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status (also for ``--help`` and usage errors, which
+    argparse ends with ``SystemExit``)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     command = _command_of(argv)
-    args = _parser(() if command is None else (command,)).parse_args(argv)
+    try:
+        args = _parser(() if command is None else (command,)).parse_args(argv)
+    except SystemExit as exc:   # --help (0) or a usage error (2), already printed
+        return exc.code if isinstance(exc.code, int) else 2
     handler: Handler = args.handler
     try:
         with _kernels_for(command):
             data, text = handler(args)
     except ArmlabError as exc:
         status = exit_status(exc)
-        print(f"armlab: {'error: ' if status == 2 else ''}{exc}", file=sys.stderr)
+        print(f"armlab: {'error: ' if status == 2 else ''}{_one_line(str(exc), 2000)}",
+              file=sys.stderr)
         return status
+    except KeyboardInterrupt:
+        print(f"armlab {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except Exception as exc:
+        return _internal_error(f"armlab {args.command}", exc)
     try:
         print(json.dumps(to_json(data), indent=2) if args.json else text, flush=True)
     except BrokenPipeError:
         # the reader went away (armlab ... | head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
+
+
+def _internal_error(prog: str, exc: Exception) -> int:
+    """A bug, not the user's input: one line naming the exception (``ARMLAB_TRACEBACK=1``
+    re-raises it, for whoever fixes it)."""
+    if os.environ.get("ARMLAB_TRACEBACK"):
+        raise exc
+    print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(str(exc), 200)} (a "
+          f"bug in armlab; ARMLAB_TRACEBACK=1 shows where)", file=sys.stderr)
+    return INTERNAL_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

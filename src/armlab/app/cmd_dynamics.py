@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Number, Subcommands, add_command
 from armlab.app.operations import joints_from_user
 from armlab.robot import Robot, load_robot
 
@@ -37,15 +37,15 @@ class DynamicsReport:
 def register(sub: Subcommands) -> None:
     p = add_command(sub, "dynamics", _run)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--q", nargs="+", type=float, required=True, metavar="Q",
+    p.add_argument("--q", nargs="+", type=Number("deg or mm"), required=True, metavar="Q",
                    help="joint values, deg (mm for prismatic joints)")
-    p.add_argument("--qd", nargs="+", type=float, metavar="QD",
+    p.add_argument("--qd", nargs="+", type=Number("deg/s or mm/s"), metavar="QD",
                    help="joint velocities, deg/s (mm/s); default 0")
-    p.add_argument("--qdd", nargs="+", type=float, metavar="QDD",
+    p.add_argument("--qdd", nargs="+", type=Number("deg/s² or mm/s²"), metavar="QDD",
                    help="joint accelerations, deg/s² (mm/s²); default 0")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=Number("kg", "non-negative"), default=0.0, metavar="KG",
                    help="point mass at the tool, kg (default 0)")
-    p.add_argument("--gravity", type=float, default=9.81, metavar="G",
+    p.add_argument("--gravity", type=Number("m/s²"), default=9.81, metavar="G",
                    help="m/s², along −z of the base (default 9.81)")
 
 

@@ -16,8 +16,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from armlab.app.cli import Subcommands, add_command
-from armlab.app.output import write_output
+from armlab.app.cli import Number, Subcommands, add_command
+from armlab.app.output import check_writable, write_output
 from armlab.app.results import OMIT_NONE
 from armlab.dynamics.symbolic import FORMATS, TextProgress, load_or_derive, render
 from armlab.errors import InputError
@@ -46,7 +46,7 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--format", choices=FORMATS, default="markdown",
                    help="markdown (default), latex (a standalone document) or python "
                    "(a module defining dynamics(q, qd, g=9.81) -> (D, H, C))")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=Number("kg", "non-negative"), default=0.0, metavar="KG",
                    help="point mass at the tool, kg, lumped into the last link (default 0)")
     p.add_argument("-o", "--output", type=Path, default=None, metavar="FILE",
                    help="write the text to FILE and print its path")
@@ -60,6 +60,7 @@ def equations_report(robot: Robot, fmt: str = "markdown", payload: float = 0.0,
     """The formulas as text in ``fmt``, with the time taken (s) and where they came from."""
     if fmt not in FORMATS:
         raise InputError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
+    check_writable(output, "equations")   # before minutes of derivation, not after
     start = time.perf_counter()
     bar = TextProgress(sys.stderr) if progress else None
     result = load_or_derive(robot.model, payload=payload, progress=bar, use_cache=use_cache)

@@ -8,7 +8,7 @@ import argparse
 from dataclasses import dataclass, field
 
 from armlab.app import operations
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Number, Subcommands, add_command
 from armlab.app.results import INLINE
 from armlab.app.text import format_describe, format_forward, format_inverse
 from armlab.robot import load_robot
@@ -39,16 +39,16 @@ def register(sub: Subcommands) -> None:
     p.add_argument("robot", metavar="ROBOT")
     p = add_command(sub, "fk", _fk)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("q", nargs="+", type=float, metavar="Q")
+    p.add_argument("q", nargs="+", type=Number("deg or mm"), metavar="Q")
     p = add_command(sub, "ik", _ik)
     p.add_argument("robot", metavar="ROBOT")
     for axis in "xyz":
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis} in mm")
-    p.add_argument("--rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
+        p.add_argument(axis, type=Number("mm"), metavar=axis.upper(), help=f"{axis} in mm")
+    p.add_argument("--rpy", nargs=3, type=Number("deg"), metavar=("ROLL", "PITCH", "YAW"),
                    help="orientation in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll); "
                    "default: the arm's automatic orientation (approach axis down)")
     p.add_argument("--all", action="store_true", help="list every branch")
-    p.add_argument("--near", nargs="+", type=float, metavar="Q",
+    p.add_argument("--near", nargs="+", type=Number("deg or mm"), metavar="Q",
                    help="choose the solution nearest these joint values (default: home)")
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command
 from armlab.app.sizing_results import FactorSet, Sizing, Torque, sizing_data
 from armlab.dynamics import sizing
 from armlab.robot import load_robot
@@ -25,15 +25,15 @@ __all__ = ["format_sizing", "register"]
 def register(sub: Subcommands) -> None:
     p = add_command(sub, "size", _run)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=Number("kg", "non-negative"), default=0.0, metavar="KG",
                    help="point mass at the tool, kg (default 0; the document's checks use "
                    "0.25)")
-    p.add_argument("--supply", type=float, default=None, metavar="V",
+    p.add_argument("--supply", type=Number("V", "positive"), default=None, metavar="V",
                    help="servo supply voltage (default: the model's, 12 V)")
     p.add_argument("--trajectory", default=None, metavar="CSV",
                    help="sampled trajectory: columns t,q1..qn,qd1..qdn,qdd1..qddn in SI, "
                    "or with _deg (_mm) suffixes")
-    p.add_argument("--factor", type=float, default=2.0, metavar="F",
+    p.add_argument("--factor", type=Number("", "positive"), default=2.0, metavar="F",
                    help="safety factor the recommended servo must reach (default 2)")
     p.add_argument("--basis", choices=sizing.BASES, default="stall",
                    help="torque the factor is measured on: stall torque at the supply "
@@ -41,7 +41,7 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--protocol", type=int, choices=(1, 2), action="append", default=None,
                    help="only recommend servos speaking this Dynamixel protocol "
                    "(repeatable; default any)")
-    p.add_argument("--samples", type=int, default=4096, metavar="N",
+    p.add_argument("--samples", type=Count(1), default=4096, metavar="N",
                    help="quasi-random configurations for the worst-case search (default "
                    "4096)")
 

@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from armlab import units
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Number, Subcommands, add_command
 from armlab.app.operations import joints_from_user
+from armlab.app.output import check_writable, write_with
 from armlab.app.results import INLINE, JSON
 from armlab.model import write_motion_csv
 from armlab.robot import Robot, load_robot
@@ -42,25 +43,28 @@ class TrajectoryReport:
 def register(sub: Subcommands) -> None:
     p = add_command(sub, "traj", _run)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--from", dest="q_from", nargs="+", type=float, required=True,
+    p.add_argument("--from", dest="q_from", nargs="+", type=Number("deg or mm"), required=True,
                    metavar="Q", help="start joint values, deg (mm for prismatic joints)")
-    p.add_argument("--to", dest="q_to", nargs="+", type=float, action="append",
+    p.add_argument("--to", dest="q_to", nargs="+", type=Number("deg or mm"), action="append",
                    required=True, metavar="Q",
                    help="goal joint values; repeat for via points, the last is the goal")
-    p.add_argument("--period", nargs="+", type=float, default=None, metavar="S",
+    p.add_argument("--period", nargs="+", type=Number("s", "positive"), default=None,
+                   metavar="S",
                    help="duration of each segment, s (quartic-blend and quintic need it; "
                    "trapezoid: default the shortest; min-time ignores it)")
     p.add_argument("--profile", choices=(*PROFILES, *PROFILE_ALIASES), default="quartic-blend",
                    help="quartic-blend (the founding document's line with quartic blends, "
                    "default; also called document), quintic, trapezoid or min-time")
-    p.add_argument("--dt", type=float, default=0.01, metavar="S",
+    p.add_argument("--dt", type=Number("s", "positive"), default=0.01, metavar="S",
                    help="sampling step, s (default 0.01, the document's)")
     p.add_argument("--fit", action="store_true",
                    help="stretch a period that is too short to the shortest that works")
-    p.add_argument("--velocity", nargs="+", type=float, default=None, metavar="V",
+    p.add_argument("--velocity", nargs="+", type=Number("deg/s or mm/s", "positive"),
+                   default=None, metavar="V",
                    help="speed limit per joint, deg/s (mm/s); default each servo's "
                    "no-load speed at the supply")
-    p.add_argument("--acceleration", nargs="+", type=float, default=None, metavar="A",
+    p.add_argument("--acceleration", nargs="+", type=Number("deg/s² or mm/s²", "positive"),
+                   default=None, metavar="A",
                    help="acceleration limit per joint, deg/s² (mm/s²); default the speed "
                    "limit reached in 0.1 s")
     p.add_argument("--csv", default=None, metavar="FILE", help="write the samples as CSV")
@@ -79,6 +83,9 @@ def _limits(robot: Robot, args: argparse.Namespace) -> dict[str, np.ndarray]:
 
 def _run(args: argparse.Namespace) -> tuple[TrajectoryReport, str]:
     robot = load_robot(args.robot)
+    check_writable(args.csv, "samples")
+    if args.plot:
+        _check_plot(args.plot)
     goals = np.array([joints_from_user(robot, q) for q in args.q_to])
     period = None if args.period is None else (
         args.period[0] if len(args.period) == 1 else args.period)
@@ -87,11 +94,18 @@ def _run(args: argparse.Namespace) -> tuple[TrajectoryReport, str]:
                           profile=args.profile, dt=args.dt, fit=args.fit,
                           **_limits(robot, args))
     if args.csv:
-        write_motion_csv(args.csv, traj, degrees=True)
+        write_with(args.csv, "samples", lambda: write_motion_csv(args.csv, traj, degrees=True))
     if args.plot:
-        _plot(traj, args.plot)
+        write_with(args.plot, "plot", lambda: _plot(traj, args.plot))
     data = trajectory_report(traj, args.csv, args.plot)
     return data, format_trajectory(traj, data)
+
+
+def _check_plot(path: str) -> None:
+    """A plot file's format and directory, checked before the work."""
+    from armlab.trajectory.plots import plot_format
+    plot_format(path)
+    check_writable(path, "plot")
 
 
 def _plot(traj: Trajectory, path: str) -> None:

@@ -13,7 +13,7 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Number, Subcommands, add_command
 from armlab.app.output import write_output
 from armlab.app.results import OMIT_NONE
 from armlab.dynamics.urdf import to_urdf
@@ -34,7 +34,7 @@ class Urdf:
 def register(sub: Subcommands) -> None:
     p = add_command(sub, "urdf", _run)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+    p.add_argument("--payload", type=Number("kg", "non-negative"), default=0.0, metavar="KG",
                    help="point mass at the tool, kg, lumped into the last link (default 0)")
     p.add_argument("-o", "--output", type=Path, default=None, metavar="FILE",
                    help="write the URDF to FILE and print its path (default: print the URDF)")

@@ -18,16 +18,16 @@ import argparse
 import dataclasses
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from armlab import units
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command
 from armlab.app.operations import joints_to_user
+from armlab.app.output import check_writable, write_with
 from armlab.dynamics.symbolic import TextProgress
-from armlab.errors import InputError
 from armlab.kinematics import OrientationWarning
 from armlab.model import write_motion_csv
 from armlab.robot import Robot, load_robot
@@ -137,12 +137,13 @@ def register(sub: Subcommands) -> None:
     p = add_command(sub, "line", _line)
     p.add_argument("robot", metavar="ROBOT")
     for flag, what in (("--from-xyz", "start"), ("--to-xyz", "goal")):
-        p.add_argument(flag, nargs=3, type=float, required=True, metavar=("X", "Y", "Z"),
+        p.add_argument(flag, nargs=3, type=Number("mm"), required=True,
+                       metavar=("X", "Y", "Z"),
                        help=f"{what} tool position, mm")
     _rpy_option(p)
-    p.add_argument("--duration", type=float, default=2.0, metavar="S",
+    p.add_argument("--duration", type=Number("s", "positive"), default=2.0, metavar="S",
                    help="duration of the move, s (default 2)")
-    p.add_argument("--dt", type=float, default=0.01, metavar="S",
+    p.add_argument("--dt", type=Number("s", "positive"), default=0.01, metavar="S",
                    help="sampling step, s (default 0.01, the document's)")
     p.add_argument("--csv", default=None, metavar="FILE",
                    help="write the samples as CSV (t s; q, qd, qdd in deg and mm)")
@@ -150,22 +151,23 @@ def register(sub: Subcommands) -> None:
                    help="plot position, velocity and acceleration (.png or .svg)")
     p = add_command(sub, "workspace", _workspace)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--samples", type=int, default=1_000_000, metavar="N",
+    p.add_argument("--samples", type=Count(1), default=1_000_000, metavar="N",
                    help="joint samples (default 1 000 000)")
-    p.add_argument("--resolution", type=float, default=5.0, metavar="MM",
+    p.add_argument("--resolution", type=Number("mm", "positive"), default=5.0, metavar="MM",
                    help="side-view and volume cell size, mm (default 5)")
-    p.add_argument("--seed", type=int, default=0, metavar="K", help="random seed (default 0)")
+    p.add_argument("--seed", type=Count(0), default=0, metavar="K",
+                   help="random seed, a whole number ≥ 0 (default 0)")
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="plot the top and side views (.png or .svg)")
     p = add_command(sub, "reach", _reach)
     p.add_argument("robot", metavar="ROBOT")
     for axis in "xyz":
-        p.add_argument(axis, type=float, metavar=axis.upper(), help=f"{axis} in mm")
+        p.add_argument(axis, type=Number("mm"), metavar=axis.upper(), help=f"{axis} in mm")
     _rpy_option(p)
 
 
 def _rpy_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rpy", nargs=3, type=float, default=None,
+    p.add_argument("--rpy", nargs=3, type=Number("deg"), default=None,
                    metavar=("ROLL", "PITCH", "YAW"),
                    help="orientation in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll); default: "
                    "the arm's automatic orientation (approach axis down)")
@@ -235,25 +237,24 @@ def format_line(d: LineReport) -> str:
 
 def _line(args: argparse.Namespace) -> tuple[LineReport, str]:
     robot = load_robot(args.robot)
-    if args.plot:
-        plot_format(args.plot)   # a bad extension fails before the work
+    check_writable(args.csv, "samples")
+    _check_plot(args.plot)
     line, data = line_report(robot, args.from_xyz, args.to_xyz, args.rpy, args.duration,
                              args.dt)
     if args.csv:
-        _write(args.csv, "samples", lambda: write_motion_csv(args.csv, line, degrees=True))
+        write_with(args.csv, "samples",
+                   lambda: write_motion_csv(args.csv, line, degrees=True))
     if args.plot:
-        _write(args.plot, "plot", lambda: plot_trajectory(line, args.plot))
+        write_with(args.plot, "plot", lambda: plot_trajectory(line, args.plot))
     data = dataclasses.replace(data, csv=args.csv, plot=args.plot)
     return data, format_line(data)
 
 
-def _write(path: str, what: str, action: Callable[[], object]) -> None:
-    """Run ``action``, which writes ``path``; a failure is an InputError naming it."""
-    try:
-        action()
-    except OSError as exc:
-        raise InputError(f"cannot write the {what} to {path!r}: {exc.strerror or exc}"
-                         ) from exc
+def _check_plot(path: str | None) -> None:
+    """A bad extension or a missing directory fails before the work."""
+    if path:
+        plot_format(path)
+        check_writable(path, "plot")
 
 
 # -------------------------------------------------------------------------- workspace
@@ -308,17 +309,13 @@ def format_workspace(d: WorkspaceReport) -> str:
 
 def _workspace(args: argparse.Namespace) -> tuple[WorkspaceReport, str]:
     robot = load_robot(args.robot)
-    if args.samples < 1 or not args.resolution > 0:
-        raise InputError(f"--samples ({args.samples}) and --resolution ({args.resolution} "
-                         f"{MM}) must be positive")
-    if args.plot:
-        plot_format(args.plot)
+    _check_plot(args.plot)
     ws = sample_workspace(robot, args.samples, seed=args.seed,
                           resolution=float(units.length_from_user(args.resolution)),
                           progress=TextProgress(sys.stderr))
     data = workspace_report(ws)
     if args.plot:
-        _write(args.plot, "plot", lambda: plot_workspace(ws, args.plot))
+        write_with(args.plot, "plot", lambda: plot_workspace(ws, args.plot))
     data = dataclasses.replace(data, plot=args.plot)
     return data, format_workspace(data)
 

@@ -18,13 +18,16 @@ from armlab.errors import InputError
 from armlab.model import RobotModel
 from armlab.model.robot import frozen_array
 
-__all__ = ["NEGLIGIBLE_TORQUE", "HoldingTorque", "worst_holding_torques"]
+__all__ = ["MAX_SAMPLES", "NEGLIGIBLE_TORQUE", "HoldingTorque", "worst_holding_torques"]
 
 FloatArray = NDArray[np.float64]
 
 #: N·m: a holding torque below this is an axis gravity cannot load (and a required torque
 #: below it needs no servo: its safety factors are infinite)
 NEGLIGIBLE_TORQUE = 1e-12
+#: the most sampled configurations: they are evaluated in one batch (8 MB per million and
+#: joint, several arrays of it), and the local refinement, not more samples, finds the max
+MAX_SAMPLES = 1 << 20
 _STARTS = 3         # local refinements per joint and per sign of C_j
 _AGREE = 1e-6       # relative: refinements that agree with the best
 
@@ -64,8 +67,11 @@ def worst_holding_torques(model: RobotModel, *, payload: float = 0.0, gravity: f
     (``agreeing`` of ``starts``); ``sampled`` shows what sampling alone reached. Checked
     against a dense grid and random sampling in tests/test_sizing.py.
     """
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise InputError(f"samples must be a positive integer, got {samples!r}")
+    if (isinstance(samples, bool) or not isinstance(samples, int)
+            or not 1 <= samples <= MAX_SAMPLES):
+        raise InputError(f"samples must be a whole number 1 .. {MAX_SAMPLES:,} (evaluated "
+                         f"in one batch; the refinement, not more samples, finds the "
+                         f"maximum), got {samples!r}")
     lo, hi = np.asarray(model.lower), np.asarray(model.upper)
     Q = _sample_box(model, samples, seed, extra)
     C = gravity_torques(model, Q, gravity=gravity, payload=payload)

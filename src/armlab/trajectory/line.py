@@ -160,11 +160,15 @@ def _endpoints(robot: Robot, start: ArrayLike, goal: ArrayLike, rpy: ArrayLike |
     the goal's near the start's solution; an unreachable goal keeps the start's
     orientation, so that the line fails where it leaves the workspace."""
     ends, automatic = [], []
+    if rpy is not None and not np.all(np.isfinite(np.asarray(rpy, dtype=float))):
+        raise InputError(f"{robot.name}: the line's rpy contains NaN or infinite values")
     for value in (start, goal):
         arr = np.asarray(value, dtype=float)
         if arr.shape not in ((3,), (4, 4)):
             raise InputError(f"a line end is a position (3,) or a pose (4, 4); got "
                              f"{arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"{robot.name}: a line end contains NaN or infinite values")
         ends.append(arr if arr.shape == (4, 4) else robot.target(arr, rpy))
         automatic.append(arr.shape == (3,) and rpy is None)
     for k in (0, 1):

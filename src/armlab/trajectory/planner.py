@@ -46,7 +46,7 @@ from armlab.trajectory.profiles import (
     min_time_periods,
     proportional_periods,
 )
-from armlab.trajectory.trajectory import Trajectory, sample_times
+from armlab.trajectory.trajectory import Trajectory, sample_count
 
 __all__ = ["point_to_point"]
 
@@ -84,7 +84,9 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike,
     waypoints = check_waypoints(_waypoints(robot, q_start, q_goal), lim)
     requested = _periods(period, waypoints.shape[0] - 1)
     kind = _profile(profile)
-    sample_times(0.0, 1.0, dt)                       # validates dt before any work
+    # dt, and the samples of the requested periods, checked before any work
+    span = 0.0 if requested is None or kind == "min-time" else float(requested.sum())
+    sample_count(0.0, span, dt)
     curve, planned = _plan(kind, waypoints, requested, lim, fit)
     traj = Trajectory(model, curve, kind, float(dt), frozen_array(waypoints),
                       tuple(float(p) for p in planned),

@@ -20,6 +20,7 @@ and q̈ at both ends, and its own samples are the given ones, unchanged.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -37,26 +38,48 @@ from armlab.robot import Robot
 from armlab.trajectory._piecewise import PiecewisePolynomial, quintic_coefficients
 from armlab.trajectory.limits import LIMIT_NAMES, MotionLimits, check_samples, motion_limits
 
-__all__ = ["Trajectory", "sample_times"]
+__all__ = ["MAX_SAMPLES", "Trajectory", "sample_count", "sample_times"]
 
 FloatArray = NDArray[np.float64]
 
 #: relative slack on the time span (rounding of t = k·dt near the end)
 _TIME_SLACK = 1e-9
+#: the most samples a motion is sampled at: each keeps t and q, q̇, q̈ per joint (152 MB
+#: per million for six joints, several times that in a JSON export or a plot); a million
+#: steps of the document's 0.01 s are 2¾ hours of motion
+MAX_SAMPLES = 1_000_000
 
 
 def sample_times(start: float, end: float, dt: float) -> FloatArray:
     """``start + k·dt`` for every k ≥ 0 that falls before ``end``, then ``end``; ``(N,)`` s.
 
     Each time appears once: a k·dt within 10⁻⁹·dt of ``end`` is ``end`` itself (T = 1.005 s,
-    dt = 0.01 s: 0, 0.01, …, 1.00, 1.005, N = 102; T = 1 s: N = 101).
+    dt = 0.01 s: 0, 0.01, …, 1.00, 1.005, N = 102; T = 1 s: N = 101). At most
+    :data:`MAX_SAMPLES` times, else an InputError saying so (:func:`sample_count`).
     """
+    count = sample_count(start, end, dt)
+    if count == 1:
+        return np.array([start])
+    return np.append(start + np.arange(count - 1) * dt, end)
+
+
+def sample_count(start: float, end: float, dt: float) -> int:
+    """How many times :func:`sample_times` gives, checked (finite times, a positive
+    ``dt``, at most :data:`MAX_SAMPLES`) without making them: a planner calls it before
+    the work."""
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"dt must be a positive number of seconds; got {dt!r}")
+    if not (math.isfinite(start) and math.isfinite(end)):
+        raise InputError(f"a motion's times must be finite; got {start!r} .. {end!r} s")
     if end <= start:
-        return np.array([start])
-    steps = max(int(np.ceil((end - start) / dt - _TIME_SLACK)), 1)
-    return np.append(start + np.arange(steps) * dt, end)
+        return 1
+    steps = (end - start) / dt - _TIME_SLACK    # inf when the span overflows it
+    if steps > MAX_SAMPLES - 1:                   # ceil(steps) + 1 samples
+        raise InputError(f"{end - start:g} s sampled every {dt:g} s would be {steps + 1:.3g} "
+                         f"samples, more than the {MAX_SAMPLES:,} a motion may hold (each "
+                         f"keeps t, q, q̇ and q̈ per joint): choose a larger dt or a shorter "
+                         f"motion")
+    return max(math.ceil(steps), 1) + 1
 
 
 def _model(robot: Robot | RobotModel) -> RobotModel:

@@ -38,8 +38,9 @@ from armlab.kinematics.kernels import kernel
 from armlab.robot import Robot
 from armlab.spatial import invert_transform
 
-__all__ = ["AnalyticRadii", "Extremes", "SideSection", "TopSection", "Volume", "Workspace",
-           "analytic_radii", "dilated_counts", "sample_workspace"]
+__all__ = ["MAX_SAMPLES", "MIN_ANGLE_RESOLUTION", "MIN_RESOLUTION", "AnalyticRadii", "Extremes",
+           "SideSection", "TopSection", "Volume", "Workspace", "analytic_radii",
+           "dilated_counts", "sample_workspace"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -49,6 +50,13 @@ CHUNK = 1 << 16
 TOP_BINS = 360
 _MARGIN = 8   # cells added on each side when a grid grows
 _MAX_CELLS = 400_000_000   # 400 MB of booleans
+#: the most joint samples one run draws: minutes at the half a million per second a
+#: loaded core manages, and the extremes and the volume settle long before
+MAX_SAMPLES = 100_000_000
+#: the finest cell side, m (1 µm, below any of these arms' repeatability) and azimuth
+#: bin, rad (about 0.0006°): finer would only exhaust the grid's cell budget
+MIN_RESOLUTION = 1e-6
+MIN_ANGLE_RESOLUTION = 1e-5
 
 
 @dataclass(frozen=True)
@@ -150,9 +158,11 @@ class _Grid:
         for axis, size in enumerate(self.fixed):
             if size is not None:
                 new_lo[axis], new_hi[axis] = 0, size
-        if np.prod(new_hi - new_lo) > _MAX_CELLS:
-            raise InputError(f"the workspace grid would need {np.prod(new_hi - new_lo):,} "
-                             f"cells (at most {_MAX_CELLS:,}): choose a coarser resolution")
+        cells = math.prod(int(v) for v in new_hi - new_lo)   # a Python int: no overflow
+        if cells > _MAX_CELLS:
+            raise InputError(f"the workspace grid would need {cells:,} cells, more than the "
+                             f"{_MAX_CELLS:,} (400 MB) it may use: choose a coarser "
+                             f"resolution")
         grown = np.zeros(tuple(new_hi - new_lo), dtype=bool)
         at = self.origin - new_lo
         grown[tuple(slice(a, a + s) for a, s in zip(at, self.occ.shape, strict=True))] = self.occ
@@ -239,9 +249,7 @@ def sample_workspace(robot: Robot, samples: int = 1_000_000, *, seed: int = 0,
     (lower, upper), each ``(n,)`` SI) and reduce them (module doc). ``resolution``: h,
     m; ``angle_resolution``: Δψ, rad; ``keep``: points kept for plots;
     ``progress(fraction, message)`` is called after every chunk of 65 536."""
-    if samples < 1 or resolution <= 0 or angle_resolution <= 0:
-        raise InputError(f"samples ({samples}), resolution ({resolution} m) and "
-                         f"angle_resolution ({angle_resolution} rad) must be positive")
+    _check_sampling(samples, seed, resolution, angle_resolution)
     if robot.joints[0].prismatic:
         raise InputError(f"{robot.name}: the workspace sampler needs a revolute first joint")
     lower, upper = _limits(robot, limits)
@@ -265,6 +273,26 @@ def sample_workspace(robot: Robot, samples: int = 1_000_000, *, seed: int = 0,
     return Workspace(robot.name, samples, seed, time.perf_counter() - start, points,
                      analytic_radii(robot, lower, upper),
                      Extremes((e[0], e[1]), (e[2], e[3]), (e[4], e[5])), top, side, volume)
+
+
+def _check_sampling(samples: int, seed: int, resolution: float, angle_resolution: float
+                    ) -> None:
+    """The run's size and grid, checked before any work (module constants say why)."""
+    if not (_whole(samples) and 1 <= samples <= MAX_SAMPLES):
+        raise InputError(f"samples must be a whole number 1 .. {MAX_SAMPLES:,} (more would "
+                         f"run for many minutes and change no result); got {samples!r}")
+    if not (_whole(seed) and seed >= 0):
+        raise InputError(f"seed must be a whole number ≥ 0; got {seed!r}")
+    for name, value, least, unit in (("resolution", resolution, MIN_RESOLUTION, "m"),
+                                     ("angle_resolution", angle_resolution,
+                                      MIN_ANGLE_RESOLUTION, "rad")):
+        if not (math.isfinite(value) and value >= least):
+            raise InputError(f"{name} must be a finite number ≥ {least:g} {unit} (finer "
+                             f"cells would not fit the grid); got {value:g} {unit}")
+
+
+def _whole(value: object) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
 def _limits(robot: Robot, limits: tuple[ArrayLike, ArrayLike] | None
