@@ -620,8 +620,10 @@ def test_command_no_cache_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Mon
 
 
 def test_command_errors(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="payload"):
+    with pytest.raises(SystemExit):     # the option refuses a negative mass as it parses
         _command(["scara", "--payload", "-2"])
+    with pytest.raises(InputError, match="payload"):
+        cmd_equations.equations_report(armlab.load_robot("scara"), payload=-2.0)
     with pytest.raises(InputError, match="cannot write the equations"):
         _command(["scara", "-o", str(tmp_path / "missing" / "x.md")])
     with pytest.raises(InputError, match="format"):

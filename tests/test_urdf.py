@@ -486,7 +486,9 @@ def test_command_user_model_by_path(user_path: Path) -> None:
 
 
 def test_command_errors_are_input_errors(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="payload"):
+    with pytest.raises(SystemExit):     # the option refuses a negative mass as it parses
         _run_command(["urdf", "scara", "--payload", "-1"])
+    with pytest.raises(InputError, match="payload"):
+        cmd_urdf.urdf_report(armlab.load_robot("scara"), payload=-1.0)
     with pytest.raises(InputError, match="cannot write the URDF"):
         _run_command(["urdf", "scara", "-o", str(tmp_path / "missing" / "x.urdf")])
