@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from armlab.app.cli import main
+from armlab_testutils import scaled
 
 Z6 = ["0"] * 6
 MISSING = "/nonexistent-armlab-dir/out"
@@ -243,7 +244,7 @@ PROCESS_CASES = [
 @pytest.mark.parametrize("argv", PROCESS_CASES, ids=_id)
 def test_bad_input_ends_in_one_line_in_a_process(argv: list[str], tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "armlab", *argv], capture_output=True,
-                          text=True, timeout=300, check=False, cwd=tmp_path,
+                          text=True, timeout=scaled(300), check=False, cwd=tmp_path,
                           env=_environment())
     assert_one_line_failure(proc.returncode, proc.stdout, proc.stderr)
     assert proc.returncode == 2
