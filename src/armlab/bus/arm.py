@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab.bus import arguments as args
 from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
@@ -42,13 +43,16 @@ from armlab.bus.errors import (
     BusError,
     BusTimeoutError,
     DriverError,
+    GoalLimitError,
     MoveStopped,
+    NotAtStartError,
     PacketError,
 )
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records
 from armlab.bus.scheduler import MAX_MISSED, Deadlines, TickStats, Watch
+from armlab.errors import InputError
 from armlab.model import Motion, RobotModel, SampledMotion
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import point_to_point
@@ -57,6 +61,11 @@ from armlab.units import format_joint
 __all__ = ["Arm", "FollowReport"]
 
 FloatArray = NDArray[np.float64]
+
+MAX_SETTLE = 3600.0          # s: a settle longer than an hour is a mistake in units
+MAX_SAMPLES = 1_000_000      # a planned move's samples: memory, and hours of streaming
+_SIM_OPTIONS = ("clock", "pace", "faults", "seed", "echo", "retries")
+_FOLLOW_OPTIONS = ("settle", "tolerance", "on_measure", "measure_period")
 
 
 @dataclass
@@ -120,8 +129,10 @@ class Arm:
                 baud: int | None = None, check: bool = True, **sim_options: Any) -> Arm:
         """Open ``url`` (default ``sim://NAME``, the simulated arm) and check the servos.
 
-        ``sim_options`` go to :func:`armlab.bus.open_bus` (clock, pace, faults, seed).
+        ``sim_options`` go to :func:`armlab.bus.open_bus` (clock, pace, faults, seed,
+        echo, retries).
         """
+        _check_connect(robot, url, baud, check, sim_options)
         if isinstance(robot, str):
             robot = load_robot(robot)
         elif isinstance(robot, RobotModel):
@@ -194,9 +205,11 @@ class Arm:
         self.close()
 
     def check_goals(self, q: ArrayLike, *, first_sample: int | None = None) -> FloatArray:
-        """``q (n,)`` or ``(N, n)`` checked: finite and inside every joint's limits
-        (:meth:`armlab.bus.goals.Goals.check`)."""
-        return self.goals.check(q, first_sample=first_sample)
+        """``q (n,)`` or ``(N, n)`` checked: real numbers, finite and inside every joint's
+        limits (:meth:`armlab.bus.goals.Goals.check`)."""
+        if first_sample is not None:
+            first_sample = args.sample_index("first_sample", first_sample)
+        return self.goals.check(q, first_sample=first_sample, name="q")
 
     def _send(self, q: FloatArray, speed: FloatArray) -> None:
         payloads = self.goals.payloads(q, speed)
@@ -252,40 +265,83 @@ class Arm:
                on_measure: Callable[[FloatArray], None] | None = None,
                measure_period: float = 0.04) -> FollowReport:
         """Stream ``trajectory`` at its samples' times; then wait up to ``settle`` s for
-        the arm to arrive within ``tolerance`` (default 1.5 raw units per servo, 1 mm on
-        the board's axis).
+        the arm to arrive within ``tolerance`` (default: the servos' arrival tolerance,
+        1.5 raw units per servo, 1 mm on the board's axis).
 
-        Each tick reads one device (its status carries any error bits). With
-        ``on_measure``, every ``measure_period`` s all joints are read instead and passed
-        to it (a GUI's measured arm).
+        The trajectory must start where the arm is: a first sample farther from the
+        measured joints than that tolerance raises :class:`~armlab.bus.errors.NotAtStartError`
+        and sends nothing (:meth:`move_to` its first sample first). Each tick reads one
+        device (its status carries any error bits). With ``on_measure``, every
+        ``measure_period`` s all joints are read instead and passed to it (a GUI's
+        measured arm).
         """
+        return self._follow(trajectory, settle=settle, tolerance=tolerance,
+                            on_measure=on_measure, measure_period=measure_period)
+
+    def _follow(self, trajectory: Motion, *, settle: float = 1.0,
+                tolerance: float | None = None,
+                on_measure: Callable[[FloatArray], None] | None = None,
+                measure_period: float = 0.04, from_here: bool = False) -> FollowReport:
+        """:meth:`follow`; ``from_here``: the trajectory was planned from the measured
+        joints (:meth:`move_to`), so its start needs no check."""
+        settle = args.real("settle", settle, lo=0.0, hi=MAX_SETTLE, unit="s")
+        if tolerance is not None:
+            tolerance = args.real("tolerance", tolerance, positive=True, hi=1.0)
+        if on_measure is not None:
+            on_measure = args.callback("on_measure", on_measure)
+        measure_period = args.real("measure_period", measure_period, positive=True, hi=60.0,
+                                   unit="s")
         samples = SampledMotion.of(trajectory, self.model)
-        q = self.check_goals(samples.q, first_sample=0)
+        q = self.goals.check(samples.q, first_sample=0, name="the trajectory")
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
             self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
+        tol = self._tolerance() if tolerance is None else np.full(self.model.n, tolerance)
+        if not from_here:
+            self._check_start(q[0], tol)
         t = samples.t - samples.t[0]
         dt = np.diff(samples.t, prepend=samples.t[0] - 1.0)
         speed = np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
         if not self.torque_on and self.can.supports(Feature.TORQUE):
             self.torque(True)        # a move means torque: servos power up limp
+        measure = None if on_measure is None else (lambda: on_measure(self.joints()))
+        report = self._stream(t, q, speed, settle, tol, measure, measure_period)
+        if on_measure is not None:
+            on_measure(report.final)
+        return report
+
+    def _check_start(self, first: FloatArray, tol: FloatArray) -> None:
+        """The arm is at the trajectory's first sample, within ``tol``: else the first
+        goal would be a jump nobody planned, at whatever speed the servos can."""
+        here = self._joints_retrying()
+        off = np.abs(first - here) > tol         # an unread axis (NaN) compares False
+        if off.any():
+            raise NotAtStartError(robot=self.model.name, here=here, start=first,
+                                  joints=tuple(j for j in range(self.model.n) if off[j]),
+                                  names=self.model.limits.names,
+                                  prismatic=tuple(self.model.prismatic))
+
+    def _stream(self, t: FloatArray, q: FloatArray, speed: FloatArray, settle: float,
+                tol: FloatArray, measure: Callable[[], None] | None,
+                measure_period: float) -> FollowReport:
+        """Send ``q[k]`` at ``t[k]``, then settle; a failure holds the arm."""
         ticks = Deadlines(t.tolist(), self.clock)
         stats = self.link.stats
         retries0, timeouts0 = stats.retries, stats.timeouts
-        measure = None if on_measure is None else (lambda: on_measure(self.joints()))
         watch = Watch(self.clock, self.map.servo_ids, self._read_device, measure,
                       measure_period)
         sent = 0
         start = self.clock.now()
         try:
             for k in ticks:
-                if self._stop.is_set():
-                    self.stop()
-                    raise MoveStopped(robot=self.model.name, sample=k, time=float(t[k]))
+                self._raise_if_stopped(k, float(t[k]))
                 self._send(q[k], speed[k])
                 sent += 1
                 watch.tick(k)
-            final, arrived = self._settle(q[-1], settle, tolerance)
+            final, arrived = self._settle(q[-1], settle, tol, len(t), start)
+        except (InputError, GoalLimitError):     # the encoder refused a sample: hold
+            self._hold_after_error()
+            raise
         except DriverError:
             raise
         except BusError as exc:    # a servo error, or the bus failing again and again
@@ -294,25 +350,30 @@ class Arm:
                               f"{len(t)}: {exc}; the arm holds where it is") from exc
         finally:
             self._stop.clear()     # a stop request ends with the move it stopped
-        if on_measure is not None:
-            on_measure(final)
         return FollowReport(
             samples=len(t), sent=sent, ticks=ticks.stats, duration=self.clock.now() - start,
             final=final, goal=q[-1], arrived=arrived,
             retries=stats.retries - retries0, timeouts=stats.timeouts - timeouts0,
             missed_reads=watch.missed)
 
+    def _raise_if_stopped(self, sample: int, t: float) -> None:
+        if self._stop.is_set():
+            held = self.stop()
+            raise MoveStopped(robot=self.model.name, sample=sample, time=t, held=held)
+
     def _tolerance(self) -> FloatArray:
+        """The servos' arrival tolerance per joint: 1.5 raw units (a servo stops within
+        its compliance margin of one unit, plus the reading's rounding), 1 mm on the
+        board's axis (its ultrasonic measurement)."""
         tol = np.full(self.model.n, 1e-3)
         for b, j in zip(self.map.bindings, self.map.servo_joints, strict=True):
             tol[j] = 1.5 * b.model.resolution
         return tol
 
-    def _settle(self, goal: FloatArray, settle: float, tolerance: float | None,
-                ) -> tuple[FloatArray, bool]:
+    def _settle(self, goal: FloatArray, settle: float, tol: FloatArray, samples: int,
+                start: float) -> tuple[FloatArray, bool]:
         """Wait for the arm to reach ``goal``; re-send it (a streamed packet may have been
         lost) every 50 ms while it is not there."""
-        tol = self._tolerance() if tolerance is None else np.full(self.model.n, tolerance)
         deadline = self.clock.now() + settle
         hold = np.zeros(self.model.n)
         final = self._joints_retrying()
@@ -322,6 +383,7 @@ class Arm:
                 return final, True
             if self.clock.now() >= deadline:
                 return final, False
+            self._raise_if_stopped(samples, self.clock.now() - start)
             self._send(goal, np.maximum(np.abs(goal - final) / 0.05, hold))
             self.clock.sleep_until(self.clock.now() + 0.05)
             final = self._joints_retrying()
@@ -347,17 +409,21 @@ class Arm:
 
         ``duration`` None: the shortest move within the servos' limits ("min-time").
         """
-        goal = self.check_goals(q_goal)[0]
+        goal = self.goals.check(q_goal, name="q_goal")
+        if goal.shape[0] != 1:
+            raise InputError(f"{self.model.name}: q_goal is one pose of {self.model.n} joint "
+                             f"values; got shape {np.shape(q_goal)}")
+        goal = goal[0]
+        duration, dt, fit = _check_move(profile, duration, dt, options)
         self._check_axis_unchanged(goal)
         here = self._joints_retrying()
         here = np.clip(np.where(np.isnan(here), goal, here), self.model.lower, self.model.upper)
-        fit = options.pop("fit", False)
         if duration is None:
             plan = point_to_point(self.robot, here, goal, profile="min-time", dt=dt)
         else:
             plan = point_to_point(self.robot, here, goal, duration, profile=profile, dt=dt,
                                   fit=fit)
-        return self.follow(plan, **options)
+        return self._follow(plan, from_here=True, **options)
 
     def _check_axis_unchanged(self, goal: FloatArray) -> None:
         """Behind a link that cannot drive the prismatic axis it is neither driven nor
@@ -383,6 +449,7 @@ class Arm:
         """Torque on or off for every servo (and the board's motor and gripper PWM). On
         also restores each servo's full torque limit, which an overload drops to 0.
         :meth:`follow` switches it on by itself when this driver has not."""
+        on = args.flag("on", on)
         self.can.require(Feature.TORQUE)
         # one acknowledged WRITE each (retried by the client), not a SYNC_WRITE nobody
         # answers: a lost torque-on would leave a servo limp for the whole move
@@ -401,10 +468,48 @@ class Arm:
 
     def gripper(self, aperture: float) -> None:
         """Open the gripper to ``aperture`` (m; 0 = closed)."""
-        degrees = cv.gripper_degrees(self.model, aperture)
+        degrees = cv.gripper_degrees(self.model, args.real("aperture", aperture, unit="m"))
         gripper = self.regs[BOARD_ID].gripper
         assert gripper is not None       # the board's registers always name it
         self._write(BOARD_ID, gripper, degrees)
+
+
+def _check_connect(robot: object, url: object, baud: object, check: object,
+                   sim_options: Mapping[str, object]) -> None:
+    if not isinstance(robot, str | Robot | RobotModel):
+        raise InputError(f"robot must be a robot's name, a model file's path, a Robot or "
+                         f"a RobotModel; got {args.quote(robot)}")
+    if url is not None:
+        args.text("url", url)
+    if baud is not None and (isinstance(baud, bool) or not isinstance(baud, int)
+                             or baud <= 0):
+        raise InputError(f"baud must be a positive integer (bit/s); got {args.quote(baud)}")
+    args.flag("check", check)
+    unknown = sorted(set(sim_options) - set(_SIM_OPTIONS))
+    if unknown:
+        raise InputError(f"unknown option {', '.join(unknown)}; Arm.connect takes "
+                         f"{', '.join(_SIM_OPTIONS)}")
+
+
+def _check_move(profile: object, duration: object, dt: object,
+                options: dict[str, Any]) -> tuple[float | None, float, bool]:
+    """:meth:`Arm.move_to`'s own arguments checked (``fit`` taken out of ``options``):
+    ``(duration, dt, fit)``."""
+    args.text("profile", profile)
+    unknown = sorted(set(options) - {"fit", *_FOLLOW_OPTIONS})
+    if unknown:
+        raise InputError(f"unknown option {', '.join(unknown)}; move_to takes fit, "
+                         f"{', '.join(_FOLLOW_OPTIONS)}")
+    fit = args.flag("fit", options.pop("fit", False))
+    step = args.real("dt", dt, positive=True, hi=1.0, unit="s")
+    if duration is None:
+        return None, step, fit
+    period = args.real("duration", duration, positive=True, unit="s")
+    if period / step > MAX_SAMPLES:
+        raise InputError(f"duration {period:g} s at dt {step:g} s is {period / step:.3g} "
+                         f"samples; a move streams at most {MAX_SAMPLES} (hold them in "
+                         f"memory, send each): a longer dt or a shorter move")
+    return period, step, fit
 
 
 def _shipped(source: Any) -> bool:

@@ -13,8 +13,12 @@
         │                                (BULK_READ on AX/RX, the prismatic axis on the
         │                                legacy board)
         └── DriverError                  the arm driver refuses or aborts a command
-            └── GoalLimitError           a goal outside a joint's limits (never sent):
-                                         ``.violation``, the shared LimitViolation
+            ├── GoalLimitError           a goal outside a joint's limits (never sent):
+            │                            ``.violation``, the shared LimitViolation
+            ├── NotAtStartError          a trajectory that does not start where the arm
+            │                            is (nothing sent): ``.here``, ``.start``
+            └── ServoSetupError          a servo's EEPROM contradicts the model (at
+                                         connect): servo, register, value
     MoveStopped                          the user stopped a move (Arm.request_stop, the
                                          GUI's STOP): no failure, the arm holds
 
@@ -25,7 +29,13 @@ Low-level failures (pyserial's, the OS's) are translated once, at the transport,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
 from armlab.errors import ArmlabError, LimitViolation
+from armlab.units import format_joint
 
 __all__ = [
     "BusError",
@@ -33,8 +43,10 @@ __all__ = [
     "DriverError",
     "GoalLimitError",
     "MoveStopped",
+    "NotAtStartError",
     "PacketError",
     "ServoError",
+    "ServoSetupError",
     "TransportError",
     "UnsupportedError",
 ]
@@ -119,15 +131,49 @@ class GoalLimitError(DriverError):
         super().__init__(f"{violation.robot}: goal {violation.describe()}; nothing was sent")
 
 
+class NotAtStartError(DriverError):
+    """A trajectory's first sample is farther from the arm's measured joints than the
+    servos' arrival tolerance; following it would jump there first. Nothing was sent.
+
+    Attributes: ``robot``, ``here`` and ``start`` (joint values ``(n,)``, SI), ``joints``
+    (the indices that differ).
+    """
+
+    def __init__(self, *, robot: str, here: NDArray[np.float64], start: NDArray[np.float64],
+                 joints: Sequence[int], names: Sequence[str], prismatic: Sequence[bool]):
+        self.robot, self.here, self.start, self.joints = robot, here, start, tuple(joints)
+        detail = "; ".join(
+            f"{names[j]}: the arm is at {format_joint(float(here[j]), prismatic[j])}, the "
+            f"trajectory starts at {format_joint(float(start[j]), prismatic[j])}"
+            for j in self.joints)
+        super().__init__(f"{robot}: the trajectory does not start where the arm is "
+                         f"({detail}); nothing was sent: move_to the trajectory's first "
+                         f"sample first")
+
+
+class ServoSetupError(DriverError):
+    """What a device's control table holds contradicts the model (found at connect).
+
+    Attributes: ``problems``, one text each: the device, the register, its value and
+    why it cannot work with the model.
+    """
+
+    def __init__(self, url: str, problems: Sequence[str]):
+        self.url, self.problems = url, tuple(problems)
+        super().__init__(f"{url}: " + "; ".join(self.problems))
+
+
 class MoveStopped(ArmlabError):  # noqa: N818 (a user's stop is no error, hence no suffix)
     """A streamed move ended because the user asked (:meth:`armlab.bus.Arm.request_stop`);
     the arm holds where it is. Not a failure, so not a :class:`BusError`.
 
     Attributes: ``robot``, ``sample`` (the first sample not sent), ``time`` (s, its time
-    from the start of the move).
+    from the start of the move), ``held`` (the joint values ``(n,)`` the arm holds at,
+    SI; None when not known).
     """
 
-    def __init__(self, *, robot: str, sample: int, time: float):
-        self.robot, self.sample, self.time = robot, sample, time
+    def __init__(self, *, robot: str, sample: int, time: float,
+                 held: NDArray[np.float64] | None = None):
+        self.robot, self.sample, self.time, self.held = robot, sample, time, held
         super().__init__(f"{robot}: stopped on request at sample {sample} (t = {time:.3f} s); "
                          f"the arm holds where it is")

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.bus import conversions as cv
+from armlab.bus.arguments import joint_array
 from armlab.bus.control_table import BOARD_ID, control_table
 from armlab.bus.errors import GoalLimitError
 from armlab.errors import InputError
@@ -58,15 +59,17 @@ class Goals:
             hi[BOARD_ID] = math.floor(joint.upper / cv.BOARD_LENGTH_UNIT + 1e-9)
         return lo, hi
 
-    def check(self, q: ArrayLike, *, first_sample: int | None = None) -> FloatArray:
+    def check(self, q: ArrayLike, *, first_sample: int | None = None,
+              name: str = "the goal") -> FloatArray:
         """``q (n,)`` or ``(N, n)`` as ``(N, n)``, inside every joint's limits and snapped
         onto a limit it is within the tolerance of; :class:`~armlab.bus.errors.GoalLimitError`
         for the first sample that is not inside (``first_sample``: the index of ``q``'s
-        first row in its trajectory)."""
+        first row in its trajectory); :class:`~armlab.errors.InputError` naming the
+        argument (``name``) for anything but an array of real numbers of that shape."""
         limits = self.model.limits
-        qa = np.atleast_2d(np.asarray(q, dtype=float))
-        if qa.ndim != 2 or qa.shape[-1] != limits.n:
-            raise InputError(f"{self.model.name}: a goal needs {limits.n} joint values "
+        qa = np.atleast_2d(joint_array(name, q))
+        if qa.ndim != 2 or qa.shape[-1] != limits.n or qa.shape[0] == 0:
+            raise InputError(f"{self.model.name}: {name} needs {limits.n} joint values "
                              f"({', '.join(limits.names)}); got shape {np.shape(q)}")
         violation = limits.worst_violation(qa)
         if violation is not None:
@@ -77,7 +80,13 @@ class Goals:
         return limits.snap(qa)
 
     def payloads(self, q: FloatArray, speed: FloatArray) -> dict[int, bytes]:
-        """``{device id: goal L, H, speed L, H}`` for checked ``q (n,)`` and speeds (SI)."""
+        """``{device id: goal L, H, speed L, H}`` for checked ``q (n,)`` and speeds (SI).
+
+        Checked again here, where the bytes are made, whatever happened to the values
+        since :meth:`check`: a value outside a joint's limits raises
+        :class:`~armlab.bus.errors.GoalLimitError`, a NaN or a wrong shape
+        :class:`~armlab.errors.InputError`; nothing is encoded then."""
+        self._recheck(q, speed)
         data: dict[int, bytes] = {}
         for k, (sid, b, j) in enumerate(zip(self.map.servo_ids, self.map.bindings,
                                             self.map.servo_joints, strict=True)):
@@ -91,6 +100,21 @@ class Goals:
             data[BOARD_ID] = _pair(raw, cv.speed_to_raw(float(speed[bj]),
                                                         cv.BOARD_SPEED_UNIT))
         return data
+
+
+    def _recheck(self, q: FloatArray, speed: FloatArray) -> None:
+        n = self.model.n
+        if np.shape(q) != (n,) or np.shape(speed) != (n,):
+            raise InputError(f"{self.model.name}: the encoder takes {n} goals and {n} "
+                             f"speeds; got shapes {np.shape(q)} and {np.shape(speed)}")
+        violation = self.model.limits.worst_violation(q)    # a NaN: InputError
+        if violation is not None:
+            raise GoalLimitError(violation)
+        bad = ~np.isfinite(speed)
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise InputError(f"{self.model.name}: the speed of {self.model.limits.names[j]} "
+                             f"is {speed[j]}; nothing was sent")
 
 
 def _pair(a: int, b: int) -> bytes:

@@ -154,15 +154,23 @@ def _check_fits(motion: Motion, model: RobotModel, source: str) -> None:
                              f"{kinds[1]} in {model.name} ({model.joints[j].name})")
 
 
+def _floats(source: str, name: str, given: ArrayLike) -> FloatArray:
+    """``given`` as floats; strings, objects and ragged nesting are an InputError."""
+    try:
+        return np.asarray(given, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"{source}: {name} must be an array of numbers ({exc})") from None
+
+
 def _checked_arrays(robot: str, n: int, t: ArrayLike, values: tuple[ArrayLike, ...],
                     source: str) -> tuple[FloatArray, list[FloatArray]]:
     """``t (N,)`` and each of ``values`` as ``(N, n)`` float arrays, finite, t increasing."""
-    tt = np.asarray(t, dtype=float)
+    tt = _floats(source, "t", t)
     if tt.ndim != 1 or tt.size == 0:
         raise InputError(f"{source}: t must have shape (N,) with N ≥ 1; got {tt.shape}")
     arrays = []
     for name, given in zip(("q", "qd", "qdd"), values, strict=True):
-        arr = np.asarray(given, dtype=float)
+        arr = _floats(source, name, given)
         if arr.shape != (tt.size, n):
             raise InputError(f"{source}: {name} must have shape (N, n) = ({tt.size}, {n}) "
                              f"to match t and {robot}; got {arr.shape}")
