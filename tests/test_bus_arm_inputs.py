@@ -6,6 +6,7 @@ where the arm is."""
 from __future__ import annotations
 
 import inspect
+from pathlib import Path
 import re
 import types
 from collections.abc import Callable
@@ -246,3 +247,11 @@ def test_follow_accepts_a_start_within_the_servos_tolerance() -> None:
         plan = point_to_point(arm.robot, start, start, 0.2, profile="quintic")
         with pytest.raises(bus_errors.NotAtStartError):
             arm.follow(plan)
+
+
+@pytest.mark.slow
+def test_the_readmes_python_snippet_runs() -> None:
+    """The README's driver lines make sense as written: no motion that starts elsewhere."""
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = readme.split("## From Python", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    exec(compile(block, "README.md", "exec"), {})

@@ -247,7 +247,7 @@ class Arm:
         if not self.can.supports(Feature.MOVING_FLAG):   # compare with the goal instead
             if self.last_goal is None:
                 return False
-            return bool(np.any(np.abs(self.joints() - self.last_goal) > self._tolerance()))
+            return bool(np.any(np.abs(self.joints() - self.last_goal) > self.tolerance))
         ids = [*self.map.servo_ids, *([BOARD_ID] if self.drives_axis else [])]
         return any(self._read_moving(sid) for sid in ids)
 
@@ -296,7 +296,7 @@ class Arm:
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
             self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
-        tol = self._tolerance() if tolerance is None else np.full(self.model.n, tolerance)
+        tol = self.tolerance if tolerance is None else np.full(self.model.n, tolerance)
         if not from_here:
             self._check_start(q[0], tol)
         t = samples.t - samples.t[0]
@@ -361,10 +361,12 @@ class Arm:
             held = self.stop()
             raise MoveStopped(robot=self.model.name, sample=sample, time=t, held=held)
 
-    def _tolerance(self) -> FloatArray:
-        """The servos' arrival tolerance per joint: 1.5 raw units (a servo stops within
-        its compliance margin of one unit, plus the reading's rounding), 1 mm on the
-        board's axis (its ultrasonic measurement)."""
+    @property
+    def tolerance(self) -> FloatArray:
+        """The servos' arrival tolerance per joint ``(n,)`` (rad, m): 1.5 raw units (a
+        servo stops within its compliance margin of one unit, plus the reading's
+        rounding), 1 mm on the board's axis (its ultrasonic measurement). A move has
+        arrived, and a trajectory starts where the arm is, within it."""
         tol = np.full(self.model.n, 1e-3)
         for b, j in zip(self.map.bindings, self.map.servo_joints, strict=True):
             tol[j] = 1.5 * b.model.resolution
@@ -418,6 +420,8 @@ class Arm:
         self._check_axis_unchanged(goal)
         here = self._joints_retrying()
         here = np.clip(np.where(np.isnan(here), goal, here), self.model.lower, self.model.upper)
+        if duration is None and np.array_equal(here, goal):
+            duration = dt            # already there: a still move has no shortest period
         if duration is None:
             plan = point_to_point(self.robot, here, goal, profile="min-time", dt=dt)
         else:
