@@ -47,7 +47,9 @@ from armlab.bus.errors import (
     MoveStopped,
     NotAtStartError,
     PacketError,
+    ServoSetupError,
 )
+from armlab.bus.device_check import device_problems, silent_reader
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records
@@ -152,14 +154,16 @@ class Arm:
 
     def check(self) -> None:
         """Every servo of the model answers (with its model number, where the link reads
-        it); the board where needed."""
+        it), the board where needed, and their control tables agree with the model (ID,
+        angle limits, not wheel mode, status return level: :mod:`armlab.bus.device_check`);
+        else :class:`~armlab.bus.errors.ServoSetupError` listing every problem."""
         problems = []
         if BOARD_ID in self.regs and self.can.supports(Feature.MODEL_NUMBER):
             problems += self._check_board()
         for sid, b in zip(self.map.servo_ids, self.map.bindings, strict=True):
             problems += self._check_servo(sid, b.model.model, b.model.number)
         if problems:
-            raise DriverError(f"{self.link.url}: " + "; ".join(problems))
+            raise ServoSetupError(self.link.url, problems)
 
     def _check_servo(self, sid: int, name: str, expected: int) -> list[str]:
         try:
@@ -168,18 +172,22 @@ class Arm:
                 return []
             number = self.link.model_number(sid)
         except BusTimeoutError:
-            return [f"servo {sid} ({name}) does not answer"]
+            return [silent_reader(self.link, sid, self.regs[sid])
+                    or f"servo {sid} ({name}) does not answer"]
         if number != expected:
             return [f"servo {sid} reports model number {number}, the model file expects "
                     f"{name} ({expected})"]
         self._learn_status_return_level(sid)
-        return []
+        return device_problems(self.link, sid, self.regs[sid], self.goals.raw_range(sid))
 
     def _check_board(self) -> list[str]:
         expected = self.regs[BOARD_ID].table.number
         try:
             number = self.link.model_number(BOARD_ID)
         except BusTimeoutError:
+            silent = silent_reader(self.link, BOARD_ID, self.regs[BOARD_ID])
+            if silent is not None:
+                return [silent]
             self.board_present = False
             if self.map.board_joint is None:
                 return []          # the gripper is optional: the arm still moves
@@ -189,7 +197,8 @@ class Arm:
             return [f"ID {BOARD_ID} reports model number {number}, not the board's "
                     f"{expected}"]
         self._learn_status_return_level(BOARD_ID)
-        return []
+        goals = self.goals.raw_range(BOARD_ID) if self.drives_axis else None
+        return device_problems(self.link, BOARD_ID, self.regs[BOARD_ID], goals)
 
     def _learn_status_return_level(self, sid: int) -> None:
         if self.can.status_return_level is None:     # else the link needs one level
@@ -302,8 +311,6 @@ class Arm:
         t = samples.t - samples.t[0]
         dt = np.diff(samples.t, prepend=samples.t[0] - 1.0)
         speed = np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
-        if not self.torque_on and self.can.supports(Feature.TORQUE):
-            self.torque(True)        # a move means torque: servos power up limp
         measure = None if on_measure is None else (lambda: on_measure(self.joints()))
         report = self._stream(t, q, speed, settle, tol, measure, measure_period)
         if on_measure is not None:
@@ -325,14 +332,16 @@ class Arm:
                 tol: FloatArray, measure: Callable[[], None] | None,
                 measure_period: float) -> FollowReport:
         """Send ``q[k]`` at ``t[k]``, then settle; a failure holds the arm."""
-        ticks = Deadlines(t.tolist(), self.clock)
         stats = self.link.stats
         retries0, timeouts0 = stats.retries, stats.timeouts
         watch = Watch(self.clock, self.map.servo_ids, self._read_device, measure,
                       measure_period)
         sent = 0
-        start = self.clock.now()
         try:
+            if not self.torque_on and self.can.supports(Feature.TORQUE):
+                self.torque(True)    # a move means torque: servos power up limp
+            start = self.clock.now()
+            ticks = Deadlines(t.tolist(), self.clock, start=start)
             for k in ticks:
                 self._raise_if_stopped(k, float(t[k]))
                 self._send(q[k], speed[k])

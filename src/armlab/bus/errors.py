@@ -17,8 +17,9 @@
             │                            ``.violation``, the shared LimitViolation
             ├── NotAtStartError          a trajectory that does not start where the arm
             │                            is (nothing sent): ``.here``, ``.start``
-            └── ServoSetupError          a servo's EEPROM contradicts the model (at
-                                         connect): servo, register, value
+            └── ServoSetupError          at connect, the devices contradict the model:
+                                         absent, another model, or an EEPROM setting
+                                         (servo, register, value)
     MoveStopped                          the user stopped a move (Arm.request_stop, the
                                          GUI's STOP): no failure, the arm holds
 
@@ -152,7 +153,9 @@ class NotAtStartError(DriverError):
 
 
 class ServoSetupError(DriverError):
-    """What a device's control table holds contradicts the model (found at connect).
+    """The devices on the bus contradict the model (found at connect): a servo that does
+    not answer, of another model, or whose control table (ID, angle limits, wheel mode,
+    status return level) cannot work with the model.
 
     Attributes: ``problems``, one text each: the device, the register, its value and
     why it cannot work with the model.

@@ -59,6 +59,11 @@ class Goals:
             hi[BOARD_ID] = math.floor(joint.upper / cv.BOARD_LENGTH_UNIT + 1e-9)
         return lo, hi
 
+    def raw_range(self, device: int) -> tuple[int, int]:
+        """The raw goals ``(lowest, highest)`` the encoder may send ``device``: the values
+        that map inside its joint's limits."""
+        return self._lo[device], self._hi[device]
+
     def check(self, q: ArrayLike, *, first_sample: int | None = None,
               name: str = "the goal") -> FloatArray:
         """``q (n,)`` or ``(N, n)`` as ``(N, n)``, inside every joint's limits and snapped

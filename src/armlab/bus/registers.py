@@ -11,6 +11,10 @@ moving                ``moving``            ``moving``
 torque enable         ``torque_enable``     ``torque_enable`` (motor and gripper PWM)
 torque limit          ``torque_limit``      —
 gripper               —                     ``gripper_goal`` (degrees)
+ID                    ``id``                ``id``
+lowest goal           ``cw_angle_limit``    ``prismatic_lower_limit``
+highest goal          ``ccw_angle_limit``   ``prismatic_upper_limit``
+status return level   ``status_return_level``  ``status_return_level``
 ====================  ====================  =========================================
 
 The driver streams goal and speed together, one 4-byte record (goal L, H, speed L, H) per
@@ -40,6 +44,10 @@ class DeviceRegisters:
     present: Register
     moving: Register
     torque_enable: Register
+    id: Register
+    lowest: Register                        # the goal range the device itself accepts
+    highest: Register
+    status_return_level: Register
     torque_limit: Register | None = None    # servos: an overload drops it to 0
     gripper: Register | None = None         # the board: the gripper's angle
 
@@ -48,14 +56,18 @@ class DeviceRegisters:
         reg = table.register
         _check_record(table, reg("goal_position"), reg("moving_speed"))
         return cls(table, reg("goal_position"), reg("present_position"), reg("moving"),
-                   reg("torque_enable"), torque_limit=reg("torque_limit"))
+                   reg("torque_enable"), reg("id"), reg("cw_angle_limit"),
+                   reg("ccw_angle_limit"), reg("status_return_level"),
+                   torque_limit=reg("torque_limit"))
 
     @classmethod
     def board(cls, table: ControlTable) -> DeviceRegisters:
         reg = table.register
         _check_record(table, reg("prismatic_goal"), reg("prismatic_speed"))
         return cls(table, reg("prismatic_goal"), reg("prismatic_present"), reg("moving"),
-                   reg("torque_enable"), gripper=reg("gripper_goal"))
+                   reg("torque_enable"), reg("id"), reg("prismatic_lower_limit"),
+                   reg("prismatic_upper_limit"), reg("status_return_level"),
+                   gripper=reg("gripper_goal"))
 
 
 def _check_record(table: ControlTable, goal: Register, speed: Register) -> None:

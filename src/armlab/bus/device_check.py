@@ -1,0 +1,91 @@
+"""What the driver reads from each device at connect, and what it refuses.
+
+A servo keeps its ID, angle limits and status return level in EEPROM, where anyone (an
+``armlab bus write``, another program) may have changed them. At connect the driver
+reads, for every servo of the model and the board when it drives the prismatic axis:
+
+- ``id``: must be the ID the model gives it (the reply came from the device asked);
+- the goal range the device accepts (a servo's ``cw_angle_limit`` and ``ccw_angle_limit``,
+  the board's ``prismatic_lower_limit`` and ``prismatic_upper_limit``, raw units). Both
+  angle limits 0 is wheel mode: the servo turns endlessly and ignores goal positions, so
+  it is refused. Otherwise the range must contain every raw goal the driver may send
+  for the joint (the joint's limits through the servo's zero and direction, rounded
+  inward): a narrower range would refuse goals inside the joint's limits with the
+  angle-limit error, and the move could not arrive. A wider range is fine: the driver
+  never sends a goal outside the model's limits (the encoder clamps every raw goal to
+  the joint's range and refuses a sample outside it), whatever the device accepts;
+- ``status_return_level``: the link must get the replies it waits for. On the Dynamixel
+  bus 1 (PING and READ) and 2 (every instruction) both work, the client learns which;
+  0 answers PING only, and a driver that cannot read positions cannot stream, so it is
+  refused (such a servo answers PING but not the READ of its model number).
+
+Every problem names the device, the register, its value and what the model needs.
+"""
+
+from __future__ import annotations
+
+from armlab.bus.control_table import BOARD_ID, Register
+from armlab.bus.errors import BusTimeoutError
+from armlab.bus.link import Link
+from armlab.bus.registers import DeviceRegisters
+
+__all__ = ["device_problems", "silent_reader"]
+
+
+def _read(link: Link, sid: int, reg: Register) -> int:
+    return int.from_bytes(link.read(sid, reg.address, reg.size), "little")
+
+
+def _who(sid: int) -> str:
+    return "the board (ID 100)" if sid == BOARD_ID else f"servo {sid}"
+
+
+def device_problems(link: Link, sid: int, regs: DeviceRegisters,
+                    goals: tuple[int, int] | None) -> list[str]:
+    """What ``sid``'s control table holds against the model: ``goals`` is the raw range
+    the driver may send it (None: the driver sends it none). The status return level is
+    the client's to learn; a device at 0 never gets here (:func:`silent_reader`)."""
+    problems = []
+    found = _read(link, sid, regs.id)
+    if found != sid:
+        problems.append(f"{_who(sid)}: register id (address {regs.id.address}) reads "
+                        f"{found}, not {sid}")
+    if goals is not None:
+        problems += _range_problems(link, sid, regs, goals)
+    return problems
+
+
+def _range_problems(link: Link, sid: int, regs: DeviceRegisters,
+                    goals: tuple[int, int]) -> list[str]:
+    low, high = _read(link, sid, regs.lowest), _read(link, sid, regs.highest)
+    names = f"{regs.lowest.name} = {low}, {regs.highest.name} = {high}"
+    if sid != BOARD_ID and low == 0 and high == 0:
+        return [f"{_who(sid)}: {names} (addresses {regs.lowest.address}, "
+                f"{regs.highest.address}) is wheel mode: it turns endlessly and ignores "
+                f"goal positions; the joint needs {regs.lowest.name} ≤ {goals[0]} and "
+                f"{regs.highest.name} ≥ {goals[1]}"]
+    problems = []
+    for reg, value, need, ok in ((regs.lowest, low, f"≤ {goals[0]}", low <= goals[0]),
+                                 (regs.highest, high, f"≥ {goals[1]}", high >= goals[1])):
+        if not ok:
+            problems.append(
+                f"{_who(sid)}: {reg.name} (address {reg.address}) = {value} is narrower "
+                f"than the joint's limits, which need {need} (raw goals {goals[0]}.."
+                f"{goals[1]}): the servo would refuse goals inside them and the move "
+                f"could not arrive")
+    return problems
+
+
+def _level_problem(sid: int, reg: Register, level: int) -> str:
+    return (f"{_who(sid)}: {reg.name} (address {reg.address}) = {level}: it answers PING "
+            f"only, and the driver reads every position; set it to 1 or 2")
+
+
+def silent_reader(link: Link, sid: int, regs: DeviceRegisters) -> str | None:
+    """For a device that did not answer a READ: the problem if it answers PING (status
+    return level 0), None if it does not answer at all."""
+    try:
+        link.ping(sid)
+    except BusTimeoutError:
+        return None
+    return _level_problem(sid, regs.status_return_level, 0)
