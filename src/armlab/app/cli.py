@@ -40,6 +40,7 @@ __all__ = ["COMMANDS", "EXIT_STATUS", "INTERNAL_ERROR", "INTERRUPTED", "MAX_MAGN
 EXIT_STATUS: dict[str, int] = {
     "armlab.errors.KinematicsError": 1,         # no IK solution: reach, limits, numeric
     "armlab.trajectory.errors.LineError": 1,    # a Cartesian line leaves the workspace
+    "armlab.bus.errors.MoveStopped": 130,       # Ctrl-C stopped armlab move (128 + SIGINT)
     "armlab.errors.ArmlabError": 2,             # bad input, files, plans, limits, the bus
 }
 
@@ -259,7 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ArmlabError as exc:
         status = exit_status(exc)
         print(f"armlab: {'error: ' if status == 2 else ''}{_one_line(str(exc), 2000)}",
-              file=sys.stderr)
+              file=sys.stderr, flush=True)
         return status
     except KeyboardInterrupt:
         print(f"armlab {args.command}: interrupted", file=sys.stderr)

@@ -11,20 +11,31 @@ for a prismatic joint. URLs: see :mod:`armlab.bus.transport`.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from dataclasses import dataclass
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from armlab.app.cli import Subcommands, add_command
 from armlab.bus import Arm, Bus, control_table, open_bus
 from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
-from armlab.bus.errors import BusTimeoutError, TransportError, UnsupportedError
+from armlab.bus.client import IdChange
+from armlab.bus.errors import (
+    BusError,
+    BusTimeoutError,
+    MoveStopped,
+    TransportError,
+    UnsupportedError,
+)
 from armlab.bus.legacy import LEGACY_NOTICE
 from armlab.bus.transport import latency_timer, latency_warning, set_latency_timer
 from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
-from armlab.units import joints_from_user, joints_to_user
+from armlab.units import format_joint, joints_from_user, joints_to_user
 
 __all__ = ["Found", "Latency", "MoveReport", "Ping", "RegisterRead", "RegisterWrite", "Scan",
            "bus_read", "bus_scan", "bus_write", "move", "register"]
@@ -67,11 +78,17 @@ class RegisterRead:
 
 @dataclass(frozen=True)
 class RegisterWrite:
+    """``before``: the value read before an EEPROM or limit register was written;
+    ``warnings``: what the change means; ``id_change``: what the pings after an ID
+    write found."""
     url: str
     id: int
     register: str
     address: int
     value: int
+    before: int | None = field(default=None, metadata={"json": "omit_none"})
+    warnings: tuple[str, ...] | None = field(default=None, metadata={"json": "omit_none"})
+    id_change: IdChange | None = field(default=None, metadata={"json": "omit_none"})
 
 
 @dataclass(frozen=True)
@@ -119,6 +136,8 @@ def register(sub: Subcommands) -> None:
     q.add_argument("id", type=int, metavar="ID")
     q.add_argument("register", metavar="REGISTER")
     q.add_argument("value", type=int, metavar="VALUE")
+    q.add_argument("--force", action="store_true",
+                   help="write an ID even when another device answers there")
     q = add_command(bus_sub, "latency", _latency,
                     "show or set a USB adapter's latency timer (Linux)")
     q.add_argument("device", metavar="DEVICE")
@@ -205,8 +224,15 @@ def bus_read(bus: Bus, servo_id: int, key: str, size: int | None = None) -> Regi
     return RegisterRead(bus.url, servo_id, name, address, size, value)
 
 
-def bus_write(bus: Bus, servo_id: int, key: str, value: int) -> RegisterWrite:
-    reg = _register(bus, servo_id, key)
+def bus_write(bus: Bus, servo_id: int, key: str, value: int, *,
+              force: bool = False) -> RegisterWrite:
+    """Write ``value`` into register ``key`` of ``servo_id``, checked against its table.
+
+    An EEPROM register (kept over a power cycle) or a limit register is read first and
+    the change described (``warnings``). The ID is written only when no device answers
+    at the new one (``force``: anyway), then both IDs are pinged (``id_change``)."""
+    table = _table_of(bus, servo_id)
+    reg = table.register(int(key) if key.isdigit() else key)
     if "W" not in reg.access:
         raise InputError(f"register {reg.name} (address {reg.address}) is read-only")
     lo = 0 if reg.lo is None else reg.lo
@@ -214,8 +240,61 @@ def bus_write(bus: Bus, servo_id: int, key: str, value: int) -> RegisterWrite:
     if not lo <= value <= hi:
         raise InputError(f"{reg.name} = {value} is outside its range {lo}..{hi}; nothing "
                          "was sent")
+    if reg.name == "id":
+        return _write_id(bus, servo_id, reg, value, force)
+    guarded = reg.eeprom or "limit" in reg.name
+    before = bus.read_value(servo_id, reg.address, reg.size) if guarded else None
     bus.write_value(servo_id, reg.address, value, reg.size)
-    return RegisterWrite(bus.url, servo_id, reg.name, reg.address, value)
+    notes = None if before is None else _change_notes(bus, servo_id, table, reg, before, value)
+    return RegisterWrite(bus.url, servo_id, reg.name, reg.address, value, before, notes)
+
+
+def _change_notes(bus: Bus, servo_id: int, table: ControlTable, reg: Register,
+                  before: int, value: int) -> tuple[str, ...]:
+    kept = "EEPROM, kept over a power cycle" if reg.eeprom else "until a power cycle"
+    notes = [f"ID {servo_id} {reg.name} (address {reg.address}, {kept}): {before} → {value}"
+             + (" (unchanged)" if before == value else "")]
+    if reg.name in ("cw_angle_limit", "ccw_angle_limit"):
+        cw = bus.read_value(servo_id, table.address("cw_angle_limit"), 2)
+        ccw = bus.read_value(servo_id, table.address("ccw_angle_limit"), 2)
+        if cw == ccw == 0:
+            notes.append(f"ID {servo_id}: both angle limits 0 is wheel mode: the servo turns "
+                         "endlessly and ignores goal positions; armlab move refuses it")
+        else:
+            notes.append(f"ID {servo_id} now accepts goal positions {cw}..{ccw}; armlab "
+                         "move refuses a servo whose range is narrower than its joint's "
+                         "limits (a wider one is fine: the driver keeps the model's)")
+    if reg.name == "status_return_level" and value == 0:
+        notes.append(f"ID {servo_id} will answer PING only: nothing can read it; armlab "
+                     "move refuses it")
+    return tuple(notes)
+
+
+def _write_id(bus: Bus, servo_id: int, reg: Register, value: int,
+              force: bool) -> RegisterWrite:
+    if value == servo_id:
+        raise InputError(f"ID {servo_id} is already {value}; nothing was sent")
+    if not force:
+        try:
+            bus.ping(value)
+        except BusTimeoutError:
+            pass
+        else:
+            raise InputError(f"ID {value} is taken: a device answers there, and two "
+                             f"devices at one ID answer together and garble each other's "
+                             f"replies; nothing was sent (--force writes it anyway)")
+    change = bus.change_id(servo_id, value)
+    if not change.new_answers:
+        still = f"ID {servo_id} still answers" if change.old_answers \
+            else f"ID {servo_id} does not answer either"
+        raise BusError(f"ID {servo_id} id ← {value}: nothing answers at ID {value} and "
+                       f"{still}; the ID did not change (is the servo locked?)")
+    notes = [f"ID {servo_id} id (address {reg.address}, EEPROM, kept over a power cycle): "
+             f"{servo_id} → {value}"]
+    if change.old_answers:
+        notes.append(f"ID {servo_id} still answers too: another device was there")
+    return RegisterWrite(bus.url, servo_id, reg.name, reg.address, value, servo_id,
+                         tuple(notes), change)
 
 
 def _scan(args: argparse.Namespace) -> tuple[Scan, str]:
@@ -250,8 +329,15 @@ def _read(args: argparse.Namespace) -> tuple[RegisterRead, str]:
 
 def _write(args: argparse.Namespace) -> tuple[RegisterWrite, str]:
     with _open(args.url, args.baud) as bus:
-        data = bus_write(bus, args.id, args.register, args.value)
-    return data, f"ID {args.id} {data.register} ← {args.value}"
+        data = bus_write(bus, args.id, args.register, args.value, force=args.force)
+    for note in data.warnings or ():
+        print(f"armlab: warning: {note}", file=sys.stderr)
+    text = f"ID {args.id} {data.register} ← {args.value}"
+    change = data.id_change
+    if change is not None:
+        gone = "still answers" if change.old_answers else "no longer does"
+        text += f": ID {change.new} answers, ID {change.old} {gone}"
+    return data, text
 
 
 def _latency(args: argparse.Namespace) -> tuple[Latency, str]:
@@ -275,15 +361,44 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
     warning = None if url is None else latency_warning(url)
     if warning:
         print(f"armlab: note: {warning}", file=sys.stderr)
-    with Arm.connect(robot, url, baud=baud) as arm:
+    with Arm.connect(robot, url, baud=baud) as arm, _ctrl_c_stops(arm):
         start = arm.joints()
-        report = arm.move_to(goal, period)
+        try:
+            report = arm.move_to(goal, period)
+        except MoveStopped as exc:
+            raise _stopped_by_the_user(robot, exc) from None
     prismatic = robot.model.prismatic
     def user(q: np.ndarray) -> list[float]:
         return [float(v) for v in joints_to_user(q, prismatic)]
     return MoveReport(robot.name, arm.link.url, user(start), user(report.goal),
                       user(report.final), report.arrived, report.duration, report.samples,
                       report.sent, report.ticks.skipped, report.ticks.late, report.summary())
+
+
+@contextlib.contextmanager
+def _ctrl_c_stops(arm: Arm) -> Iterator[None]:
+    """Ctrl-C (SIGINT) asks the move to stop at its next tick, where the driver holds the
+    arm, instead of raising KeyboardInterrupt in the middle of a bus exchange."""
+    if threading.current_thread() is not threading.main_thread():
+        yield                   # only the main thread may handle signals
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: arm.request_stop())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stopped_by_the_user(robot: Robot, exc: MoveStopped) -> MoveStopped:
+    """The stop, worded for the command line: where the arm holds, in degrees and mm."""
+    holds = "where it is"
+    if exc.held is not None:
+        holds = "at " + ", ".join(
+            f"{name} = {format_joint(float(v), p, 1)}"
+            for name, v, p in zip(robot.model.limits.names, exc.held, robot.model.prismatic,
+                                  strict=True))
+    return MoveStopped(robot=robot.name, sample=exc.sample, time=exc.time, held=exc.held,
+                       reason="by the user (Ctrl-C)", holds=holds)
 
 
 def _move(args: argparse.Namespace) -> tuple[MoveReport, str]:

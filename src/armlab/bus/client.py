@@ -48,7 +48,7 @@ from armlab.bus.transport import (
 if TYPE_CHECKING:
     from armlab.bus.legacy import LegacyLink
 
-__all__ = ["Bus", "Found", "open_bus"]
+__all__ = ["Bus", "Found", "IdChange", "open_bus"]
 
 MAX_RETURN_DELAY = 254 * 2e-6     # s, the longest a servo may wait before replying
 # s allowed beyond the wire time for the operating system to pass the reply on: a real
@@ -59,6 +59,7 @@ SIM_MARGIN = 0.002
 # Protocol 1.0 device keeps these two at the same addresses (ROBOTIS's Protocol 1.0 manual)
 STATUS_RETURN_LEVEL = 16
 MODEL_NUMBER = 0
+ID = 3
 _CHECKSUM_BIT = int(ErrorBit.CHECKSUM)
 
 
@@ -72,6 +73,21 @@ class Found:
 
     servo_id: int
     model_number: int | None     # None when it answers PING only (status return level 0)
+
+
+@dataclass(frozen=True)
+class IdChange:
+    """What a write of a device's ID did, as pings tell: ``new_answers`` (the device is
+    at its new ID), ``old_answers`` (something still answers at the old one)."""
+
+    old: int
+    new: int
+    new_answers: bool
+    old_answers: bool
+
+    @property
+    def done(self) -> bool:
+        return self.new_answers and not self.old_answers
 
 
 class Bus:
@@ -324,6 +340,31 @@ class Bus:
     # --- conveniences -----------------------------------------------------------------
     def model_number(self, servo_id: int) -> int:
         return self.read_value(servo_id, MODEL_NUMBER, 2)
+
+    def change_id(self, servo_id: int, new_id: int) -> IdChange:
+        """WRITE ``new_id`` into the ID register (address 3) of ``servo_id``, then ping
+        both IDs. The status of that write comes from the new ID, so it is awaited from
+        there, once: a retry would go to the old ID, which is gone."""
+        tx = encode_write(servo_id, ID, bytes([new_id]))
+        level = self.status_return_level.pop(servo_id, None)
+        if level is not None:
+            self.status_return_level[new_id] = level
+        if self._replies(new_id, Instruction.WRITE):
+            try:
+                self.exchange(tx, new_id, Instruction.WRITE, ID, retries=0)
+            except BusTimeoutError:
+                pass                 # the pings below tell what happened
+        else:
+            self._send(tx)
+            self.stats.transactions += 1
+        return IdChange(servo_id, new_id, self._answers(new_id), self._answers(servo_id))
+
+    def _answers(self, servo_id: int) -> bool:
+        try:
+            self.ping(servo_id)
+        except (BusTimeoutError, PacketError):
+            return False
+        return True
 
     def learn_status_return_level(self, servo_id: int) -> int:
         """Read the servo's status return level (address 16) and remember it."""

@@ -172,11 +172,13 @@ class MoveStopped(ArmlabError):  # noqa: N818 (a user's stop is no error, hence 
 
     Attributes: ``robot``, ``sample`` (the first sample not sent), ``time`` (s, its time
     from the start of the move), ``held`` (the joint values ``(n,)`` the arm holds at,
-    SI; None when not known).
+    SI; None when not known). ``reason`` and ``holds`` word the message (who stopped it,
+    and where the arm holds, e.g. in the user's units).
     """
 
     def __init__(self, *, robot: str, sample: int, time: float,
-                 held: NDArray[np.float64] | None = None):
+                 held: NDArray[np.float64] | None = None, reason: str = "on request",
+                 holds: str = "where it is"):
         self.robot, self.sample, self.time, self.held = robot, sample, time, held
-        super().__init__(f"{robot}: stopped on request at sample {sample} (t = {time:.3f} s); "
-                         f"the arm holds where it is")
+        super().__init__(f"{robot}: stopped {reason} at sample {sample} (t = {time:.3f} s); "
+                         f"the arm holds {holds}")
