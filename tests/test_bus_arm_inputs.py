@@ -6,10 +6,10 @@ where the arm is."""
 from __future__ import annotations
 
 import inspect
-from pathlib import Path
 import re
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -180,7 +180,7 @@ def test_the_encoder_checks_every_sample_where_the_bytes_are_made() -> None:
         goals.payloads(np.array([0.0, np.nan, 0.1, 0.0]), speed)
     with pytest.raises(InputError, match="the speed of l5 is inf"):
         goals.payloads(q, np.array([1.0, 1.0, np.inf, 1.0]))
-    with pytest.raises(GoalLimitError, match="theta1 = 180.000°"):
+    with pytest.raises(GoalLimitError, match=r"theta1 = 180\.000°"):
         goals.payloads(np.array([np.pi, 0.0, 0.1, 0.0]), speed)
     with pytest.raises(InputError, match="the encoder takes 4 goals"):
         goals.payloads(np.zeros(3), np.ones(3))

@@ -43,7 +43,7 @@ def test_a_limit_write_warns_and_says_what_the_servo_now_accepts(
         capsys: pytest.CaptureFixture[str], tcp_puma: Tcp) -> None:
     sim = tcp_puma.sim.devices[2]
     cw, ccw = sim.value("cw_angle_limit"), sim.value("ccw_angle_limit")
-    code, out, err = run(capsys, "bus", "write", tcp_puma.url, "2", "ccw_angle_limit", "1023")
+    code, _, err = run(capsys, "bus", "write", tcp_puma.url, "2", "ccw_angle_limit", "1023")
     assert code == 0, err
     lines = err.splitlines()
     assert lines == [
@@ -52,7 +52,7 @@ def test_a_limit_write_warns_and_says_what_the_servo_now_accepts(
         f"armlab: warning: ID 2 now accepts goal positions {cw}..1023; armlab move refuses "
         f"a servo whose range is narrower than its joint's limits (a wider one is fine: the "
         f"driver keeps the model's)"]
-    code, out, err = run(capsys, "bus", "write", tcp_puma.url, "2", "torque_limit", "500")
+    code, _out, err = run(capsys, "bus", "write", tcp_puma.url, "2", "torque_limit", "500")
     assert err == ("armlab: warning: ID 2 torque_limit (address 34, until a power cycle): "
                    "1023 → 500\n")
     data = json.loads(run(capsys, "bus", "write", tcp_puma.url, "2", "cw_angle_limit", "0",

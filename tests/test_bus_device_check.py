@@ -67,7 +67,7 @@ def test_limits_narrower_than_the_joints_are_refused() -> None:
 
 def test_the_boards_axis_limits_narrower_than_the_joint_are_refused() -> None:
     with unchecked("scara") as arm:
-        lo, hi = arm.goals.raw_range(BOARD_ID)
+        lo, _hi = arm.goals.raw_range(BOARD_ID)
         poke(arm, BOARD_ID, 6, lo + 5)
         text = refusal(arm)
         assert (f"the board (ID 100): prismatic_lower_limit (address 6) = {lo + 5} is "

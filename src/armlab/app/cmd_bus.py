@@ -22,8 +22,8 @@ import numpy as np
 
 from armlab.app.cli import Subcommands, add_command
 from armlab.bus import Arm, Bus, control_table, open_bus
-from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
 from armlab.bus.client import IdChange
+from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
 from armlab.bus.errors import (
     BusError,
     BusTimeoutError,

@@ -28,7 +28,7 @@ def quote(value: object) -> str:
     """``value`` as a message shows it: its repr, cut to a few dozen characters."""
     try:
         text = repr(value)
-    except Exception:         # noqa: BLE001 (a broken __repr__ must not hide the real error)
+    except Exception:
         text = f"<{type(value).__name__}>"
     return text if len(text) <= _QUOTE else text[:_QUOTE - 3] + "..."
 

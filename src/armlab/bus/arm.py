@@ -39,6 +39,7 @@ from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
+from armlab.bus.device_check import device_problems, silent_reader
 from armlab.bus.errors import (
     BusError,
     BusTimeoutError,
@@ -49,7 +50,6 @@ from armlab.bus.errors import (
     PacketError,
     ServoSetupError,
 )
-from armlab.bus.device_check import device_problems, silent_reader
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records

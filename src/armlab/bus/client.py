@@ -12,6 +12,7 @@ returns a :class:`Bus`, or a :class:`~armlab.bus.legacy.LegacyLink` for ``legacy
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -350,10 +351,8 @@ class Bus:
         if level is not None:
             self.status_return_level[new_id] = level
         if self._replies(new_id, Instruction.WRITE):
-            try:
+            with contextlib.suppress(BusTimeoutError):    # the pings below tell
                 self.exchange(tx, new_id, Instruction.WRITE, ID, retries=0)
-            except BusTimeoutError:
-                pass                 # the pings below tell what happened
         else:
             self._send(tx)
             self.stats.transactions += 1
