@@ -11,17 +11,24 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab.errors import InputError
+from armlab.model import RobotModel
+from armlab.robot import Robot
 
-__all__ = ["callback", "flag", "joint_array", "quote", "real", "sample_index", "text"]
+__all__ = ["MAX_SAMPLES", "MAX_SETTLE", "callback", "connect_arguments", "flag",
+           "joint_array", "move_arguments", "quote", "real", "sample_index", "text"]
 
 _QUOTE = 40        # characters of a bad value a message shows
+MAX_SETTLE = 3600.0          # s: a settle longer than an hour is a mistake in units
+MAX_SAMPLES = 1_000_000      # a planned move's samples: memory, and hours of streaming
+_SIM_OPTIONS = ("clock", "pace", "faults", "seed", "echo", "retries")
+_FOLLOW_OPTIONS = ("settle", "tolerance", "on_measure", "measure_period")
 
 
 def quote(value: object) -> str:
@@ -97,3 +104,42 @@ def joint_array(name: str, value: object) -> NDArray[np.float64]:
                 "U": "strings", "S": "bytes"}.get(a.dtype.kind, f"dtype {a.dtype}")
         raise InputError(f"{name} must hold real numbers, not {what}: {quote(value)}")
     return a.astype(np.float64)
+
+
+def connect_arguments(robot: object, url: object, baud: object, check: object,
+                   sim_options: Mapping[str, object]) -> None:
+    """:meth:`armlab.bus.Arm.connect`'s arguments checked."""
+    if not isinstance(robot, str | Robot | RobotModel):
+        raise InputError(f"robot must be a robot's name, a model file's path, a Robot or "
+                         f"a RobotModel; got {quote(robot)}")
+    if url is not None:
+        text("url", url)
+    if baud is not None and (isinstance(baud, bool) or not isinstance(baud, int)
+                             or baud <= 0):
+        raise InputError(f"baud must be a positive integer (bit/s); got {quote(baud)}")
+    flag("check", check)
+    unknown = sorted(set(sim_options) - set(_SIM_OPTIONS))
+    if unknown:
+        raise InputError(f"unknown option {', '.join(unknown)}; Arm.connect takes "
+                         f"{', '.join(_SIM_OPTIONS)}")
+
+
+def move_arguments(profile: object, duration: object, dt: object,
+                options: dict[str, Any]) -> tuple[float | None, float, bool]:
+    """:meth:`armlab.bus.Arm.move_to`'s own arguments checked (``fit`` taken out of ``options``):
+    ``(duration, dt, fit)``."""
+    text("profile", profile)
+    unknown = sorted(set(options) - {"fit", *_FOLLOW_OPTIONS})
+    if unknown:
+        raise InputError(f"unknown option {', '.join(unknown)}; move_to takes fit, "
+                         f"{', '.join(_FOLLOW_OPTIONS)}")
+    fit = flag("fit", options.pop("fit", False))
+    step = real("dt", dt, positive=True, hi=1.0, unit="s")
+    if duration is None:
+        return None, step, fit
+    period = real("duration", duration, positive=True, unit="s")
+    if period / step > MAX_SAMPLES:
+        raise InputError(f"duration {period:g} s at dt {step:g} s is {period / step:.3g} "
+                         f"samples; a move streams at most {MAX_SAMPLES} (hold them in "
+                         f"memory, send each): a longer dt or a shorter move")
+    return period, step, fit

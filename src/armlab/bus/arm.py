@@ -28,7 +28,6 @@ from __future__ import annotations
 import contextlib
 import threading
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -39,7 +38,7 @@ from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
-from armlab.bus.device_check import device_problems, silent_reader
+from armlab.bus.device_check import check_devices
 from armlab.bus.errors import (
     BusError,
     BusTimeoutError,
@@ -48,12 +47,11 @@ from armlab.bus.errors import (
     MoveStopped,
     NotAtStartError,
     PacketError,
-    ServoSetupError,
 )
 from armlab.bus.goals import Goals
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import RECORD, device_registers, goal_records
-from armlab.bus.scheduler import MAX_MISSED, Deadlines, TickStats, Watch
+from armlab.bus.scheduler import MAX_MISSED, Deadlines, FollowReport, Watch
 from armlab.errors import InputError
 from armlab.model import Motion, RobotModel, SampledMotion
 from armlab.robot import Robot, load_robot
@@ -63,39 +61,6 @@ from armlab.units import format_joint
 __all__ = ["Arm", "FollowReport"]
 
 FloatArray = NDArray[np.float64]
-
-MAX_SETTLE = 3600.0          # s: a settle longer than an hour is a mistake in units
-MAX_SAMPLES = 1_000_000      # a planned move's samples: memory, and hours of streaming
-_SIM_OPTIONS = ("clock", "pace", "faults", "seed", "echo", "retries")
-_FOLLOW_OPTIONS = ("settle", "tolerance", "on_measure", "measure_period")
-
-
-@dataclass
-class FollowReport:
-    """What a streamed move did. Times in s, joint values SI."""
-
-    samples: int
-    sent: int
-    ticks: TickStats
-    duration: float
-    final: FloatArray
-    goal: FloatArray
-    arrived: bool
-    retries: int = 0
-    timeouts: int = 0
-    missed_reads: int = 0     # status reads that failed even after retries (tolerated)
-
-    @property
-    def error(self) -> float:
-        """Largest |final − goal| over the joints (rad or m)."""
-        return float(np.nanmax(np.abs(self.final - self.goal)))
-
-    def summary(self) -> str:
-        t = self.ticks
-        state = "arrived" if self.arrived else "did not arrive"
-        return (f"{self.sent} of {self.samples} samples sent in {self.duration:.3f} s, "
-                f"{t.late} late ticks (worst {t.max_lateness * 1e3:.2f} ms), {t.skipped} "
-                f"skipped; {state}; {self.retries} retries, {self.timeouts} timeouts")
 
 
 class Arm:
@@ -134,7 +99,7 @@ class Arm:
         ``sim_options`` go to :func:`armlab.bus.open_bus` (clock, pace, faults, seed,
         echo, retries).
         """
-        _check_connect(robot, url, baud, check, sim_options)
+        args.connect_arguments(robot, url, baud, check, sim_options)
         if isinstance(robot, str):
             robot = load_robot(robot)
         elif isinstance(robot, RobotModel):
@@ -157,52 +122,7 @@ class Arm:
         it), the board where needed, and their control tables agree with the model (ID,
         angle limits, not wheel mode, status return level: :mod:`armlab.bus.device_check`);
         else :class:`~armlab.bus.errors.ServoSetupError` listing every problem."""
-        problems = []
-        if BOARD_ID in self.regs and self.can.supports(Feature.MODEL_NUMBER):
-            problems += self._check_board()
-        for sid, b in zip(self.map.servo_ids, self.map.bindings, strict=True):
-            problems += self._check_servo(sid, b.model.model, b.model.number)
-        if problems:
-            raise ServoSetupError(self.link.url, problems)
-
-    def _check_servo(self, sid: int, name: str, expected: int) -> list[str]:
-        try:
-            if not self.can.supports(Feature.MODEL_NUMBER):
-                self.link.ping(sid)        # presence is all the link can tell
-                return []
-            number = self.link.model_number(sid)
-        except BusTimeoutError:
-            return [silent_reader(self.link, sid, self.regs[sid])
-                    or f"servo {sid} ({name}) does not answer"]
-        if number != expected:
-            return [f"servo {sid} reports model number {number}, the model file expects "
-                    f"{name} ({expected})"]
-        self._learn_status_return_level(sid)
-        return device_problems(self.link, sid, self.regs[sid], self.goals.raw_range(sid))
-
-    def _check_board(self) -> list[str]:
-        expected = self.regs[BOARD_ID].table.number
-        try:
-            number = self.link.model_number(BOARD_ID)
-        except BusTimeoutError:
-            silent = silent_reader(self.link, BOARD_ID, self.regs[BOARD_ID])
-            if silent is not None:
-                return [silent]
-            self.board_present = False
-            if self.map.board_joint is None:
-                return []          # the gripper is optional: the arm still moves
-            return [f"the controller board (ID {BOARD_ID}, the prismatic axis) does not "
-                    "answer"]
-        if number != expected:
-            return [f"ID {BOARD_ID} reports model number {number}, not the board's "
-                    f"{expected}"]
-        self._learn_status_return_level(BOARD_ID)
-        goals = self.goals.raw_range(BOARD_ID) if self.drives_axis else None
-        return device_problems(self.link, BOARD_ID, self.regs[BOARD_ID], goals)
-
-    def _learn_status_return_level(self, sid: int) -> None:
-        if self.can.status_return_level is None:     # else the link needs one level
-            self.link.learn_status_return_level(sid)
+        check_devices(self)
 
     def close(self) -> None:
         self.link.close()
@@ -293,7 +213,7 @@ class Arm:
                 measure_period: float = 0.04, from_here: bool = False) -> FollowReport:
         """:meth:`follow`; ``from_here``: the trajectory was planned from the measured
         joints (:meth:`move_to`), so its start needs no check."""
-        settle = args.real("settle", settle, lo=0.0, hi=MAX_SETTLE, unit="s")
+        settle = args.real("settle", settle, lo=0.0, hi=args.MAX_SETTLE, unit="s")
         if tolerance is not None:
             tolerance = args.real("tolerance", tolerance, positive=True, hi=1.0)
         if on_measure is not None:
@@ -425,7 +345,7 @@ class Arm:
             raise InputError(f"{self.model.name}: q_goal is one pose of {self.model.n} joint "
                              f"values; got shape {np.shape(q_goal)}")
         goal = goal[0]
-        duration, dt, fit = _check_move(profile, duration, dt, options)
+        duration, dt, fit = args.move_arguments(profile, duration, dt, options)
         self._check_axis_unchanged(goal)
         here = self._joints_retrying()
         here = np.clip(np.where(np.isnan(here), goal, here), self.model.lower, self.model.upper)
@@ -485,44 +405,6 @@ class Arm:
         gripper = self.regs[BOARD_ID].gripper
         assert gripper is not None       # the board's registers always name it
         self._write(BOARD_ID, gripper, degrees)
-
-
-def _check_connect(robot: object, url: object, baud: object, check: object,
-                   sim_options: Mapping[str, object]) -> None:
-    if not isinstance(robot, str | Robot | RobotModel):
-        raise InputError(f"robot must be a robot's name, a model file's path, a Robot or "
-                         f"a RobotModel; got {args.quote(robot)}")
-    if url is not None:
-        args.text("url", url)
-    if baud is not None and (isinstance(baud, bool) or not isinstance(baud, int)
-                             or baud <= 0):
-        raise InputError(f"baud must be a positive integer (bit/s); got {args.quote(baud)}")
-    args.flag("check", check)
-    unknown = sorted(set(sim_options) - set(_SIM_OPTIONS))
-    if unknown:
-        raise InputError(f"unknown option {', '.join(unknown)}; Arm.connect takes "
-                         f"{', '.join(_SIM_OPTIONS)}")
-
-
-def _check_move(profile: object, duration: object, dt: object,
-                options: dict[str, Any]) -> tuple[float | None, float, bool]:
-    """:meth:`Arm.move_to`'s own arguments checked (``fit`` taken out of ``options``):
-    ``(duration, dt, fit)``."""
-    args.text("profile", profile)
-    unknown = sorted(set(options) - {"fit", *_FOLLOW_OPTIONS})
-    if unknown:
-        raise InputError(f"unknown option {', '.join(unknown)}; move_to takes fit, "
-                         f"{', '.join(_FOLLOW_OPTIONS)}")
-    fit = args.flag("fit", options.pop("fit", False))
-    step = args.real("dt", dt, positive=True, hi=1.0, unit="s")
-    if duration is None:
-        return None, step, fit
-    period = args.real("duration", duration, positive=True, unit="s")
-    if period / step > MAX_SAMPLES:
-        raise InputError(f"duration {period:g} s at dt {step:g} s is {period / step:.3g} "
-                         f"samples; a move streams at most {MAX_SAMPLES} (hold them in "
-                         f"memory, send each): a longer dt or a shorter move")
-    return period, step, fit
 
 
 def _shipped(source: Any) -> bool:

@@ -24,12 +24,75 @@ Every problem names the device, the register, its value and what the model needs
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from armlab.bus.control_table import BOARD_ID, Register
-from armlab.bus.errors import BusTimeoutError
-from armlab.bus.link import Link
+from armlab.bus.errors import BusTimeoutError, ServoSetupError
+from armlab.bus.link import Feature, Link
 from armlab.bus.registers import DeviceRegisters
 
-__all__ = ["device_problems", "silent_reader"]
+if TYPE_CHECKING:
+    from armlab.bus.arm import Arm
+
+__all__ = ["check_devices", "device_problems", "silent_reader"]
+
+
+def check_devices(arm: Arm) -> None:
+    """Every servo of ``arm``'s model answers (with its model number, where the link
+    reads it), the board where needed, and each one's control table agrees with the
+    model; else :class:`~armlab.bus.errors.ServoSetupError` listing every problem. A
+    gripper-only board that does not answer is noted (``arm.board_present``), no
+    problem."""
+    problems = []
+    if BOARD_ID in arm.regs and arm.can.supports(Feature.MODEL_NUMBER):
+        problems += _board(arm)
+    for sid, b in zip(arm.map.servo_ids, arm.map.bindings, strict=True):
+        problems += _servo(arm, sid, b.model.model, b.model.number)
+    if problems:
+        raise ServoSetupError(arm.link.url, problems)
+
+
+def _servo(arm: Arm, sid: int, name: str, expected: int) -> list[str]:
+    link = arm.link
+    try:
+        if not arm.can.supports(Feature.MODEL_NUMBER):
+            link.ping(sid)        # presence is all the link can tell
+            return []
+        number = link.model_number(sid)
+    except BusTimeoutError:
+        return [silent_reader(link, sid, arm.regs[sid])
+                or f"servo {sid} ({name}) does not answer"]
+    if number != expected:
+        return [f"servo {sid} reports model number {number}, the model file expects "
+                f"{name} ({expected})"]
+    _learn_status_return_level(arm, sid)
+    return device_problems(link, sid, arm.regs[sid], arm.goals.raw_range(sid))
+
+
+def _board(arm: Arm) -> list[str]:
+    expected = arm.regs[BOARD_ID].table.number
+    try:
+        number = arm.link.model_number(BOARD_ID)
+    except BusTimeoutError:
+        silent = silent_reader(arm.link, BOARD_ID, arm.regs[BOARD_ID])
+        if silent is not None:
+            return [silent]
+        arm.board_present = False
+        if arm.map.board_joint is None:
+            return []          # the gripper is optional: the arm still moves
+        return [f"the controller board (ID {BOARD_ID}, the prismatic axis) does not "
+                "answer"]
+    if number != expected:
+        return [f"ID {BOARD_ID} reports model number {number}, not the board's "
+                f"{expected}"]
+    _learn_status_return_level(arm, BOARD_ID)
+    goals = arm.goals.raw_range(BOARD_ID) if arm.drives_axis else None
+    return device_problems(arm.link, BOARD_ID, arm.regs[BOARD_ID], goals)
+
+
+def _learn_status_return_level(arm: Arm, sid: int) -> None:
+    if arm.can.status_return_level is None:     # else the link needs one level
+        arm.link.learn_status_return_level(sid)
 
 
 def _read(link: Link, sid: int, reg: Register) -> int:

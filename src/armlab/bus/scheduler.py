@@ -6,6 +6,8 @@ deadline plus ``tolerance`` counts as late; when the loop has fallen behind by m
 whole step, the samples already in the past are skipped (sending them would only make the
 arm lag) and counted.
 
+:class:`FollowReport`: what a streamed move did.
+
 :class:`Watch`: one device read a tick, so a servo's error bits stop the stream, while a
 read that fails on a noisy line does not (up to :data:`MAX_MISSED` in a row).
 """
@@ -15,10 +17,13 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
 from armlab.bus.clock import Clock
 from armlab.bus.errors import BusTimeoutError, PacketError, ServoError
 
-__all__ = ["MAX_MISSED", "Deadlines", "TickStats", "Watch"]
+__all__ = ["MAX_MISSED", "Deadlines", "FollowReport", "TickStats", "Watch"]
 
 MAX_MISSED = 3            # status reads in a row that may fail during a streamed move
 
@@ -104,3 +109,31 @@ class Watch:
                 raise
         else:
             self._in_a_row = 0
+
+
+@dataclass
+class FollowReport:
+    """What a streamed move did. Times in s, joint values SI."""
+
+    samples: int
+    sent: int
+    ticks: TickStats
+    duration: float
+    final: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    arrived: bool
+    retries: int = 0
+    timeouts: int = 0
+    missed_reads: int = 0     # status reads that failed even after retries (tolerated)
+
+    @property
+    def error(self) -> float:
+        """Largest |final − goal| over the joints (rad or m)."""
+        return float(np.nanmax(np.abs(self.final - self.goal)))
+
+    def summary(self) -> str:
+        t = self.ticks
+        state = "arrived" if self.arrived else "did not arrive"
+        return (f"{self.sent} of {self.samples} samples sent in {self.duration:.3f} s, "
+                f"{t.late} late ticks (worst {t.max_lateness * 1e3:.2f} ms), {t.skipped} "
+                f"skipped; {state}; {self.retries} retries, {self.timeouts} timeouts")
