@@ -129,15 +129,16 @@ def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> 
 
 
 def followed(arm: Arm) -> list[Motion]:
-    """Every motion ``arm`` is asked to follow from now on, kept in the list returned."""
+    """Every motion ``arm`` is asked to follow from now on (by follow or move_to, which
+    share the driver's _follow), kept in the list returned."""
     plans: list[Motion] = []
-    follow = arm.follow
+    follow = arm._follow
 
     def keeping(plan: Motion, **options: Any) -> FollowReport:
         plans.append(plan)
         return follow(plan, **options)
 
-    arm.follow = keeping  # type: ignore[method-assign]
+    arm._follow = keeping  # type: ignore[method-assign]
     return plans
 
 

@@ -62,6 +62,8 @@ class RecordingLink:
                        for j in model.joints if j.servo is not None}
         self.tables[BOARD_ID] = tables[BOARD]
         self.memory = {sid: t.defaults() for sid, t in self.tables.items()}
+        for sid in self.memory:         # each device configured at its own ID, as on an arm
+            self._set(sid, "id", sid)
         for sid, raw in JointMap.of(model).raw_positions(model.home).items():   # at home
             self._set(sid, "present_position", raw)
         self.log: list[tuple[str, int, str]] = []     # (read/write/sync, id, register)

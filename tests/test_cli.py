@@ -803,7 +803,7 @@ def test_exit_status_of_each_situation_comes_from_the_table() -> None:
         (armlab.OutOfReachError(robot="puma", distance=2.0, reach=1.0, point="wrist"), 1),
         (armlab.JointRangeError(v.at(waypoint="the goal")), 2),
         (armlab.GoalLimitError(v), 2),
-        (armlab.MoveStopped(robot="puma", sample=3, time=0.03), 2),
+        (armlab.MoveStopped(robot="puma", sample=3, time=0.03), 130),   # Ctrl-C: 128 + 2
         (armlab.InputError("bad"), 2),
         (armlab.DriverError("refused"), 2),
     ]

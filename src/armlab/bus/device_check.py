@@ -27,7 +27,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from armlab.bus.control_table import BOARD_ID, Register
-from armlab.bus.errors import BusTimeoutError, ServoSetupError
+from armlab.bus.errors import BusTimeoutError, PacketError, ServoSetupError
 from armlab.bus.link import Feature, Link
 from armlab.bus.registers import DeviceRegisters
 
@@ -65,8 +65,7 @@ def _servo(arm: Arm, sid: int, name: str, expected: int) -> list[str]:
     if number != expected:
         return [f"servo {sid} reports model number {number}, the model file expects "
                 f"{name} ({expected})"]
-    _learn_status_return_level(arm, sid)
-    return device_problems(link, sid, arm.regs[sid], arm.goals.raw_range(sid))
+    return _setup(arm, sid, arm.goals.raw_range(sid))
 
 
 def _board(arm: Arm) -> list[str]:
@@ -85,14 +84,19 @@ def _board(arm: Arm) -> list[str]:
     if number != expected:
         return [f"ID {BOARD_ID} reports model number {number}, not the board's "
                 f"{expected}"]
-    _learn_status_return_level(arm, BOARD_ID)
-    goals = arm.goals.raw_range(BOARD_ID) if arm.drives_axis else None
-    return device_problems(arm.link, BOARD_ID, arm.regs[BOARD_ID], goals)
+    return _setup(arm, BOARD_ID, arm.goals.raw_range(BOARD_ID) if arm.drives_axis else None)
 
 
-def _learn_status_return_level(arm: Arm, sid: int) -> None:
-    if arm.can.status_return_level is None:     # else the link needs one level
-        arm.link.learn_status_return_level(sid)
+def _setup(arm: Arm, sid: int, goals: tuple[int, int] | None) -> list[str]:
+    """The device's status return level learnt (where the link needs it) and its
+    control table checked; a read that fails even after the client's retries is one
+    more problem, not a traceback."""
+    try:
+        if arm.can.status_return_level is None:     # else the link needs one level
+            arm.link.learn_status_return_level(sid)
+        return device_problems(arm.link, sid, arm.regs[sid], goals)
+    except (BusTimeoutError, PacketError) as exc:
+        return [str(exc)]
 
 
 def _read(link: Link, sid: int, reg: Register) -> int:
