@@ -1,7 +1,9 @@
 """The arm driver: joint values in SI in, Dynamixel packets out.
 
 ``Arm.connect(robot, url)`` opens the bus (default: the simulated arm, ``sim://NAME``),
-checks that every servo the model names answers with the right model number, and then:
+checks that every servo the model names answers with the right model number and that
+its control table (ID, angle limits, wheel mode, status return level) can work with the
+model (:mod:`armlab.bus.device_check`), and then:
 
 - :meth:`Arm.joints` reads the joints (rad, m);
 - :meth:`Arm.move_to` plans a move (:func:`armlab.trajectory.point_to_point`) and follows it;
@@ -15,8 +17,13 @@ The driver talks to a :class:`~armlab.bus.link.Link` (the Dynamixel bus or the l
 board) and asks its capabilities what it can do; register addresses come from the
 devices' control tables (:mod:`armlab.bus.registers`).
 
-Every goal is checked against the joint's limits before anything is sent: a trajectory
-with one bad sample raises :class:`~armlab.bus.errors.GoalLimitError` and sends nothing.
+Every public call checks its arguments first (:mod:`armlab.bus.arguments`: an
+:class:`~armlab.errors.InputError` naming the argument, and nothing sent). Every goal is
+checked against the joint's limits before anything is sent: a trajectory with one bad
+sample raises :class:`~armlab.bus.errors.GoalLimitError` and sends nothing; the encoder
+checks each sample again as it makes its bytes, and one refused there stops the move and
+holds the arm. A trajectory must start where the arm is, within :attr:`Arm.tolerance`
+(:class:`~armlab.bus.errors.NotAtStartError` otherwise).
 Raw goals are rounded toward the inside of the limits, so even the half unit of rounding
 never crosses one. A servo error stops the move, leaves the arm holding where it is and
 raises :class:`~armlab.bus.errors.DriverError` from it; a stop the user asks for
