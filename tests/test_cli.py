@@ -693,7 +693,8 @@ def test_number_and_count_options_say_what_they_expect() -> None:
              "'-1'"),
             (Number(), "inf", "expected a finite number, got 'inf'"),
             (Number(), "1" * 80, "is beyond ±1e+09: no length"),
-            (Number(), "x" * 80, "expected a number, got '" + "x" * 39 + "…'"),
+            # quoted in 40 characters, both ends kept
+            (Number(), "x" * 80, "expected a number, got '" + "x" * 17 + "..." + "x" * 18 + "'"),
             (Count(1), "1e6", "expected a whole number ≥ 1, got '1e6'"),
             (Count(0), "-1", "expected a whole number ≥ 0, got '-1'")]:
         with pytest.raises(argparse.ArgumentTypeError, match=re.escape(message)):

@@ -108,7 +108,7 @@ def test_public_attribute_scan_sees_what_it_should() -> None:
 #   ("trajectory", ...), ("bus", ...) after robot (they take a Robot).
 # "armlab" (the package's __init__, the user facade) matches that module only.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("foundation", ("armlab.errors", "armlab.units", "armlab.spatial")),
+    ("foundation", ("armlab.errors", "armlab.units", "armlab.spatial", "armlab.checks")),
     ("model", ("armlab.model",)),
     ("kinematics", ("armlab.kinematics",)),
     ("dynamics", ("armlab.dynamics",)),

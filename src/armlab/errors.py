@@ -100,10 +100,10 @@ class _ShortRepr(reprlib.Repr):
     """repr() cut short: a few items, a few levels, a bounded string, and no decimal
     conversion of a huge integer (Python refuses those past 4300 digits)."""
 
-    def __init__(self) -> None:
+    def __init__(self, width: int = 60) -> None:
         super().__init__()
         self.maxlevel, self.maxlist, self.maxtuple, self.maxdict = 3, 8, 8, 6
-        self.maxstring = self.maxother = 60
+        self.maxstring = self.maxother = width
 
     def repr_int(self, x: int, level: int) -> str:
         if x.bit_length() > 128:
@@ -111,10 +111,14 @@ class _ShortRepr(reprlib.Repr):
         return super().repr_int(x, level)
 
 
-def short_repr(value: object) -> str:
-    """``repr(value)`` bounded to about 60 characters per item, for error messages that
-    quote a user's input without echoing it at length."""
-    return _ShortRepr().repr(value)
+def short_repr(value: object, limit: int | None = None) -> str:
+    """``repr(value)`` bounded to about 60 characters per item (and to ``limit`` in all,
+    cut with "…", when given), for error messages that quote a user's input without
+    echoing it at length."""
+    if limit is None:
+        return _ShortRepr().repr(value)
+    text = _ShortRepr(min(60, limit)).repr(value)    # a long string keeps both ends
+    return text if len(text) <= limit else text[:limit - 1] + "…"
 
 
 class KinematicsError(ArmlabError):

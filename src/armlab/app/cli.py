@@ -29,6 +29,7 @@ from types import ModuleType
 from typing import Literal, NoReturn, Protocol
 
 from armlab.app.results import Report, to_json
+from armlab.checks import quote
 from armlab.errors import ArmlabError
 
 __all__ = ["COMMANDS", "EXIT_STATUS", "INTERNAL_ERROR", "INTERRUPTED", "MAX_MAGNITUDE",
@@ -69,10 +70,6 @@ def _one_line(text: str, limit: int = 300) -> str:
     return flat if len(flat) <= limit else flat[:limit - 1] + "…"
 
 
-def _quote(text: str) -> str:
-    return repr(_one_line(text, 40))
-
-
 @dataclass(frozen=True)
 class Number:
     """An argparse ``type``: a finite real of magnitude at most :data:`MAX_MAGNITUDE`,
@@ -89,17 +86,17 @@ class Number:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"expected a {kind}number{unit}, got {_quote(text)}") from None
+                f"expected a {kind}number{unit}, got {quote(text)}") from None
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"expected a finite {kind}number{unit}, got "
-                                             f"{_quote(text)}")
+                                             f"{quote(text)}")
         if abs(value) > MAX_MAGNITUDE:
             raise argparse.ArgumentTypeError(
-                f"{_quote(text)} is beyond ±{MAX_MAGNITUDE:g}{unit}: no length, angle, "
+                f"{quote(text)} is beyond ±{MAX_MAGNITUDE:g}{unit}: no length, angle, "
                 f"time or mass of these arms comes near it")
         if (self.sign == "positive" and value <= 0) or (self.sign == "non-negative"
                                                        and value < 0):
-            raise argparse.ArgumentTypeError(f"expected a {kind}number{unit}, got {_quote(text)}")
+            raise argparse.ArgumentTypeError(f"expected a {kind}number{unit}, got {quote(text)}")
         return value
 
 
@@ -114,11 +111,11 @@ class Count:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"expected a whole number ≥ {self.minimum}, got {_quote(text)}"
+                f"expected a whole number ≥ {self.minimum}, got {quote(text)}"
             ) from None
         if value < self.minimum:
             raise argparse.ArgumentTypeError(f"expected a whole number ≥ {self.minimum}, "
-                                             f"got {_quote(text)}")
+                                             f"got {quote(text)}")
         return value
 
 

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab import checks
 from armlab.bus import arguments as args
 from armlab.bus import conversions as cv
 from armlab.bus.client import open_bus
@@ -144,7 +145,7 @@ class Arm:
         """``q (n,)`` or ``(N, n)`` checked: real numbers, finite and inside every joint's
         limits (:meth:`armlab.bus.goals.Goals.check`)."""
         if first_sample is not None:
-            first_sample = args.sample_index("first_sample", first_sample)
+            first_sample = checks.count("first_sample", first_sample)
         return self.goals.check(q, first_sample=first_sample, name="q")
 
     def _send(self, q: FloatArray, speed: FloatArray) -> None:
@@ -220,12 +221,12 @@ class Arm:
                 measure_period: float = 0.04, from_here: bool = False) -> FollowReport:
         """:meth:`follow`; ``from_here``: the trajectory was planned from the measured
         joints (:meth:`move_to`), so its start needs no check."""
-        settle = args.real("settle", settle, lo=0.0, hi=args.MAX_SETTLE, unit="s")
+        settle = checks.real("settle", settle, lo=0.0, hi=args.MAX_SETTLE, unit="s")
         if tolerance is not None:
-            tolerance = args.real("tolerance", tolerance, positive=True, hi=1.0)
+            tolerance = checks.real("tolerance", tolerance, positive=True, hi=1.0)
         if on_measure is not None:
-            on_measure = args.callback("on_measure", on_measure)
-        measure_period = args.real("measure_period", measure_period, positive=True, hi=60.0,
+            on_measure = checks.callback("on_measure", on_measure)
+        measure_period = checks.real("measure_period", measure_period, positive=True, hi=60.0,
                                    unit="s")
         samples = SampledMotion.of(trajectory, self.model)
         q = self.goals.check(samples.q, first_sample=0, name="the trajectory")
@@ -389,7 +390,7 @@ class Arm:
         """Torque on or off for every servo (and the board's motor and gripper PWM). On
         also restores each servo's full torque limit, which an overload drops to 0.
         :meth:`follow` switches it on by itself when this driver has not."""
-        on = args.flag("on", on)
+        on = checks.flag("on", on)
         self.can.require(Feature.TORQUE)
         # one acknowledged WRITE each (retried by the client), not a SYNC_WRITE nobody
         # answers: a lost torque-on would leave a servo limp for the whole move
@@ -408,7 +409,7 @@ class Arm:
 
     def gripper(self, aperture: float) -> None:
         """Open the gripper to ``aperture`` (m; 0 = closed)."""
-        degrees = cv.gripper_degrees(self.model, args.real("aperture", aperture, unit="m"))
+        degrees = cv.gripper_degrees(self.model, checks.real("aperture", aperture, unit="m"))
         gripper = self.regs[BOARD_ID].gripper
         assert gripper is not None       # the board's registers always name it
         self._write(BOARD_ID, gripper, degrees)

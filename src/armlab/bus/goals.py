@@ -20,9 +20,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.bus import conversions as cv
-from armlab.bus.arguments import joint_array
 from armlab.bus.control_table import BOARD_ID, control_table
 from armlab.bus.errors import GoalLimitError
+from armlab.checks import real_array
 from armlab.errors import InputError
 from armlab.model import RobotModel
 
@@ -72,7 +72,7 @@ class Goals:
         first row in its trajectory); :class:`~armlab.errors.InputError` naming the
         argument (``name``) for anything but an array of real numbers of that shape."""
         limits = self.model.limits
-        qa = np.atleast_2d(joint_array(name, q))
+        qa = np.atleast_2d(real_array(name, q))
         if qa.ndim != 2 or qa.shape[-1] != limits.n or qa.shape[0] == 0:
             raise InputError(f"{self.model.name}: {name} needs {limits.n} joint values "
                              f"({', '.join(limits.names)}); got shape {np.shape(q)}")

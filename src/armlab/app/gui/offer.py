@@ -13,7 +13,7 @@ line (loaded once, at start), never a path a tab names. The port accepts
   read as text, never resolved), any host with ``allow_remote_bus``.
 
 Refusals are :class:`~armlab.errors.InputError` whose text quotes what the tab sent,
-shortened (:func:`quoted`), and says what is accepted.
+shortened (:func:`armlab.checks.quote`), and says what is accepted.
 """
 
 from __future__ import annotations
@@ -22,26 +22,19 @@ import re
 from collections.abc import Sequence
 
 from armlab.bus.transport import is_loopback_host
+from armlab.checks import quote
 from armlab.errors import InputError
 from armlab.model import SHIPPED_ROBOTS
 from armlab.robot import Robot, load_robot
 
-__all__ = ["ROBOTS", "Offer", "quoted"]
+__all__ = ["ROBOTS", "Offer"]
 
 #: the shipped arms, in the selector's order
 ROBOTS = ("puma", "anthropomorphic", "scara")
-QUOTE_LIMIT = 40             # characters of a tab's value quoted back in a message
 _SOCKET = re.compile(r"socket://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})")
 _DEVICE = re.compile(r"/dev/[A-Za-z0-9._+/-]+|COM[1-9]\d{0,2}")
 _ACCEPTED = ("an empty URL (the simulated arm), sim://ROBOT of an offered arm, a serial "
              "device (/dev/ttyUSB0, COM3) or socket://127.0.0.1:PORT")
-
-
-def quoted(value: object) -> str:
-    """``value`` as a message quotes it: its repr, cut to :data:`QUOTE_LIMIT`
-    characters (a tab may send a megabyte, or a number of 300 digits)."""
-    text = f"{value:.6g}" if isinstance(value, float) else repr(value)
-    return text if len(text) <= QUOTE_LIMIT else text[:QUOTE_LIMIT - 1] + "…"
 
 
 class Offer:
@@ -81,7 +74,7 @@ class Offer:
     def robot(self, name: str) -> Robot:
         """The offered arm ``name``; InputError for any other text."""
         if not isinstance(name, str) or name not in self._robots:
-            raise InputError(f"robot {quoted(name)} is not offered: choose "
+            raise InputError(f"robot {quote(name)} is not offered: choose "
                              f"{', '.join(self._robots)}")
         robot = self._robots[name]
         if robot is None:
@@ -93,7 +86,7 @@ class Offer:
         InputError when it is not accepted."""
         url = url.strip() if isinstance(url, str) else url
         if not isinstance(url, str) or len(url) > 200:
-            raise InputError(f"port URL {quoted(url)} is not accepted: use {_ACCEPTED}")
+            raise InputError(f"port URL {quote(url)} is not accepted: use {_ACCEPTED}")
         if not url:
             return None
         if url == self.bus:
@@ -109,13 +102,13 @@ class Offer:
             name = inner[len("sim://"):]
             if name in self._sources:
                 return f"sim://{self._sources[name]}"
-            raise InputError(f"port URL {quoted(url)}: sim:// takes an offered arm "
+            raise InputError(f"port URL {quote(url)}: sim:// takes an offered arm "
                              f"({', '.join(self._robots)}), not a file path")
         socket = _SOCKET.fullmatch(inner)
         if socket is not None and int(socket.group(2)) <= 65535:
             if self.allow_remote_bus or is_loopback_host(socket.group(1)):
                 return inner
-            raise InputError(f"port URL {quoted(url)}: socket:// reaches this machine "
+            raise InputError(f"port URL {quote(url)}: socket:// reaches this machine "
                              "only (127.0.0.1, ::1, localhost); start the GUI with "
                              "--allow-remote-bus for another host")
-        raise InputError(f"port URL {quoted(url)} is not accepted: use {_ACCEPTED}")
+        raise InputError(f"port URL {quote(url)} is not accepted: use {_ACCEPTED}")

@@ -41,7 +41,7 @@ import websockets.asyncio.server
 from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request, Response
 
-from armlab.app.gui.offer import quoted
+from armlab.checks import quote
 from armlab.errors import InputError
 
 __all__ = ["LOG", "GuiServer", "check_origin", "check_port", "open_server", "parse_host"]
@@ -62,7 +62,7 @@ def parse_host(host: str) -> str:
         return str(ipaddress.ip_address(host.strip("[]")))
     except ValueError:
         raise InputError(f"--host takes an IP address (127.0.0.1, 0.0.0.0, ::1) or "
-                         f"localhost; got {quoted(host)}") from None
+                         f"localhost; got {quote(host)}") from None
 
 
 def check_origin(origin: str) -> str:
@@ -72,7 +72,7 @@ def check_origin(origin: str) -> str:
     if scheme not in ("http", "https") or not sep or not rest or any(
             c in rest for c in "/?#@ \t"):
         raise InputError(f"--allow-origin takes an origin such as "
-                         f"http://192.168.1.5:8080; got {quoted(origin)}")
+                         f"http://192.168.1.5:8080; got {quote(origin)}")
     return value
 
 
@@ -143,7 +143,7 @@ class _Guard:
         if origin not in self._logged and len(self._logged) < _LOGGED_ORIGINS:
             self._logged.add(origin)
             LOG.warning("armlab gui: refused a websocket from origin %s (only this "
-                        "page's own origin may connect; see --allow-origin)", quoted(origin))
+                        "page's own origin may connect; see --allow-origin)", quote(origin))
         return connection.respond(http.HTTPStatus.FORBIDDEN,
                                   "armlab gui: websockets from another origin are refused\n")
 

@@ -35,7 +35,6 @@ from numpy.typing import NDArray
 
 from armlab import units
 from armlab.app.gui import widgets
-from armlab.app.gui.offer import quoted
 from armlab.app.gui.panels import (
     ORIENTATIONS,
     PERIOD_RANGE,
@@ -48,6 +47,7 @@ from armlab.app.gui.panels import (
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.server import LOG, GuiServer, open_server
 from armlab.app.gui.session import Message, Session
+from armlab.checks import quote
 from armlab.errors import ArmlabError
 from armlab.robot import Robot
 from armlab.trajectory import sample_workspace
@@ -179,7 +179,7 @@ class GuiApp:
                 action(event)
             except Exception as exc:    # a bug must not leave the user without a word
                 LOG.error("armlab gui: internal error: %s: %s", type(exc).__name__,
-                          quoted(str(exc)))
+                          quote(str(exc)))
                 self.panels.show_message(Message(
                     f"internal error ({type(exc).__name__}); the terminal has a line "
                     "about it", "error"))

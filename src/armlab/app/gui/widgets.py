@@ -10,12 +10,12 @@ control, the value (shortened) and what it accepts.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from armlab.app.gui.offer import quoted
+from armlab import checks
+from armlab.checks import quote
 from armlab.errors import InputError
 
 __all__ = ["ANGLE_LIMIT_DEG", "TARGET_LIMIT_MM", "Check", "choice", "flag", "number",
@@ -28,23 +28,9 @@ TEXT_LIMIT = 200             # characters of a typed URL
 Check = Callable[[object], object]
 
 
-def _finite(value: object) -> float | None:
-    """``value`` as a float when it is a finite real number (a bool is not)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    number = float(value)
-    return number if math.isfinite(number) else None
-
-
 def number(label: str, lo: float, hi: float) -> Check:
     """A finite number in ``lo..hi``."""
-    def check(value: object) -> object:
-        v = _finite(value)
-        if v is None or not lo <= v <= hi:
-            raise InputError(f"{label} takes a number in {lo:g} … {hi:g}; got "
-                             f"{quoted(value)}")
-        return v
-    return check
+    return lambda value: checks.real(label, value, lo=lo, hi=hi)
 
 
 def choice(label: str, options: Callable[[], Sequence[str]]) -> Check:
@@ -53,26 +39,17 @@ def choice(label: str, options: Callable[[], Sequence[str]]) -> Check:
         offered = options()
         if value not in offered:
             raise InputError(f"{label} takes one of {', '.join(offered)}; got "
-                             f"{quoted(value)}")
+                             f"{quote(value)}")
         return value
     return check
 
 
 def text(label: str, limit: int = TEXT_LIMIT) -> Check:
-    def check(value: object) -> object:
-        if not isinstance(value, str) or len(value) > limit:
-            raise InputError(f"{label} takes text of up to {limit} characters; got "
-                             f"{quoted(value)}")
-        return value
-    return check
+    return lambda value: checks.text(label, value, limit=limit)
 
 
 def flag(label: str) -> Check:
-    def check(value: object) -> object:
-        if not isinstance(value, bool):
-            raise InputError(f"{label} is on or off; got {quoted(value)}")
-        return value
-    return check
+    return lambda value: checks.flag(label, value)
 
 
 def position(label: str, limit_m: float) -> Check:
@@ -84,6 +61,6 @@ def position(label: str, limit_m: float) -> Check:
             p = np.full(3, np.nan)
         if not (np.all(np.isfinite(p)) and np.all(np.abs(p) <= limit_m)):
             raise InputError(f"{label} must lie within ±{limit_m:g} m on each axis; got "
-                             f"{quoted(value)}")
+                             f"{quote(value)}")
         return p
     return check
