@@ -236,6 +236,24 @@ def test_fk_outside_limits_is_a_warning_not_an_error(capsys: pytest.CaptureFixtu
     assert "  warning: outside limits: l5" in out.splitlines()
 
 
+def test_a_models_warning_is_one_line_naming_the_command(capsys: pytest.CaptureFixture[str],
+                                                          tmp_path: Path) -> None:
+    # the AX-12A is rated 9..12 V: 14 V loads, with a ModelWarning (Python would print
+    # it in two lines, the second the warn() call's source line)
+    shipped = Path(armlab.__file__).parent / "model" / "data" / "puma.toml"
+    text = shipped.read_text(encoding="utf-8")
+    assert "supply_voltage = 12.0" in text
+    model = tmp_path / "puma14.toml"
+    model.write_text(text.replace("supply_voltage = 12.0", "supply_voltage = 14.0"),
+                     encoding="utf-8")
+    status, out, err = run(capsys, "fk", str(model), *["0"] * 6)
+    assert status == 0 and "tool" in out
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("armlab fk: warning: ")
+    assert "supply_voltage = 14 V" in lines[0] and "9..12 V" in lines[0]
+
+
 def test_fk_anthropomorphic_matches_the_closed_form(capsys: pytest.CaptureFixture[str]
                                                     ) -> None:
     q = (25.0, -30.0, 50.0, 40.0, -70.0)

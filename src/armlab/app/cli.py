@@ -23,10 +23,11 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable, Collection, Sequence
+import warnings
+from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass
 from types import ModuleType
-from typing import Literal, NoReturn, Protocol
+from typing import Literal, NoReturn, Protocol, TextIO
 
 from armlab.app.results import Report, to_json
 from armlab.checks import quote
@@ -252,7 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 2
     handler: Handler = args.handler
     try:
-        with _kernels_for(command):
+        with _kernels_for(command), _warnings_in_one_line(f"armlab {args.command}"):
             data, text = handler(args)
     except ArmlabError as exc:
         status = exit_status(exc)
@@ -270,6 +271,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the reader went away (armlab ... | head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
+
+
+@contextlib.contextmanager
+def _warnings_in_one_line(prog: str) -> Iterator[None]:
+    """A warning (a model's ModelWarning: a supply voltage outside a servo's rating) as
+    one line, ``armlab size: warning: ...``, not Python's two (message and source line)."""
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: TextIO | None = None, line: str | None = None) -> None:
+        print(f"{prog}: warning: {_one_line(str(message), 300)}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
 
 
 def _internal_error(prog: str, exc: Exception) -> int:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command
 from armlab.bus import Arm, Bus, control_table, open_bus
 from armlab.bus.client import IdChange
 from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
@@ -33,6 +33,7 @@ from armlab.bus.errors import (
 )
 from armlab.bus.legacy import LEGACY_NOTICE
 from armlab.bus.transport import latency_timer, latency_warning, set_latency_timer
+from armlab.checks import quote
 from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
 from armlab.units import format_joint, joints_from_user, joints_to_user
@@ -124,42 +125,42 @@ def register(sub: Subcommands) -> None:
                    help="range of IDs to try (default 0-253)")
     q = add_command(bus_sub, "ping", _ping, "ping one device")
     _url(q)
-    q.add_argument("id", type=int, metavar="ID")
+    q.add_argument("id", type=Count(0), metavar="ID")
     q = add_command(bus_sub, "read", _read, "read a register (name or address)")
     _url(q)
-    q.add_argument("id", type=int, metavar="ID")
+    q.add_argument("id", type=Count(0), metavar="ID")
     q.add_argument("register", metavar="REGISTER")
-    q.add_argument("size", type=int, nargs="?", default=None, metavar="SIZE",
+    q.add_argument("size", type=Count(1), nargs="?", default=None, metavar="SIZE",
                    help="bytes to read at a numeric address (default: the register's size)")
     q = add_command(bus_sub, "write", _write, "write a register (name or address)")
     _url(q)
-    q.add_argument("id", type=int, metavar="ID")
+    q.add_argument("id", type=Count(0), metavar="ID")
     q.add_argument("register", metavar="REGISTER")
-    q.add_argument("value", type=int, metavar="VALUE")
+    q.add_argument("value", type=Count(0), metavar="VALUE")
     q.add_argument("--force", action="store_true",
                    help="write an ID even when another device answers there")
     q = add_command(bus_sub, "latency", _latency,
                     "show or set a USB adapter's latency timer (Linux)")
     q.add_argument("device", metavar="DEVICE")
-    q.add_argument("--set", type=int, default=None, metavar="MS", dest="set_ms",
+    q.add_argument("--set", type=Count(1), default=None, metavar="MS", dest="set_ms",
                    help="write the latency timer (1 ms is the useful value)")
 
     p = add_command(sub, "move", _move)
     p.add_argument("robot", metavar="ROBOT")
-    p.add_argument("--to", nargs="+", type=float, required=True, metavar="Q",
+    p.add_argument("--to", nargs="+", type=Number("deg or mm"), required=True, metavar="Q",
                    help="goal joint values, degrees (mm for a prismatic joint)")
-    p.add_argument("--period", type=float, default=None, metavar="S",
+    p.add_argument("--period", type=Number("s", "positive"), default=None, metavar="S",
                    help="duration of the move, s (default: the shortest within the "
                    "servos' limits)")
     p.add_argument("--bus", default=None, metavar="URL",
                    help="the arm's bus (default: sim://ROBOT, the simulated arm)")
-    p.add_argument("--baud", type=int, default=None, help="baud rate (default 1000000)")
+    p.add_argument("--baud", type=Count(1), default=None, help="baud rate (default 1000000)")
 
 
 def _url(p: argparse.ArgumentParser) -> None:
     p.add_argument("url", metavar="URL", help="bus URL: a serial device, socket://HOST:PORT, "
                    "sim://ROBOT, loop://, legacy+URL")
-    p.add_argument("--baud", type=int, default=None, help="baud rate (default 1000000)")
+    p.add_argument("--baud", type=Count(1), default=None, help="baud rate (default 1000000)")
 
 
 def _no_action(args: argparse.Namespace) -> tuple[Scan, str]:  # pragma: no cover
@@ -183,9 +184,9 @@ def _id_range(text: str) -> range:
         a, _, b = text.partition("-")
         lo, hi = int(a), int(b or a)
     except ValueError:
-        raise InputError(f"--ids {text!r}: expected A-B, e.g. 1-6") from None
+        raise InputError(f"--ids {quote(text)}: expected A-B, e.g. 1-6") from None
     if not 0 <= lo <= hi <= 253:
-        raise InputError(f"--ids {text!r}: IDs run 0..253")
+        raise InputError(f"--ids {quote(text)}: IDs run 0..253")
     return range(lo, hi + 1)
 
 

@@ -16,7 +16,7 @@ import sys
 import threading
 from dataclasses import dataclass
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Count, Subcommands, add_command
 
 __all__ = ["Served", "register"]
 
@@ -34,7 +34,7 @@ def register(sub: Subcommands) -> None:
                         "is shown, all are offered by the robot selector")
     p.add_argument("--bus", default=None, metavar="URL",
                    help="the arm's bus (default: sim://ROBOT, the simulated arm)")
-    p.add_argument("--http-port", type=int, default=8080, metavar="N",
+    p.add_argument("--http-port", type=Count(0), default=8080, metavar="N",
                    help="the web server's port (default 8080; 0: any free port)")
     p.add_argument("--host", default="127.0.0.1", metavar="H",
                    help="IP address to listen on (default 127.0.0.1: this machine only)")

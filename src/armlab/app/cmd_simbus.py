@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from armlab.app.cli import Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command
 from armlab.app.results import OMIT_NONE, to_json
 from armlab.errors import InputError
 from armlab.robot import load_robot
@@ -76,21 +76,21 @@ def register(sub: Subcommands) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true",
                        help="serve on a new pseudo-terminal (the default)")
-    where.add_argument("--tcp", type=int, default=None, metavar="PORT",
+    where.add_argument("--tcp", type=Count(0), default=None, metavar="PORT",
                        help="serve on TCP port PORT, to several clients at once (0: any "
                        "free port)")
     p.add_argument("--host", default=None, metavar="H",
                    help="address to listen on with --tcp (default 127.0.0.1)")
-    p.add_argument("--max-clients", type=int, default=None, metavar="N",
+    p.add_argument("--max-clients", type=Count(1), default=None, metavar="N",
                    help="TCP clients served at once; one more is closed unserved "
                    "(default 16)")
-    p.add_argument("--idle-timeout", type=float, default=None, metavar="S",
+    p.add_argument("--idle-timeout", type=Number("s", "positive"), default=None, metavar="S",
                    help="disconnect a TCP client that sends nothing for S seconds "
                    "(default 600)")
-    p.add_argument("--packet-timeout", type=float, default=None, metavar="S",
+    p.add_argument("--packet-timeout", type=Number("s", "positive"), default=None, metavar="S",
                    help="discard a TCP client's half packet S seconds after its first byte "
                    "(default 0.1, a servo's own rule)")
-    p.add_argument("--baud", type=int, default=1_000_000, metavar="B",
+    p.add_argument("--baud", type=Count(1), default=1_000_000, metavar="B",
                    help="the bus's baud rate, for the wire-time pacing (default 1000000; "
                    "the baud a client sets on the pty changes nothing)")
     p.add_argument("--pace", action=argparse.BooleanOptionalAction, default=True,
@@ -101,7 +101,7 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--legacy", action="store_true",
                    help="serve the original PIC board's byte protocol (115200 baud) in front "
                    "of servos at status return level 1, for legacy+ URLs")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
+    p.add_argument("--seed", type=Count(0), default=0, metavar="N",
                    help="seed of the board's sensor noise and of the fault injection "
                    "(default 0)")
 
