@@ -266,3 +266,23 @@ def test_a_given_motion_is_plotted_and_followed(session: Session) -> None:
                            np.zeros((2, 4)), np.zeros((2, 4)))
     assert not session.set_plan(other)
     assert "a motion of 4 joints (scara) does not fit puma" in session.message.text
+
+
+def test_a_given_motion_must_start_within_the_drivers_tolerance(session: Session) -> None:
+    """The session judges "the arm is at the motion's start" by the driver's own arrival
+    tolerance (1.5 raw units: 0.44° on an AX-12A), not by a looser rule of its own that
+    would hand the driver a motion it then refuses."""
+    wait_for(lambda: session.measured is not None)
+    robot = session.robot
+    start = np.clip(session.measured, robot.lower, robot.upper)  # type: ignore[arg-type]
+    tolerance = session.worker.tolerance
+    assert tolerance is not None and tolerance[0] < 0.01
+    start[0] += -0.012 if start[0] > 0 else 0.012      # 0.69°: past the tolerance
+    goal = start + np.radians([10, 0, 0, 0, 0, 0])
+    planned = point_to_point(robot, start, goal, 1.0, profile="quintic")
+    motion = sampled_motion(robot.model, planned.t, planned.q, planned.qd, planned.qdd,
+                            source="my samples")
+    assert session.set_plan(motion)
+    assert not session.move()
+    assert "not at the start of the given motion" in session.message.text
+    assert not session.moving

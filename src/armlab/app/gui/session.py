@@ -426,8 +426,13 @@ class Session:
             if self.plan is None:
                 self._say("nothing to move to: calculate a target first", "error")
                 return False
-            start = self._start()
-            if not np.allclose(self.plan.q[0], start, atol=0.02):
+            start, tolerance = self._start(), self.worker.tolerance
+            if tolerance is None:                  # the port closed meanwhile
+                self._say("the port is closed: open it to move the arm", "error")
+                return False
+            # the driver refuses a motion that does not start where the arm is (within
+            # its tolerance); a planned move is planned again from the arm well before
+            if np.any(np.abs(self.plan.q[0] - start) > 0.5 * tolerance):
                 if self._given_plan:
                     self._say("the arm is not at the start of the given motion: move it "
                               "there first", "error")

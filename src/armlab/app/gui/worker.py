@@ -127,6 +127,13 @@ class ArmWorker:
         return self._jobs.unfinished_tasks > 0
 
     @property
+    def tolerance(self) -> NDArray[np.float64] | None:
+        """The connected arm's arrival tolerance per joint (rad, m; :attr:`Arm.tolerance`),
+        within which a motion starts where the arm is; None when no port is open."""
+        arm = self._arm
+        return None if arm is None else arm.tolerance
+
+    @property
     def url(self) -> str | None:
         return None if self._arm is None else self._arm.link.url
 
