@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -94,6 +95,18 @@ def test_a_tiny_excess_is_shown_with_the_digits_that_make_it_nonzero() -> None:
     assert v is not None
     assert v.describe() == ("theta1 = 150.000° is 0.00000017° outside its limits "
                             "[-150.000, 150.000]° (AX-12A range)")
+
+
+def test_a_value_too_large_for_degrees_is_said_in_si_without_a_warning() -> None:
+    # 1e308 rad is no number of degrees (it overflows to inf): the message keeps the SI
+    # value the caller gave instead of "inf°", and numpy's overflow warning stays quiet
+    v = PUMA.model.limits.worst_violation(np.array([1e308, 0, 0, 0, 0, 0]))
+    assert v is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        text = v.describe()
+    assert text == ("theta1 = 1e+308 rad is 1e+308 rad outside its limits "
+                    "[-150.000, 150.000]° (AX-12A range)")
 
 
 def test_the_model_and_the_facade_use_the_one_value() -> None:

@@ -108,8 +108,10 @@ def joints_from_user(values: ArrayLike, prismatic: Sequence[bool]) -> NDArray[np
 
 
 def joints_to_user(q: ArrayLike, prismatic: Sequence[bool]) -> NDArray[np.float64]:
-    """SI joint values ``(..., n)`` to degrees (mm for prismatic joints)."""
-    return np.asarray(q, dtype=float) / _joint_factors(prismatic)
+    """SI joint values ``(..., n)`` to degrees (mm for prismatic joints); a value too large
+    to convert (1e308 rad) becomes infinite, without a warning."""
+    with np.errstate(over="ignore"):
+        return np.asarray(q, dtype=float) / _joint_factors(prismatic)
 
 
 def from_si(value: float, unit: str, table: dict[str, float], quantity: str) -> float:
@@ -117,14 +119,23 @@ def from_si(value: float, unit: str, table: dict[str, float], quantity: str) -> 
     return value / to_si(1.0, unit, table, quantity)
 
 
+def _format(value: float, factor: float, unit: str, si_unit: str, digits: int) -> str:
+    """``value`` (SI) in the user's unit; one too large to convert (1e308 rad is no
+    number of degrees) stays in SI, as a user typed it, rather than "inf°"."""
+    user = value / factor
+    if math.isfinite(user) or not math.isfinite(value):
+        return f"{user:.{digits}f}{unit}"
+    return f"{value:.{digits}g} {si_unit}"
+
+
 def format_length(value: float, digits: int = 3) -> str:
     """A length (m) as people read it: millimetres."""
-    return f"{value / LENGTH_UNITS[USER_LENGTH]:.{digits}f} {USER_LENGTH}"
+    return _format(value, LENGTH_UNITS[USER_LENGTH], f" {USER_LENGTH}", "m", digits)
 
 
 def format_angle(value: float, digits: int = 3) -> str:
     """An angle (rad) in degrees."""
-    return f"{value / ANGLE_UNITS[USER_ANGLE]:.{digits}f}°"
+    return _format(value, ANGLE_UNITS[USER_ANGLE], "°", "rad", digits)
 
 
 def format_joint(value: float, prismatic: bool, digits: int = 3) -> str:
