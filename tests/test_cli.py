@@ -843,3 +843,15 @@ def test_a_pose_that_rounds_to_zero_prints_no_minus_sign() -> None:
     text = format_pose(Pose([-1e-13, 0.0, 1.0], [180.0, -1e-15, -0.0004], []))
     assert text == ("x 0.000 mm, y 0.000 mm, z 1.000 mm; roll 180.000°, pitch 0.000°, "
                     "yaw 0.000°")
+
+
+def test_sim_bus_help_states_the_servers_own_defaults(capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    # the help is written without importing the simulator (start-up time), so this keeps
+    # its numbers equal to the TCP server's constants
+    from armlab.bus.sim.tcp import IDLE_TIMEOUT, MAX_CLIENTS, PACKET_TIMEOUT
+    assert main(["sim-bus", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"unserved (default {MAX_CLIENTS})" in text
+    assert f"for S seconds (default {IDLE_TIMEOUT:g})" in text
+    assert f"after its first byte (default {PACKET_TIMEOUT:g}," in text
