@@ -304,17 +304,25 @@ def test_bad_limits_are_refused(options: dict[str, float], message: str) -> None
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--max-clients", "4"], "--max-clients needs --tcp PORT"),
-    (["--tcp", "0", "--max-clients", "0"], "--max-clients must be in 1..1000; got 0"),
-    (["--tcp", "0", "--idle-timeout", "nan"],
-     "--idle-timeout must be a number of seconds in (0, 1e+06]; got nan"),
-    (["--tcp", "0", "--packet-timeout", "0"],
-     "--packet-timeout must be a number of seconds in (0, 1e+06]; got 0"),
+    (["--max-clients", "4"], "armlab: error: --max-clients needs --tcp PORT"),
+    (["--tcp", "0", "--max-clients", "1001"],
+     "armlab: error: --max-clients must be in 1..1000; got 1001"),
+    (["--tcp", "0", "--idle-timeout", "2e6"],
+     "armlab: error: --idle-timeout must be a number of seconds in (0, 1e+06]; got 2e+06"),
+    # what no count or time can be is refused as the options are read, as for every command
+    (["--tcp", "0", "--max-clients", "0"], "armlab sim-bus: error: argument --max-clients: "
+     "expected a whole number ≥ 1, got '0' (usage: armlab sim-bus --help)"),
+    (["--tcp", "0", "--idle-timeout", "nan"], "armlab sim-bus: error: argument "
+     "--idle-timeout: expected a finite positive number (s), got 'nan' (usage: armlab "
+     "sim-bus --help)"),
+    (["--tcp", "0", "--packet-timeout", "0"], "armlab sim-bus: error: argument "
+     "--packet-timeout: expected a positive number (s), got '0' (usage: armlab sim-bus "
+     "--help)"),
 ])
 def test_cli_rejects_bad_limits(capsys: pytest.CaptureFixture[str], argv: list[str],
                                message: str) -> None:
     assert main(["sim-bus", "puma", *argv]) == 2
-    assert capsys.readouterr().err == f"armlab: error: {message}\n"
+    assert capsys.readouterr().err == f"{message}\n"
 
 
 # -- the legacy board's commands, framed per client -----------------------------------

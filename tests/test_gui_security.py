@@ -213,7 +213,7 @@ def test_the_robot_selector_loads_no_file_by_path(
     tab = controlling_tab(app)
     for path in (other_model, not_a_model):
         tab.set(app.panels.robot, str(path))
-        shown = str(path)[:20]
+        shown = str(path)[:12]          # a long value is quoted by its two ends
         wait_for(lambda: shown in app.panels.message.content, "the refusal")  # noqa: B023
         assert app.session.robot.name == "puma"
         assert "not offered" in app.panels.message.content or \
