@@ -13,6 +13,7 @@ on a simulated clock instead. tests/test_package.py keeps literal timeouts out o
 from __future__ import annotations
 
 import os
+import subprocess
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -180,3 +181,14 @@ def run_cli(capsys: Any, *argv: str) -> tuple[int, str, str]:
     out, err = capsys.readouterr()
     assert not caught, [str(w.message) for w in caught]
     return code, out, err
+
+
+def stop_process(proc: subprocess.Popen[str]) -> None:
+    """End a program a test started: SIGTERM, then SIGKILL if it has not gone within a
+    hang guard."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=DEADLINE)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

@@ -22,7 +22,7 @@ import pytest
 
 import armlab
 from armlab.app.cli import main
-from armlab_testutils import run_cli, scaled
+from armlab_testutils import run_cli, scaled, shipped_model_text
 
 # the document's lengths, mm
 SCARA = {"l1": 375.0, "l2": 40.0, "l3": 250.0, "l4": 247.5, "l6": 192.5}
@@ -240,8 +240,7 @@ def test_a_models_warning_is_one_line_naming_the_command(capsys: pytest.CaptureF
                                                           tmp_path: Path) -> None:
     # the AX-12A is rated 9..12 V: 14 V loads, with a ModelWarning (Python would print
     # it in two lines, the second the warn() call's source line)
-    shipped = Path(armlab.__file__).parent / "model" / "data" / "puma.toml"
-    text = shipped.read_text(encoding="utf-8")
+    text = shipped_model_text("puma")
     assert "supply_voltage = 12.0" in text
     model = tmp_path / "puma14.toml"
     model.write_text(text.replace("supply_voltage = 12.0", "supply_voltage = 14.0"),

@@ -28,7 +28,7 @@ from typing import Any
 import pytest
 
 from armlab.app.gui.view import WATCHING
-from armlab_testutils import DEADLINE, STARTUP, scaled, scaled_ms
+from armlab_testutils import STARTUP, scaled, scaled_ms, stop_process
 
 pytestmark = pytest.mark.slow   # starts Chromium
 
@@ -95,12 +95,7 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
                 f"first stdout line {url!r}; log:\n{log_path.read_text()}"
             yield url
         finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=DEADLINE)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_process(proc)
 
 
 @pytest.fixture(scope="module")

@@ -27,6 +27,7 @@ import zstandard
 from viser import _messages as viser_messages
 from websockets.typing import Subprotocol
 
+from armlab_testutils import stop_process
 from bus_testutils import DEADLINE, STARTUP
 
 pytestmark = pytest.mark.slow     # starts armlab gui
@@ -51,12 +52,7 @@ def gui_url() -> Iterator[str]:
         assert url.startswith("http://127.0.0.1:"), (url, proc.poll())
         yield url
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=DEADLINE)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
 
 
 def _connect(url: str, origin: str) -> Any:

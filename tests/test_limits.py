@@ -271,7 +271,8 @@ def test_nan_or_a_wrong_shape_is_an_input_error_everywhere_never_a_limit_error()
             assert not isinstance(info.value, GoalLimitError)
         with pytest.raises(InputError, match=r"puma: sample 0: theta3 = nan is not a finite"):
             arm.check_goals(nan_goal, first_sample=0)
-        with pytest.raises(InputError, match=r"puma: q needs 6 joint values \(theta1, .*\); got shape \(2, 5\)"):
+        with pytest.raises(InputError, match=r"puma: q needs 6 joint values \(theta1, "
+                                              r".*\); got shape \(2, 5\)"):
             arm.check_goals(np.zeros((2, 5)))
     for bad in (nan_goal, robot.home[:5]):
         with pytest.raises(InputError) as info:

@@ -53,5 +53,8 @@ def move_arguments(profile: object, duration: object, dt: object,
     if duration is None:
         return None, step, fit
     period = real("duration", duration, positive=True, unit="s")
-    sample_count(0.0, period, step)            # the most samples a motion may hold
+    try:
+        sample_count(0.0, period, step)        # the most samples a motion may hold
+    except InputError as exc:
+        raise InputError(f"duration = {period:g} s at dt = {step:g} s: {exc}") from None
     return period, step, fit
