@@ -323,14 +323,15 @@ def test_tcp_port_in_use_is_an_os_error() -> None:
 # -- the CLI's edges ------------------------------------------------------------------
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--tcp", "70000"], "--tcp port must be in 0..65535; got 70000"),
-    (["--host", "0.0.0.0"], "--host needs --tcp PORT"),
-    (["--baud", "0"], "--baud must be positive; got 0"),
+    (["--tcp", "70000"], "armlab: error: --tcp port must be in 0..65535; got 70000"),
+    (["--host", "0.0.0.0"], "armlab: error: --host needs --tcp PORT"),
+    (["--baud", "0"], "armlab sim-bus: error: argument --baud: expected a whole number ≥ 1, "
+     "got '0' (usage: armlab sim-bus --help)"),
 ])
 def test_cli_rejects_bad_options(capsys: pytest.CaptureFixture[str], argv: list[str],
                                  message: str) -> None:
     assert main(["sim-bus", "puma", *argv]) == 2
-    assert capsys.readouterr().err == f"armlab: error: {message}\n"
+    assert capsys.readouterr().err == f"{message}\n"
 
 
 def test_cli_rejects_a_bad_fault_spec(capsys: pytest.CaptureFixture[str]) -> None:

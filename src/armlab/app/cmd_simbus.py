@@ -121,8 +121,6 @@ def _check(args: argparse.Namespace) -> None:
         if value is not None and not 0 < value <= MAX_TIMEOUT:
             raise InputError(f"--{option.replace('_', '-')} must be a number of seconds in "
                              f"(0, {MAX_TIMEOUT:g}]; got {value:g}")
-    if args.baud <= 0:
-        raise InputError(f"--baud must be positive; got {args.baud}")
 
 
 def build_bus(robot: str, *, baud: int = 1_000_000, pace: bool = True,
