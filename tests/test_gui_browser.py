@@ -224,6 +224,7 @@ def test_robot_selector_then_move(page: Any, tmp_path: Path, robot: str) -> None
 
 
 def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) -> None:
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from playwright.sync_api import expect
     other = new_page(browser)
     try:
@@ -234,11 +235,20 @@ def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) ->
         # the note closes itself after 4 s, which a loaded machine's typing can outlast:
         # the page records that it was shown, rather than the test racing its lifetime
         other.evaluate(RECORD_ALERTS)
-        x_there.fill("123")
-        x_there.press("Enter")           # ignored, and set back in both tabs
-        other.wait_for_function(
-            "() => window.armlabAlerts.some(text => text.includes('Take control'))",
-            timeout=EXPECT_TIMEOUT)
+        # the note comes at most every 3 s per tab (a refused value sent twice, on the
+        # fill and on Enter, says it once): an attempt the loaded page sent late may fall
+        # in an earlier attempt's window, so a later attempt, past it, is asked to say it
+        for attempt in range(3):
+            x_there.fill(str(123 + attempt))
+            x_there.press("Enter")       # ignored, and set back in both tabs
+            try:
+                other.wait_for_function(
+                    "() => window.armlabAlerts.some(text => text.includes('Take control'))",
+                    timeout=EXPECT_TIMEOUT)
+                break
+            except PlaywrightTimeout:
+                if attempt == 2:
+                    raise
         for box in (x_here, x_there):
             expect(box).to_have_value(re.compile(rf"^{before:g}(\.0+)?$"))
         other.get_by_role("button", name="Take control").click()
