@@ -28,6 +28,10 @@ void bridge_forward(const struct packet *p, uint8_t replies, uint32_t now_us);
  * Returns true while a reply is still awaited. */
 bool bridge_poll(uint32_t now_us);
 
+/* A broadcast BULK_READ: forwarded, then each listed ID's status in the list's order;
+ * the board answers its own entries itself (device_bulk_status). */
+void bridge_forward_bulk(const struct packet *p, uint8_t own_id, uint32_t now_us);
+
 bool bridge_waiting(void);
 
 #endif

@@ -138,7 +138,7 @@ def render(data: dict) -> str:
             cover[a] = i
     out += ["};", "",
             "/* The whole table at its factory values (0 where a register has no default). */",
-            "static const uint8_t table_factory[TABLE_SIZE] = {"]
+            "static const uint8_t table_factory_image[TABLE_SIZE] = {"]
     out += _rows(_factory(regs, size))
     out += ["};", "",
             "/* Per address: the index in table_registers of the register covering it. */",

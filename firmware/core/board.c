@@ -1,0 +1,101 @@
+/*
+ * The main loop (board.h): PC bytes into the decoder, each whole packet to the board's
+ * device, to the servo bus, or to both (broadcasts); the bridge's reply, the delayed
+ * status and the axis every pass. While a reply or a delayed status is pending, the PC's
+ * next bytes wait in the link: the bus is half duplex and the host waits too.
+ */
+#include "board.h"
+
+#include "axis.h"
+#include "bridge.h"
+#include "device.h"
+#include "hal.h"
+#include "legacy.h"
+#include "protocol.h"
+
+#define LEGACY_PC_BAUD 115200UL
+#define LEGACY_BUS_BAUD 1000000UL
+
+static struct {
+    struct board_config config;
+    struct decoder pc;
+    struct packet packet;
+} bd;
+
+void board_init(const struct board_config *config)
+{
+    uint32_t now = hal_micros();
+    bd.config = *config;
+    decoder_init(&bd.pc);
+    bridge_init(config->reply_timeout_us);
+    device_init(config->has_axis, now);
+    if (config->mode == BOARD_LEGACY) {
+        hal_pc_begin(LEGACY_PC_BAUD);
+        hal_bus_begin(LEGACY_BUS_BAUD);
+        legacy_init();
+    } else {
+        hal_pc_begin(device_baud());
+        hal_bus_begin(device_baud());
+    }
+}
+
+/* One whole instruction packet from the PC, whose last byte arrived at now_us. */
+static void dispatch(const struct packet *p, uint32_t now_us)
+{
+    uint8_t own = device_id();
+    if (p->id == own) {
+        device_handle(p, false, now_us);
+    } else if (p->id != PROTO_BROADCAST) {
+        bridge_forward(p, 1, now_us);
+    } else if (p->code == INST_BULK_READ) {
+        bridge_forward_bulk(p, own, now_us);
+    } else {
+        /* the board acts on it and so do the servos; nobody answers */
+        if (p->code == INST_SYNC_WRITE) {
+            device_sync_write(p, now_us);
+        } else {
+            device_handle(p, true, now_us);
+        }
+        bridge_forward(p, 0, now_us);
+    }
+    (void)device_poll(hal_micros());  /* a status without delay leaves at once */
+}
+
+/* PC bytes until a packet leaves something pending or the link is empty. */
+static void pc_input(uint32_t now_us)
+{
+    while (!bridge_waiting() && !device_pending()) {
+        int c;
+        if (decoder_next(&bd.pc, &bd.packet)) {
+            dispatch(&bd.packet, now_us);
+            continue;
+        }
+        c = hal_pc_read();
+        if (c < 0) {
+            return;
+        }
+        decoder_push(&bd.pc, (uint8_t)c, now_us);
+    }
+}
+
+void board_step(void)
+{
+    uint32_t now = hal_micros();
+    axis_step(now);
+    if (bd.config.mode == BOARD_LEGACY) {
+        legacy_step(now);
+        return;
+    }
+    (void)bridge_poll(now);
+    (void)device_poll(now);
+    (void)decoder_expire(&bd.pc, now);
+    pc_input(now);
+    if (!board_busy()) {
+        hal_idle();
+    }
+}
+
+bool board_busy(void)
+{
+    return bd.pc.len != 0 || bridge_waiting() || device_pending();
+}
