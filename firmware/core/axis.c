@@ -152,9 +152,8 @@ static void control(int32_t z, uint32_t dt_us)
         ax.driving = 1;
         ax.reference = ax.position;
         ax.integral = 0;
-    } else {
-        ramp(dt_us);
     }
+    ramp(dt_us);
     drive(pi_drive(ax.reference - z));
 }
 
@@ -163,7 +162,7 @@ static void reading(int32_t echo_us, uint32_t now_us)
     int32_t z = (echo_us * 343 + 1) / 2;         /* um: 171.5 um per us of echo */
     uint32_t dt = since(now_us, ax.sample_at);
     ax.echo = (uint16_t)echo_us;
-    ax.length = (uint16_t)(((uint32_t)echo_us * 1715u + 5000u) / 10000u);
+    ax.length = (uint16_t)(((uint32_t)echo_us * 1715u + 500u) / 1000u);   /* 0.1 mm, half up */
     track(z, dt);
     ax.seen = 1;
     ax.sample_at = now_us;
