@@ -14,7 +14,10 @@
  *
  * The half-duplex bus carries one exchange at a time: after a READ or WRITE the next
  * command waits (its bytes stay in the PC link) until the servo's status is in or the
- * bus has been quiet for the reply timeout, so a reply is never talked over.
+ * bus has been quiet for the bridge's default reply timeout, so a reply is never talked
+ * over. The document's board has no command for the prismatic axis: legacy mode switches
+ * the torque on at power-up (the gripper pulses from the start, as the document's
+ * firmware does), so the axis holds the length it had at power-up.
  */
 #include "legacy.h"
 
@@ -35,7 +38,6 @@
 #define CHUNK 8u                    /* the main loop forwards servo bytes 8 at a time */
 #define READ_STATUS 8u              /* bytes of a position read's status */
 #define WRITE_STATUS 6u             /* bytes of a write's status (level 2) */
-#define QUIET_US 3000u              /* no byte for this long after the exchange: done */
 
 static struct {
     uint8_t command;                /* the command byte collecting its parameters, 0: none */
@@ -142,7 +144,7 @@ static void listen(uint32_t now_us)
             lg.heard_at = now_us;
         }
     }
-    if (lg.expect && now_us - lg.heard_at >= QUIET_US)
+    if (lg.expect && now_us - lg.heard_at >= BRIDGE_DEFAULT_TIMEOUT_US)
         lg.expect = 0;              /* no (more) reply: the bus is free */
 }
 

@@ -161,6 +161,17 @@ static void gripper_degrees(void)
     CHECK_EQ(mock_gripper_us(), 2600);
 }
 
+/* No command reaches the axis: it holds the length it had at power-up. */
+static void axis_holds_its_power_up_length(void)
+{
+    boot_legacy();
+    axis_run_us(100000u);
+    CHECK_EQ(mock_motor(), 0);
+    mock_set_echo_us(990);                      /* pushed 1.7 mm shorter: driven back */
+    axis_run_us(40000u);
+    CHECK(mock_motor() > 0);
+}
+
 void suite_test_legacy(void)
 {
     RUN(links_at_the_documents_rates);
@@ -171,4 +182,5 @@ void suite_test_legacy(void)
     RUN(servo_bytes_forwarded_8_at_a_time);
     RUN(one_exchange_at_a_time);
     RUN(gripper_degrees);
+    RUN(axis_holds_its_power_up_length);
 }
