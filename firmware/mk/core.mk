@@ -6,9 +6,7 @@
 .PHONY: test asan fuzz lib avr-core table
 all: test lib
 
-# core/X.c; a hook module CORE-B has not written yet comes from core/stubs/X.c
-CORE_STUBS := $(foreach m,axis gripper legacy,$(if $(wildcard core/$(m).c),,core/stubs/$(m).c))
-CORE_SRC   := $(sort $(wildcard core/*.c)) $(CORE_STUBS)
+CORE_SRC   := $(sort $(wildcard core/*.c))
 CORE_HDR   := $(wildcard core/*.h) $(wildcard hal/*.h) hal/mock/mock_hal.h
 MOCK_SRC   := hal/mock/mock_hal.c
 TEST_SUITES := $(sort $(wildcard tests/test_*.c))
