@@ -20,6 +20,8 @@ static struct {
     struct board_config config;
     struct decoder pc;
     struct packet packet;
+    bool paused;                    /* not reading the PC: a reply or a status pending */
+    uint32_t paused_us;             /* since when */
 } bd;
 
 void board_init(const struct board_config *config)
@@ -27,6 +29,7 @@ void board_init(const struct board_config *config)
     uint32_t now = hal_micros();
     bd.config = *config;
     decoder_init(&bd.pc);
+    bd.paused = false;
     bridge_init(config->reply_timeout_us);
     device_init(config->has_axis, now);
     if (config->mode == BOARD_LEGACY) {
@@ -61,13 +64,33 @@ static void dispatch(const struct packet *p, uint32_t now_us)
     (void)device_poll(hal_micros());  /* a status without delay leaves at once */
 }
 
-/* PC bytes until a packet leaves something pending or the link is empty. */
+static bool waiting(void)
+{
+    return bridge_waiting() || device_pending();
+}
+
+/* PC bytes until a packet leaves something pending or the link is empty. A partial
+ * packet ages only while the board listens: the bytes that arrived while it waited for
+ * a reply are in the link, on time, and are read as soon as the wait ends. */
 static void pc_input(uint32_t now_us)
 {
-    while (!bridge_waiting() && !device_pending()) {
+    if (waiting()) {
+        return;
+    }
+    if (bd.paused) {
+        bd.pc.last_us += now_us - bd.paused_us;
+        bd.paused = false;
+    }
+    (void)decoder_expire(&bd.pc, now_us);
+    for (;;) {
         int c;
         if (decoder_next(&bd.pc, &bd.packet)) {
             dispatch(&bd.packet, now_us);
+            if (waiting()) {
+                bd.paused = true;
+                bd.paused_us = now_us;
+                return;
+            }
             continue;
         }
         c = hal_pc_read();
@@ -88,7 +111,6 @@ void board_step(void)
     }
     (void)bridge_poll(now);
     (void)device_poll(now);
-    (void)decoder_expire(&bd.pc, now);
     pc_input(now);
     if (!board_busy()) {
         hal_idle();

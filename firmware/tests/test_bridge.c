@@ -179,6 +179,24 @@ static void stalled_partial_packet(void)
     CHECK_BYTES(out, util_pc(out), PONG100);
 }
 
+static void a_long_wait_does_not_age_what_arrived(void)
+{
+    /* a bad candidate FF FF 05 08 (12 bytes, checksum ~09 = F6, not FF) holds a PING of 1
+     * and the header of a PING of 100: the PING of 1 is bridged, and FF FF stays held
+     * while the board waits 150 ms for the reply; the rest of the PING of 100 was in the
+     * link all along, so it completes the packet when the wait ends */
+    static const uint8_t s[] = { 0xFF, 0xFF, 0x05, 0x08, 0xFF, 0xFF, 0x01, 0x02, 0x01, 0xFB,
+                                 0xFF, 0xFF, 0x64, 0x02, 0x01, 0x98 };
+    struct board_config config = { BOARD_DEVICE, 1, 150000 };
+    mock_reset();
+    board_init(&config);
+    util_send(s, sizeof s);
+    CHECK_BYTES(out, util_bus(out), PING1);
+    mock_advance_us(150000);
+    util_settle();
+    CHECK_BYTES(out, util_pc(out), PONG100);
+}
+
 /* garbage, a PING of 100, a bad checksum, a READ of 100, FF FF FF, a LEN of 1, PING 100 */
 static const uint8_t STREAM[] = {
     0x00, 0x13, 0xFF, 0xFF, 0x64, 0x02, 0x01, 0x98,
@@ -276,6 +294,7 @@ void suite_test_bridge(void)
     RUN(bulk_read_in_order);
     RUN(oversized_length_is_bridged_whole);
     RUN(stalled_partial_packet);
+    RUN(a_long_wait_does_not_age_what_arrived);
     RUN(every_split_of_a_stream);
     RUN(garbage_then_answers);
 }
