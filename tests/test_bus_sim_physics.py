@@ -33,10 +33,11 @@ RPM = 2 * math.pi / 60
 
 # --- the URL's options -------------------------------------------------------------------
 
-def test_options_default_to_the_ideal_servo_and_engine_or_payload_imply_the_physics() -> None:
-    assert SimOptions.parse("") == SimOptions() == SimOptions("ideal", "own", 0.0)
+def test_options_default_to_the_physics_held_at_power_up() -> None:
+    assert SimOptions.parse("") == SimOptions() == SimOptions("physics", "own", 0.0, "held")
     assert SimOptions.parse("payload=0.5") == SimOptions("physics", "own", 0.5)
     assert SimOptions.parse("engine=mujoco") == SimOptions("physics", "mujoco", 0.0)
+    assert SimOptions.parse("power=limp") == SimOptions("physics", "own", 0.0, "limp")
     assert split_options("puma") == ("puma", "")
     assert split_options("puma?servo=ideal&payload=0") == ("puma", "servo=ideal&payload=0")
     assert SimOptions.parse("servo=physics") == SimOptions("physics", "own", 0.0)
@@ -57,6 +58,8 @@ def test_options_default_to_the_ideal_servo_and_engine_or_payload_imply_the_phys
     ("servo=ideal&servo=physics", ["servo", "twice"]),
     ("servo=ideal&payload=0.5", ["payload", "ideal servo", "servo=physics"]),
     ("servo=ideal&engine=mujoco", ["engine", "ideal servo"]),
+    ("servo=ideal&power=limp", ["power", "ideal servo"]),
+    ("power=off", ["power", "'off'", "held, limp"]),
 ])
 def test_bad_options_are_refused_naming_the_option(query: str, words: list[str]) -> None:
     with pytest.raises(TransportError) as info:

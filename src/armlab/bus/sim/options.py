@@ -1,16 +1,20 @@
 """The options of a ``sim://`` URL, parsed in one place: ``sim://ROBOT?servo=...&...``.
 
 =================  ====================================================================
-``servo=physics``  the servos are the catalog's DC motors behind the AX/RX compliance
-                   controller, on the arm's dynamics (``armlab.sim``): a payload sags, a
-                   too-short move lags, an overload trips, an arm without torque droops;
-                   implied by ``engine`` or ``payload``
-``servo=ideal``    the default for now: each servo slews to its goal at the commanded
-                   speed, in closed form (no sag, no lag; the load register is the
-                   gravity torque)
+``servo=physics``  the default: the servos are the catalog's DC motors behind the AX/RX
+                   compliance controller, on the arm's dynamics (``armlab.sim``): a
+                   payload sags, a too-short move lags, an overload trips, an arm without
+                   torque droops
+``servo=ideal``    each servo slews to its goal at the commanded speed, in closed form (no
+                   sag, no lag; the load register is the gravity torque)
 ``engine=own``     the default: armlab's own compiled integrator (physics only)
 ``engine=mujoco``  MuJoCo's integrator, with contacts (physics only; ``armlab[mujoco]``)
 ``payload=KG``     a mass at the tool, kg (physics only; default 0)
+``power=held``     the default (physics only): the arm powers up held, as a lab leaves it
+                   between sessions: torque on at the power-up pose (goal = that pose),
+                   settled into its sag before the first packet
+``power=limp``     the servos power up as they leave the factory, torque off: the arm
+                   droops under gravity from the first moment (physics only)
 =================  ====================================================================
 
 Options are ``&``-separated ``name=value`` pairs; an unknown name, a value outside its
@@ -26,30 +30,35 @@ from dataclasses import dataclass
 
 from armlab.bus.errors import TransportError
 
-__all__ = ["ENGINES", "MAX_PAYLOAD", "SERVO_MODELS", "SimOptions", "split_options"]
+__all__ = ["ENGINES", "MAX_PAYLOAD", "POWER_STATES", "SERVO_MODELS", "SimOptions",
+           "split_options"]
 
 SERVO_MODELS = ("physics", "ideal")
 ENGINES = ("own", "mujoco")
-# ideal until every program and test on the simulated bus holds a physical arm that droops
-# while its torque is off (the power-up state)
-DEFAULT_SERVO = "ideal"
+POWER_STATES = ("held", "limp")
+DEFAULT_SERVO = "physics"
 MAX_PAYLOAD = 100.0          # kg: more is a mistake in units, not a payload for these arms
 
 
 @dataclass(frozen=True)
 class SimOptions:
-    """How the simulated arm runs: ``servo`` model, integrator ``engine``, ``payload`` kg."""
+    """How the simulated arm runs: ``servo`` model, integrator ``engine``, ``payload`` kg,
+    and its ``power``-up state (module docstring)."""
 
     servo: str = DEFAULT_SERVO
     engine: str = "own"
     payload: float = 0.0
+    power: str = "held"
 
     def __post_init__(self) -> None:
         _choice("servo", self.servo, SERVO_MODELS, None)
         _choice("engine", self.engine, ENGINES, None)
         _payload(str(self.payload), None, self.payload)
-        if self.servo == "ideal" and (self.engine != "own" or self.payload != 0.0):
-            name = "engine" if self.engine != "own" else "payload"
+        _choice("power", self.power, POWER_STATES, None)
+        if self.servo == "ideal" and (self.engine != "own" or self.payload != 0.0
+                                      or self.power != "held"):
+            name = ("engine" if self.engine != "own" else
+                    "payload" if self.payload != 0.0 else "power")
             raise TransportError(f"option {name}: the ideal servo has no physics to run; "
                                  f"use servo=physics with {name}")
 
@@ -69,18 +78,17 @@ class SimOptions:
             if name in given:
                 raise TransportError(f"option {name} is given twice", url=url)
             given[name] = value
-        unknown = sorted(set(given) - {"servo", "engine", "payload"})
+        unknown = sorted(set(given) - {"servo", "engine", "payload", "power"})
         if unknown:
             raise TransportError(f"unknown option {unknown[0]}; sim:// takes servo="
                                  f"{'|'.join(SERVO_MODELS)}, engine={'|'.join(ENGINES)}, "
-                                 "payload=KG", url=url)
-        physical = "engine" in given or "payload" in given       # only physics has them
-        servo = _choice("servo", given.get("servo", "physics" if physical else DEFAULT_SERVO),
-                        SERVO_MODELS, url)
+                                 f"payload=KG, power={'|'.join(POWER_STATES)}", url=url)
+        servo = _choice("servo", given.get("servo", DEFAULT_SERVO), SERVO_MODELS, url)
         engine = _choice("engine", given.get("engine", "own"), ENGINES, url)
         payload = _payload(given.get("payload", "0"), url)
+        power = _choice("power", given.get("power", "held"), POWER_STATES, url)
         try:
-            return cls(servo, engine, payload)
+            return cls(servo, engine, payload, power)
         except TransportError as exc:
             raise TransportError(str(exc), url=url) from None
 

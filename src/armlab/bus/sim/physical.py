@@ -82,7 +82,16 @@ class PhysicalServo(ServoDevice):
         self._sync()
 
     def _power_up(self, t: float) -> None:
-        self._power_up_registers(t, self._raw(self.joint_value(t)))
+        present = self._raw(self.joint_value(t))
+        if self._physics.held:
+            # held since power-up at the goal the servo model has (the power-up pose, or
+            # after a power cycle the goal it held), not at the sagged present position
+            goal = self._raw(float(self._regs[self._law.R_GOAL]))
+            self._power_up_registers(t, goal)
+            self.mem[TORQUE_ENABLE] = 1
+            self._enabled = True
+        else:
+            self._power_up_registers(t, present)
         self._rearm(t)
         self._sync()
 
@@ -192,7 +201,12 @@ class PhysicalBoard(Board):
 
     def _power_up(self, t: float) -> None:
         if self.index is not None:     # the base sets the goal from where the axis is
-            self.motion.place(self.joint_value(t) / self._unit, t)
+            held = self._physics.held
+            regs = self._physics.bank.regs[self.index]
+            at = float(regs[self._law.R_GOAL]) if held else self.joint_value(t)
+            self.motion.place(at / self._unit, t)
+        if self._physics.held:
+            self.mem[TORQUE_ENABLE] = 1
         super()._power_up(t)
 
     def _restart(self, t: float) -> None:

@@ -6,6 +6,13 @@ lazily: a device about to handle a packet at clock time ``t`` asks for the state
 and the plant integrates up to it in one compiled call, so a
 :class:`~armlab.bus.sim.clock.VirtualClock` runs a 2 s move in no wall time.
 
+Power-up (``options.power``). ``held``, the default: the arm is as a lab leaves it between
+sessions, its servos' torque on at the power-up pose (goal = that pose), and it has
+settled into its sag for :data:`POWER_UP_SETTLE` s of plant time before the clock's
+first reading, so the first packet finds it at rest, short of its goals by what the
+compliance law leaves under gravity. ``limp``: torque off, as the servos leave the
+factory; the arm droops from the first moment (an RX-64 shoulder falls 75° in 0.6 s).
+
 Plant time is clock time minus an origin. While the arm rests (every joint slower than
 :data:`REST_SPEED`, every setpoint on its goal, no overload timer running) nothing can
 change until a register is written, so a long quiet gap (a bus left idle for minutes) is
@@ -22,10 +29,13 @@ from numpy.typing import NDArray
 from armlab.bus.sim.options import SimOptions
 from armlab.model import RobotModel
 
-__all__ = ["CATCH_UP", "REST_SPEED", "ArmPhysics"]
+__all__ = ["CATCH_UP", "POWER_UP_SETTLE", "REST_SPEED", "ArmPhysics"]
 
 CATCH_UP = 1.0            # s integrated in one piece before checking for rest
 REST_SPEED = 1e-4         # rad/s (m/s): slower than this a joint is at rest
+# s a held arm settles before the first packet: the slowest power-up sag of the shipped
+# arms (the PUMA's shoulder under the compliance ramp) rings down well inside it
+POWER_UP_SETTLE = 3.0
 
 
 class ArmPhysics:
@@ -34,13 +44,18 @@ class ArmPhysics:
     def __init__(self, model: RobotModel, q: NDArray[np.float64], t: float,
                  options: SimOptions, seed: int | None = 0):
         from armlab.sim import make_plant
+        from armlab.sim import servo_laws as law
         from armlab.sim.servos import ServoBank
 
         self.model = model
         self.bank = ServoBank(model, supply_voltage=model.supply_voltage, seed=seed)
         self.plant: Any = make_plant(model, engine=options.engine, servos=self.bank,
                                      payload=options.payload, q=q)
-        self.origin = t - float(self.plant.t)
+        self.held = options.power == "held"
+        settle = POWER_UP_SETTLE if self.held else 0.0
+        self.origin = t - float(self.plant.t) - settle
+        if not self.held:
+            self.bank.regs[:, law.R_TORQUE_ENABLE] = 0.0
         self.q = self.plant.q
         self.qd = self.plant.qd
         self.now = t
