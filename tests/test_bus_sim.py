@@ -27,6 +27,7 @@ from armlab.bus.protocol import (
     le16,
 )
 from armlab.bus.sim import Reply, SimBus, VirtualClock
+from armlab.bus.sim.options import SimOptions
 from armlab.errors import InputError
 from armlab.model import load_model
 
@@ -134,7 +135,9 @@ def test_bulk_read_vector_answers_instruction_error_on_ax_rx() -> None:
 # --------------------------------------------------------------------------------------
 
 def test_power_up_registers() -> None:
-    bus, _ = make()
+    """A servo as it leaves the factory: the ideal servo's table, deliberately (the
+    physical arm powers up held, below)."""
+    bus, _ = make(options=SimOptions("ideal"))
     assert read(bus, 2, 0) == 64 and read(bus, 3, 0) == 28 and read(bus, 1, 0) == 12
     assert read(bus, 1, 4, 1) == 1                   # 1 Mbps: 2e6/(1+1)
     assert read(bus, 1, 6) == 0 and read(bus, 1, 8) == 1023     # ±150° = the full range
@@ -144,6 +147,22 @@ def test_power_up_registers() -> None:
     assert read(bus, 1, 34) == 1023                            # torque limit = max torque
     assert read(bus, 1, 42, 1) == 120                          # 12 V supply
     assert read(bus, 1, 24, 1) == 0 and read(bus, 1, 46, 1) == 0
+
+
+@pytest.mark.parametrize(("power", "torque"), [("held", 1), ("limp", 0)])
+def test_power_up_registers_of_the_physical_arm(power: str, torque: int) -> None:
+    """Held: torque on at the power-up pose (goal = home), every joint at rest within
+    margin + slope (1 + 32 units) of it; a joint on its goal is not moving, the loaded
+    shoulder sagged beyond its margin of 1 is; limp: torque off, nothing moving."""
+    bus, _ = make(options=SimOptions(power=power))
+    for sid in range(1, 7):
+        assert read(bus, sid, 24, 1) == torque and read(bus, sid, 30) == 512
+        off = abs(read(bus, sid, 36) - 512)
+        assert off <= 33
+        if off == 0 or not torque:
+            assert read(bus, sid, 46, 1) == 0
+    assert read(bus, 2, 46, 1) == torque and (abs(read(bus, 2, 36) - 512) > 1) == torque
+    assert read(bus, 1, 34) == 1023 and read(bus, 1, 6) == 0 and read(bus, 2, 8) == 819
 
 
 def test_baud_register_follows_the_bus() -> None:
@@ -260,7 +279,9 @@ def test_goal_outside_the_angle_limits() -> None:
 
 
 def test_lock_leaves_only_24_to_35_writable_until_power_cycle() -> None:
-    bus, _ = make()
+    """On the ideal servo, deliberately: a power cycle brings back the factory's RAM
+    (torque off); the held physical arm's own power-up is pinned below."""
+    bus, _ = make(options=SimOptions("ideal"))
     assert error(bus, encode_write(1, 47, b"\x01")) == 0
     assert error(bus, encode_write(1, 5, b"\x00")) == ErrorBit.RANGE     # EEPROM
     assert error(bus, encode_write(1, 48, le16(40))) == ErrorBit.RANGE   # punch
@@ -270,6 +291,18 @@ def test_lock_leaves_only_24_to_35_writable_until_power_cycle() -> None:
     bus.power_cycle()
     assert read(bus, 1, 47, 1) == 0
     assert read(bus, 1, 34) == 1023 and read(bus, 1, 24, 1) == 0      # RAM back to defaults
+    assert error(bus, encode_write(1, 5, b"\x00")) == 0
+
+
+def test_power_cycle_of_the_held_arm_unlocks_it_and_holds_it_again() -> None:
+    bus, _ = make()
+    assert error(bus, encode_write(1, 47, b"\x01")) == 0
+    assert error(bus, encode_write(1, 34, le16(500))) == 0
+    assert error(bus, encode_write(1, 24, b"\x00")) == 0             # torque off, locked
+    assert error(bus, encode_write(1, 5, b"\x00")) == ErrorBit.RANGE
+    bus.power_cycle()
+    assert read(bus, 1, 47, 1) == 0 and read(bus, 1, 34) == 1023
+    assert read(bus, 1, 24, 1) == 1 and read(bus, 1, 30) == 512       # held at its goal
     assert error(bus, encode_write(1, 5, b"\x00")) == 0
 
 

@@ -94,6 +94,10 @@ class PhysicalServo(ServoDevice):
             self._power_up_registers(t, present)
         self._rearm(t)
         self._sync()
+        if self._physics.held:
+            # it has held for seconds: its setpoint reached the goal long ago (set out from
+            # the sagged joint, it would report moving and run back to the goal at t = 0)
+            self._state[self._law.S_SETPOINT] = self._regs[self._law.R_GOAL]
 
     def registers(self) -> JointRegisters:
         """The registers as the servo model's SI inputs."""
