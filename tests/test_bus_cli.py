@@ -38,6 +38,9 @@ PUMA_GOAL = [10.0, 20.0, -10.0, 0.0, 30.0, 0.0]               # degrees
 # "arrived": every servo within 1.5 raw units (0..1023 over 300°) of its goal; the move's
 # final joints are the first reading inside that, the servo may still creep closer
 ARRIVED_DEG = 1.5 * 300 / 1024
+# on the physics a loaded compliance servo rests short of its goal: "arrived" is at rest
+# within the driver's sag tolerance, margin 1 + slope 32 + half a unit of rounding
+SAG_DEG = 33.5 * 300 / 1024
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
@@ -138,8 +141,14 @@ def test_read_by_name(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_read_by_address(capsys: pytest.CaptureFixture[str]) -> None:
-    assert run_ok(capsys, "bus", "read", "sim://puma", "2", "36", "2") == \
+    # the ideal servo deliberately: its loaded shoulder sits exactly at home
+    assert run_ok(capsys, "bus", "read", "sim://puma?servo=ideal", "2", "36", "2") == \
         "ID 2 address 36 = 512\n"
+    # the physical shoulder rests sagged within margin + slope: the register by name
+    sagged = run_json(capsys, "bus", "read", "sim://puma", "2", "present_position")["value"]
+    assert 0 < abs(sagged - 512) <= 33
+    assert run_ok(capsys, "bus", "read", "sim://puma", "2", "36", "2") == \
+        f"ID 2 address 36 = {sagged}\n"
     data = run_json(capsys, "bus", "read", "sim://puma", "2", "0", "2")
     assert (data["register"], data["value"]) == (None, 64)
     assert run_json(capsys, "bus", "read", "sim://puma", "5", "3", "1")["value"] == 5   # ID
@@ -185,7 +194,7 @@ def test_a_write_the_table_forbids_sends_nothing(capsys: pytest.CaptureFixture[s
     assert text in run_error(capsys, "bus", "write", tcp_puma.url, *argv)
     assert tcp_puma.recorder.writes() == []
     assert tcp_puma.sim.devices[1].value("goal_position") == 512
-    assert tcp_puma.sim.devices[1].value("torque_enable") == 0
+    assert tcp_puma.sim.devices[1].value("torque_enable") == 1       # held since power-up
 
 
 @pytest.mark.parametrize(("url", "text"), [
@@ -229,18 +238,19 @@ def test_move_the_default_simulated_arm(capsys: pytest.CaptureFixture[str]) -> N
     assert first.startswith("puma on sim://puma: ") and "; arrived;" in first
     assert second.startswith("final joints: ")
     final = [float(v) for v in second.removeprefix("final joints: ").split(", ")]
-    assert np.allclose(final, PUMA_GOAL, atol=ARRIVED_DEG + 0.05)      # printed to 0.1°
+    assert np.allclose(final, PUMA_GOAL, atol=SAG_DEG + 0.05)          # printed to 0.1°
     data = run_json(capsys, "move", "puma", "--to", *map(str, PUMA_GOAL), "--period", "0.5")
     assert (data["robot"], data["bus"], data["arrived"]) == ("puma", "sim://puma", True)
-    assert data["start"] == [0.0] * 6                       # a fresh arm, at home
+    assert np.max(np.abs(data["start"])) <= SAG_DEG         # a fresh arm, held at home
     assert np.allclose(data["goal"], PUMA_GOAL, atol=1e-9)
-    assert np.max(np.abs(np.subtract(data["final"], PUMA_GOAL))) <= ARRIVED_DEG
+    assert np.max(np.abs(np.subtract(data["final"], PUMA_GOAL))) <= SAG_DEG
     assert data["duration_s"] >= 0.5
 
 
 def test_move_beyond_a_limit_names_the_joint_and_sends_nothing(
         capsys: pytest.CaptureFixture[str], tcp_puma: Tcp) -> None:
     goal = ["10", "100", "-10", "0", "30", "0"]            # theta2 limits: -90..90°
+    rest = tcp_puma.sim.joint_positions()                  # held, sagged at home
     err = run_error(capsys, "move", "puma", "--to", *goal, "--period", "0.5")
     assert ("puma: goal theta2 = 100.000° is 10.000° outside its limits [-90.000, 90.000]° "
             "(RX-64 with FR05-H1 bracket); nothing was sent") in err
@@ -248,7 +258,8 @@ def test_move_beyond_a_limit_names_the_joint_and_sends_nothing(
     err = run_error(capsys, "move", "puma", "--to", *goal, "--bus", tcp_puma.url)
     assert "theta2 = 100.000°" in err and "nothing was sent" in err
     assert tcp_puma.recorder.writes() == []
-    assert np.allclose(tcp_puma.sim.joint_positions(), 0.0)
+    assert all(tcp_puma.sim.devices[i].value("goal_position") == 512 for i in range(1, 7))
+    assert np.allclose(tcp_puma.sim.joint_positions(), rest, atol=1.5 * np.radians(300 / 1024))
 
 
 def test_move_the_scara_with_its_prismatic_axis_in_mm(
@@ -269,10 +280,10 @@ def test_move_over_tcp_moves_the_servers_arm(capsys: pytest.CaptureFixture[str],
     data = run_json(capsys, "move", "puma", "--to", *map(str, PUMA_GOAL), "--period", "0.5",
                     "--bus", tcp_puma.url)
     assert (data["bus"], data["arrived"]) == (tcp_puma.url, True)
-    assert np.max(np.abs(np.subtract(data["final"], PUMA_GOAL))) <= ARRIVED_DEG
-    # the simulated servos themselves end within 0.3° (the goal rounds to 0.15°)
+    assert np.max(np.abs(np.subtract(data["final"], PUMA_GOAL))) <= SAG_DEG
+    # the simulated servos themselves rest within the sag tolerance (the goal rounds to 0.15°)
     deadline = time.monotonic() + DEADLINE
-    while np.max(np.abs(np.degrees(tcp_puma.sim.joint_positions()) - PUMA_GOAL)) > 0.3:
+    while np.max(np.abs(np.degrees(tcp_puma.sim.joint_positions()) - PUMA_GOAL)) > SAG_DEG:
         assert time.monotonic() < deadline, np.degrees(tcp_puma.sim.joint_positions())
     syncs = [p for p in tcp_puma.recorder.writes() if p[1] == Instruction.SYNC_WRITE]
     # one per 10 ms sample of the 0.5 s move, less those a loaded machine skipped (late)
