@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -12,7 +11,8 @@ import pytest
 
 from armlab import load_robot
 from armlab.app.gui.session import Session
-from armlab.bus.sim import VirtualClock
+from armlab.bus.arm import SETTLED_TIME
+from armlab.bus.sim import SimBus, VirtualClock
 from armlab.errors import KinematicsError
 from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
@@ -29,7 +29,7 @@ def wait_for(cond: Callable[[], bool], timeout: float = DEADLINE) -> None:
 @pytest.fixture
 def session() -> Iterator[Session]:
     s = Session("puma", connect_options={"clock": VirtualClock()})
-    wait_for(lambda: s.connected)
+    wait_for(lambda: s.connected, STARTUP)    # the physics' kernels may compile first
     yield s
     s.close()
 
@@ -38,10 +38,24 @@ def one_unit(s: Session) -> float:
     return 1.5 * max(b.model.resolution for b in s.worker._arm.map.bindings)  # type: ignore[union-attr]
 
 
+def sag(s: Session) -> np.ndarray:
+    """Where the driver says a loaded servo rests, per joint (:attr:`Arm.sag_tolerance`):
+    the physical simulated arm's compliance servos hold gravity short of their goals."""
+    tolerance = s.worker.sag_tolerance
+    assert tolerance is not None, "the port is closed"
+    return tolerance
+
+
 def test_starts_connected_to_the_simulated_arm(session: Session) -> None:
     assert session.connected_url == "sim://puma"
     wait_for(lambda: session.measured is not None)
-    assert np.allclose(session.measured, session.robot.home, atol=one_unit(session))
+    # the arm powers up held at home, resting in its gravity sag; the measured arm is the
+    # simulator's (its readings, rounded to a unit)
+    measured = session.measured
+    assert measured is not None
+    assert np.all(np.abs(measured - session.robot.home) <= sag(session)), measured
+    sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
+    assert np.allclose(measured, sim.joint_positions(), atol=one_unit(session))
 
 
 def test_calculate_lists_every_solution_and_plans(session: Session) -> None:
@@ -91,7 +105,7 @@ def test_move_reaches_the_goal(session: Session) -> None:
     assert session.worker.wait_idle(DEADLINE)
     assert session.message.text.startswith("arrived"), session.message
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
-    assert np.allclose(sim.joint_positions(), goal, atol=one_unit(session))
+    assert np.all(np.abs(sim.joint_positions() - goal) <= sag(session))
 
 
 def test_forward_panel_and_limits(session: Session) -> None:
@@ -105,9 +119,9 @@ def test_forward_panel_and_limits(session: Session) -> None:
 def test_named_poses_move_the_arm(session: Session) -> None:
     session.named_pose("rest")
     wait_for(lambda: not session.moving and session.worker.wait_idle(DEADLINE))
+    assert session.message.text.startswith("arrived"), session.message
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
-    assert np.allclose(sim.joint_positions(), session.robot.pose("rest"),
-                       atol=one_unit(session))
+    assert np.all(np.abs(sim.joint_positions() - session.robot.pose("rest")) <= sag(session))
 
 
 def test_short_period_is_stretched_and_said(session: Session) -> None:
@@ -131,6 +145,19 @@ def test_switching_robot_reconnects_to_its_simulated_arm(session: Session) -> No
     wait_for(lambda: session.connected)
     assert session.connected_url == "sim://scara"
     assert session.joint_labels == ["theta1 (°)", "theta2 (°)", "l5 (mm)", "theta3 (°)"]
+
+
+def come_to_rest(clock: HeldClock, sim: SimBus, unit: float, limit: float = 5.0) -> np.ndarray:
+    """Run the plant's clock until the arm is still (its joints within ``unit`` over a whole
+    second), within ``limit`` s; the pose it rests in. An arm stopped mid-move coasts past
+    the pose it holds and creeps back on the compliance servos' punch (the PUMA's base
+    about 4 units out and back over 2.5 s)."""
+    readings = [sim.joint_positions()]
+    while np.ptp(np.array(readings[-5:]), axis=0).max() > unit or len(readings) < 5:
+        assert SETTLED_TIME * len(readings) <= limit, f"not still after {limit} s: {readings}"
+        clock.advance(SETTLED_TIME)
+        readings.append(sim.joint_positions())
+    return readings[-1]
 
 
 @pytest.mark.slow
@@ -161,13 +188,16 @@ def test_stop_halts_a_move_in_progress_and_the_arm_holds() -> None:
                                  "the arm holds where it is", s.message
         assert s.can_move
         sim = s.worker._arm.link.simulator  # type: ignore[union-attr]
-        clock.advance(1.0)                 # the hold (goal = present, rounded) is reached
-        held = sim.joint_positions()
+        held = come_to_rest(clock, sim, one_unit(s) / 1.5)    # the hold (goal = present)
         at_stop = plan.q[100]              # the last sample sent: where the servos went
-        assert np.allclose(held, at_stop, atol=one_unit(s)), (held, at_stop)
+        # a compliance servo lags its moving goal and rests short of a held one, each
+        # within the driver's sag tolerance
+        hold = s.worker._arm.last_goal  # type: ignore[union-attr]
+        assert hold is not None and np.all(np.abs(held - hold) <= sag(s)), (held, hold)
+        assert np.all(np.abs(held - at_stop) <= sag(s)), (held, at_stop)
         assert abs(goal[0] - held[0]) > np.radians(30)        # far short of the goal
         clock.advance(1.0)                 # and a second later it has not moved
-        assert np.array_equal(sim.joint_positions(), held)
+        assert np.all(np.abs(sim.joint_positions() - held) <= one_unit(s) / 1.5)
         # and the measured arm (the worker's reads) shows it there
         wait_for(lambda: s.measured is not None
                  and np.allclose(s.measured, held, atol=one_unit(s)))
@@ -257,9 +287,10 @@ def test_a_given_motion_is_plotted_and_followed(session: Session) -> None:
     assert session.worker.wait_idle(DEADLINE)      # the report said (see the move test)
     assert session.message.text.startswith("arrived"), session.message
     sim = session.worker._arm.link.simulator  # type: ignore[union-attr]
-    assert np.allclose(sim.joint_positions(), goal, atol=one_unit(session))
+    assert np.all(np.abs(sim.joint_positions() - goal) <= sag(session))
     # the arm is at the goal now: the same motion does not start here, and is not re-planned
-    wait_for(lambda: np.allclose(session.measured, goal, atol=0.01))  # type: ignore[arg-type]
+    wait_for(lambda: session.measured is not None
+             and bool(np.all(np.abs(session.measured - goal) <= sag(session))))
     assert session.set_plan(motion) and not session.move()
     assert "not at the start of the given motion" in session.message.text
     scara = load_robot("scara")
@@ -358,9 +389,7 @@ def test_a_payload_makes_the_simulated_arm_sag() -> None:
     held forward, the shoulder then rests farther from its goal (a compliance servo sags
     by about the gravity torque over its stiffness, and 250 g at the tool adds about half
     the shoulder's load)."""
-    if importlib.util.find_spec("armlab.bus.sim.options") is None:
-        pytest.skip("the simulated bus takes no options (servo=physics, payload) in this tree")
-    s = Session("puma", "sim://puma?servo=physics", connect_options={"clock": VirtualClock()})
+    s = Session("puma", connect_options={"clock": VirtualClock()})     # physical by default
     try:
         wait_for(lambda: s.connected, STARTUP)    # the physics' kernels may compile first
         pose = [0, 60, 0, 0, 0, 0]        # the upper arm 30° above horizontal, reaching out
@@ -374,7 +403,7 @@ def test_a_payload_makes_the_simulated_arm_sag() -> None:
 
         light = shoulder_sag()
         assert s.set_payload(0.25)
-        url = "sim://puma?servo=physics&payload=0.25"
+        url = "sim://puma?payload=0.25"
         wait_for(lambda: s.connected_url == url and s.message.text == f"port open: {url}")
         heavy = shoulder_sag()
         assert abs(heavy) > 1.3 * abs(light) and abs(heavy) > 1.0, (light, heavy)

@@ -139,6 +139,14 @@ class ArmWorker:
         return None if arm is None else arm.tolerance
 
     @property
+    def sag_tolerance(self) -> NDArray[np.float64] | None:
+        """How far from its goal the connected arm may rest while it holds a load, per joint
+        (rad, m; :attr:`Arm.sag_tolerance`: a loaded compliance servo rests short of its
+        goal); None when no port is open."""
+        arm = self._arm
+        return None if arm is None else arm.sag_tolerance
+
+    @property
     def url(self) -> str | None:
         return None if self._arm is None else self._arm.link.url
 
