@@ -39,6 +39,7 @@ from armlab.bus.protocol import (
     le16,
 )
 from armlab.bus.sim import Reply, SimBus, VirtualClock
+from armlab.bus.sim.options import SimOptions
 from armlab.bus.transport import SimTransport
 from armlab.model.loader import load_model
 
@@ -296,7 +297,9 @@ def test_unpaced_replies_are_due_now() -> None:
 # --------------------------------------------------------------------------------------
 
 def test_write_then_read_position_the_servo_arrives() -> None:
-    board, bus, clock = scara_lab()
+    # the exact position after the move is the ideal servo's closed form (on the physical
+    # servos the SCARA's base, 0.3 kg·m² on an AX-12A, overshoots a goal sent at speed 300)
+    board, bus, clock = scara_lab(options=SimOptions("ideal"))
     link = LegacyLink(BoardTransport(board))
     assert link.read(1, 36, 2) == le16(512)                # home = centre
     link.write(1, 30, le16(700) + le16(300))
@@ -307,8 +310,20 @@ def test_write_then_read_position_the_servo_arrives() -> None:
     assert board.buffered == b""
 
 
+def test_write_on_the_physical_servos_arrives_within_the_compliance() -> None:
+    """The physical servos (the default): a goal written through the board at a speed the
+    SCARA's heavy base can follow is reached within margin + slope (33 raw units)."""
+    board, bus, clock = scara_lab()
+    link = LegacyLink(BoardTransport(board))
+    link.write(1, 30, le16(600) + le16(50))
+    clock.advance(8.0)
+    present = int.from_bytes(link.read(1, 36, 2), "little")
+    assert abs(present - 600) <= 33, present
+    assert bus.joint_positions()[0] > 0.2                  # rad: it moved (88 units of 0.29°)
+
+
 def test_sync_write_moves_the_arm_and_fills_the_other_slots() -> None:
-    board, _, clock = scara_lab()
+    board, _, clock = scara_lab(options=SimOptions("ideal"))     # exact positions after
     transport = BoardTransport(board)
     link = LegacyLink(transport)
     link.sync_write(30, 4, {1: le16(400) + le16(200), 2: le16(600) + le16(200)})
@@ -425,7 +440,8 @@ def test_level_2_servos_give_a_clear_error() -> None:
 def test_the_lead_transport_wraps_the_emulator() -> None:
     from armlab.bus.transport import SimTransport
 
-    board, _, clock = scara_lab(pace=True)
+    # the exact position 2 s after a goal at moving speed 0 is the ideal servo's
+    board, _, clock = scara_lab(pace=True, options=SimOptions("ideal"))
     link = LegacyLink(SimTransport(board, "legacy+sim://scara", LEGACY_BAUD))
     link.write(2, 30, le16(300) + le16(0))
     clock.advance(2.0)
