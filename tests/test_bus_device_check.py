@@ -134,11 +134,13 @@ def test_wider_servo_limits_are_fine_and_the_model_s_limits_still_hold() -> None
             arm.move_to(upper + 0.01, 1.0)
         assert goals == []
         plan = point_to_point(arm.robot, arm.joints(), upper, 1.0, profile="quintic")
-        arm.follow(plan)
+        assert arm.follow(plan).arrived
         assert goals
         for sid, raw in goals:
             lo, hi = arm.goals.raw_range(sid)
             assert lo <= raw <= hi, (sid, raw)
         hits = {sid for sid, raw in goals if raw in arm.goals.raw_range(sid)}
         assert hits == set(arm.map.servo_ids)         # the edge itself was reached
-        assert np.allclose(arm.joints(), upper, atol=0.01)
+        # at rest within the servos' compliance (the PUMA's shoulder holds its load short
+        # of the goal, by margin + slope at most)
+        assert np.all(np.abs(arm.joints() - upper) <= arm.sag_tolerance)
