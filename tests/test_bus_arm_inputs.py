@@ -217,14 +217,17 @@ def test_follow_refuses_a_trajectory_that_does_not_start_where_the_arm_is() -> N
     with _arm() as arm:
         home = arm.model.home
         q = home + np.radians([30.0, -20.0, 0.0, 10.0])
-        assert arm.move_to(q, 1.0).arrived
+        # 2 s, not 1 s: the SCARA's base (0.3 kg·m² on the AX-12A's compliance ramp, about
+        # 0.9 Hz, damping ratio 0.07) ends a 1 s move of 30° 28 units past its goal and
+        # rings for seconds; its lag goes with the acceleration, a quarter in 2 s
+        assert arm.move_to(q, 2.0).arrived
         plan = point_to_point(arm.robot, home, home + np.radians([10, 0, 0, 0]), 1.0,
                               profile="quintic")
         packets = Packets(arm)
         with pytest.raises(bus_errors.NotAtStartError) as info:
             arm.follow(plan)
         text = str(info.value)
-        assert re.search(r"theta1: the arm is at 29\.\d+°, the trajectory starts at "
+        assert re.search(r"theta1: the arm is at (29|30)\.\d+°, the trajectory starts at "
                          r"0\.000°", text), text
         assert re.search(r"theta2: the arm is at -19\.\d+°", text), text
         assert "l5" not in text                                # it is where it should be
@@ -232,7 +235,7 @@ def test_follow_refuses_a_trajectory_that_does_not_start_where_the_arm_is() -> N
         assert all(c == Instruction.READ for c in packets.codes)
         assert info.value.joints == (0, 1, 3)
         # from where the arm is, the same motion goes
-        again = point_to_point(arm.robot, arm.joints(), home, 1.0, profile="quintic")
+        again = point_to_point(arm.robot, arm.joints(), home, 2.0, profile="quintic")
         assert arm.follow(again).arrived
 
 
