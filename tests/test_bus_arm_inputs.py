@@ -204,10 +204,17 @@ def test_a_sample_turned_nan_after_the_check_stops_the_move_and_holds() -> None:
             arm.follow(plan)
         arm.goals.check = checked  # type: ignore[method-assign]
         sim = arm.link.simulator
-        held = sim.joint_positions()
-        assert not np.allclose(held, goal, atol=0.05)          # stopped on the way
+        hold = arm.last_goal                                   # goal = where it was
+        assert hold is not None
+        assert not np.allclose(sim.joint_positions(), goal, atol=0.05)   # stopped on the way
+        # a joint caught mid-move brakes and swings about the hold (the SCARA's base at
+        # about 0.9 Hz); it comes to rest there, inside its margin (the SCARA's joints
+        # carry no gravity load), not creeping back at the slowest speed
+        sim.clock.sleep_until(sim.clock.now() + 6.0)
+        rest = sim.joint_positions()
+        assert np.all(np.abs(rest - hold) <= arm.tolerance), (rest, hold)
         sim.clock.sleep_until(sim.clock.now() + 1.0)
-        assert np.allclose(sim.joint_positions(), held, atol=6e-3)
+        assert np.allclose(sim.joint_positions(), rest, atol=6e-3)
 
 
 def test_follow_refuses_a_trajectory_that_does_not_start_where_the_arm_is() -> None:

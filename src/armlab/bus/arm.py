@@ -384,12 +384,14 @@ class Arm:
             self.stop()
 
     def stop(self) -> FloatArray:
-        """Hold where the arm is now: goal = present position. Returns that pose."""
+        """Hold where the arm is now: goal = present position, at the servos' top speed
+        (a servo whose setpoint runs ahead of a lagging joint goes back to it at once,
+        not at the slowest speed a zero would be sent as). Returns that pose."""
         here = self.joints()
         if np.isnan(here).any() and self.last_goal is not None:
             here = np.where(np.isnan(here), self.last_goal, here)
         here = np.clip(here, self.model.lower, self.model.upper)
-        self._send(here, np.zeros(self.model.n))
+        self._send(here, self.goals.top_speeds())
         self._stop.clear()
         return here
 

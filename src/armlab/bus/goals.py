@@ -59,6 +59,18 @@ class Goals:
             hi[BOARD_ID] = math.floor(joint.upper / cv.BOARD_LENGTH_UNIT + 1e-9)
         return lo, hi
 
+    def top_speeds(self) -> FloatArray:
+        """Per joint ``(n,)`` the highest moving speed a goal can carry (SI per second):
+        the register's top value on each device, so the servo slews at once, as fast as
+        its motor turns (a hold that must not creep at the slowest speed)."""
+        top = np.zeros(self.model.n)
+        for unit, j in zip(self._speed_units, self.map.servo_joints, strict=True):
+            top[j] = cv.SPEED_MAX_RAW * unit
+        bj = self.map.board_joint
+        if bj is not None:
+            top[bj] = cv.SPEED_MAX_RAW * cv.BOARD_SPEED_UNIT
+        return top
+
     def raw_range(self, device: int) -> tuple[int, int]:
         """The raw goals ``(lowest, highest)`` the encoder may send ``device``: the values
         that map inside its joint's limits."""
