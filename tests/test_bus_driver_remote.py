@@ -149,15 +149,18 @@ def other_goal(arm: Arm) -> np.ndarray:
 
 
 def assert_servos_at(arm: Arm, goal: np.ndarray) -> None:
-    """Read back over the bus: goal registers = the rounded goal, present within 1.5
-    raw units of it."""
+    """Read back over the bus: goal registers = the rounded goal, present within the
+    servo's sag tolerance of it (a loaded compliance servo rests short of its goal)."""
     ids = servos(arm.model)
     expected = {sid: raw_of(b, float(goal[j])) for sid, (j, b) in ids.items()}
     goals = read_registers(arm, GOAL_POSITION, list(ids))
     present = read_registers(arm, PRESENT_POSITION, list(ids))
+    sag = arm.sag_tolerance
     for sid, raw in expected.items():
+        j, b = ids[sid]
         assert abs(goals[sid] - raw) <= 0.5 + 1e-9, (sid, goals[sid], raw)
-        assert abs(present[sid] - raw) <= 1.5, (sid, present[sid], raw)
+        assert abs(present[sid] - raw) * b.model.resolution <= sag[j] + 1e-12, (
+            sid, present[sid], raw)
 
 
 # --------------------------------------------------------------------------------------
@@ -180,9 +183,16 @@ def test_connect_checks_the_model_numbers_and_reads_the_joints(
         present = read_registers(arm, PRESENT_POSITION, list(servos(PUMA)))
         for sid, (j, b) in servos(PUMA).items():
             assert abs(raw_of(b, float(q[j])) - present[sid]) < 1e-9
-        if tcp is not None:           # a fresh server: the power-up pose is home, 512
-            assert present == dict.fromkeys(servos(PUMA), 512)
-            assert np.allclose(tcp.sim.joint_positions(), q, atol=1e-12)
+        if tcp is not None:
+            # a fresh server: the arm powers up held at home (goal 512), resting in its
+            # sag, within margin + slope of it; the reading rounds the true position
+            ids = list(servos(PUMA))
+            assert read_registers(arm, GOAL_POSITION, ids) == dict.fromkeys(ids, 512)
+            sag = arm.sag_tolerance
+            for sid, (j, b) in servos(PUMA).items():
+                assert abs(present[sid] - 512) * b.model.resolution <= sag[j], (sid, present)
+            res = np.array([j.servo.model.resolution for j in PUMA.joints])
+            assert np.all(np.abs(tcp.sim.joint_positions() - q) <= 0.5 * res + 1e-12)
 
 
 def test_wrong_model_file_is_refused_at_connect(pty_path: str) -> None:
@@ -201,17 +211,17 @@ def test_move_to_arrives_and_the_servos_are_there(remote: tuple[str, Tcp | None]
         report = arm.move_to(goal, 0.6, settle=SETTLE)
         assert report.arrived, report.summary()
         assert np.allclose(report.goal, goal)
-        assert report.error <= 1.5 * max(b.model.resolution for _, b in servos(PUMA).values())
+        sag = arm.sag_tolerance            # a loaded servo rests within margin + slope
+        assert report.error <= float(np.max(sag))
         assert report.sent + report.ticks.skipped == report.samples
         assert_servos_at(arm, goal)
-        assert np.all(np.abs(arm.joints() - goal) <= 1.5 * np.array(
-            [j.servo.model.resolution for j in PUMA.joints]))
+        assert np.all(np.abs(arm.joints() - goal) <= sag)
         if tcp is not None:
             # the simulated servos themselves, not what the bus says about them: "arrived"
-            # is the present position within 1.5 units, and a servo that lagged its stream
-            # (a loaded host skips samples) covers its last units after that
+            # is at rest within the sag tolerance (and half a unit of the reading)
+            res = np.array([j.servo.model.resolution for j in PUMA.joints])
             poll(tcp.sim.joint_positions,
-                 lambda q: np.allclose(q, goal, atol=1.5 * np.radians(0.3)),
+                 lambda q: bool(np.all(np.abs(q - goal) <= sag + 0.5 * res)),
                  "the simulated servos at the goal")
             assert all(tcp.sim.devices[sid].value("torque_enable") == 1 for sid in range(1, 7))
 
