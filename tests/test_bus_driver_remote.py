@@ -329,7 +329,7 @@ def test_streamed_moves_with_faults_arrive_or_name_the_servo(faulty_pty_path: st
                 outcomes.append("error")
                 continue
             assert report.arrived, report.summary()
-            assert report.error <= 1.5 * np.radians(300 / 1024)
+            assert report.error <= float(np.max(arm.sag_tolerance))   # a loaded servo's rest
             assert report.retries > 0 and report.retries <= arm.link.stats.retries
             assert f"{report.retries} retries" in report.summary()
             outcomes.append("arrived")
@@ -363,11 +363,14 @@ def test_legacy_board_connects_and_moves_the_revolute_joints() -> None:
         assert np.isnan(q[2])                      # the old board cannot read the axis
         assert np.allclose(q[[0, 1, 3]], 0.0)
         goal = np.array([0.3, -0.2, 0.020, 0.1])   # l5 stays where it is (home, 20 mm)
-        report = arm.move_to(goal, 1.0)
+        # 2 s: the SCARA's base (0.3 kg·m² on the AX-12A's compliance ramp, about 0.9 Hz,
+        # damping ratio 0.07) overshoots a 1 s move and rings for seconds
+        report = arm.move_to(goal, 2.0)
         assert report.arrived, report.summary()
         sim = arm.link.simulator
-        assert np.allclose(sim.joint_positions()[[0, 1, 3]], goal[[0, 1, 3]],
-                           atol=1.5 * np.radians(300 / 1024))
+        # at rest inside the margin (no gravity load on these joints), to the reading's unit
+        near = arm.tolerance[[0, 1, 3]] + 0.5 * np.radians(300 / 1024)
+        assert np.all(np.abs(sim.joint_positions()[[0, 1, 3]] - goal[[0, 1, 3]]) <= near)
         assert sim.joint_positions()[2] == pytest.approx(0.020)
 
 

@@ -366,7 +366,9 @@ class Arm:
             if self.clock.now() >= deadline:
                 return final, False
             self._raise_if_stopped(samples, self.clock.now() - start)
-            self._send(goal, np.maximum(np.abs(goal - final) / 0.05, hold))
+            # an unread joint (the legacy board's axis: NaN) is re-sent where it is held
+            gap = np.nan_to_num(np.abs(goal - final), nan=0.0)
+            self._send(goal, np.maximum(gap / 0.05, hold))
             self.clock.sleep_until(self.clock.now() + 0.05)
             final = self._joints_retrying()
             recent = [*recent, final][-(SETTLED_READINGS + 1):]
