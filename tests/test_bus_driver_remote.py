@@ -247,6 +247,8 @@ def test_out_of_limit_goal_raises_and_nothing_moves(remote: tuple[str, Tcp | Non
         ids = list(servos(PUMA))
         goals_before = read_registers(arm, GOAL_POSITION, ids)
         present_before = read_registers(arm, PRESENT_POSITION, ids)
+        # held at power-up: the arm rests in its sag, off home (the shoulder ~4 units)
+        resting = None if tcp is None else tcp.sim.joint_positions()
         goal = arm.joints()
         goal[1] = PUMA.upper[1] + np.radians(5)               # theta2 limit: +90°
         with pytest.raises(GoalLimitError) as info:
@@ -260,7 +262,8 @@ def test_out_of_limit_goal_raises_and_nothing_moves(remote: tuple[str, Tcp | Non
         assert all(abs(present[s] - present_before[s]) <= 1 for s in ids)
         if tcp is not None:
             assert tcp.recorder.writes() == []
-            assert np.allclose(tcp.sim.joint_positions(), PUMA.home)
+            res = np.array([j.servo.model.resolution for j in PUMA.joints])
+            assert np.all(np.abs(tcp.sim.joint_positions() - resting) <= 0.5 * res)
 
 
 def test_gripper_goes_through_the_board(remote: tuple[str, Tcp | None]) -> None:
