@@ -265,7 +265,11 @@ def test_move_beyond_a_limit_names_the_joint_and_sends_nothing(
 def test_move_the_scara_with_its_prismatic_axis_in_mm(
         capsys: pytest.CaptureFixture[str]) -> None:
     goal = [10.0, 20.0, 30.0, 5.0]                          # l5: 20 (home) → 30 mm
-    data = run_json(capsys, "move", "scara", "--to", *map(str, goal), "--period", "0.5")
+    # 2 s, not 0.5 s: the SCARA's base (0.3 kg·m² on an AX-12A's compliance ramp, 1.5 N·m
+    # over 32 units = 9.2 N·m/rad) swings at 0.88 Hz with a damping ratio about 0.1; a move
+    # shorter than its 1.14 s period leaves it ringing ±6° for seconds (a 0.5 s move had not
+    # come to rest 1 s later, nor a 1 s or 1.5 s one); a 2 s move leaves it within tolerance
+    data = run_json(capsys, "move", "scara", "--to", *map(str, goal), "--period", "2")
     assert data["arrived"] and data["start"][2] == pytest.approx(20.0, abs=2.0)
     assert data["goal"][2] == pytest.approx(30.0)
     assert abs(data["final"][2] - 30.0) <= 1.0              # the driver's 1 mm tolerance
