@@ -1,6 +1,7 @@
 """Shared by the bus tests: ``armlab sim-bus`` as a subprocess, a simulated arm served
 over TCP in a thread, a recorder of every instruction packet the server was sent, a
-clock a test can hold, and the bus client's reply timeout made a hang guard.
+clock a test can hold (and a wait for the arm to come to rest on it), and the bus client's
+reply timeout made a hang guard.
 
 The hang guards (:data:`STARTUP`, :data:`DEADLINE`, :func:`scaled`) are armlab_testutils'
 (one factor for every test), re-exported here for the bus tests.
@@ -17,16 +18,18 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import pytest
 
+from armlab.bus.arm import SETTLED_TIME
 from armlab.bus.protocol import Decoder, Instruction
 from armlab.bus.sim import SimBus, VirtualClock
 from armlab.bus.sim.server import RunningServer, start_tcp
 from armlab.model import load_model
 from armlab_testutils import DEADLINE, STARTUP, scaled
 
-__all__ = ["DEADLINE", "REPLY_MARGIN", "STARTUP", "HeldClock", "Recorder", "Tcp", "scaled",
-           "serve_tcp", "start_sim_bus", "stop_sim_bus"]
+__all__ = ["DEADLINE", "REPLY_MARGIN", "STARTUP", "HeldClock", "Recorder", "Tcp", "come_to_rest",
+           "scaled", "serve_tcp", "start_sim_bus", "stop_sim_bus"]
 
 #: s the bus client allows the operating system on a reply over a pty or TCP, in the tests
 #: (conftest.py sets it for every test). The library's 10 ms suits a host that runs little
@@ -137,3 +140,16 @@ class HeldClock(VirtualClock):
             if not self._released.wait(DEADLINE):
                 raise RuntimeError(f"the clock held at {hold} s was never released")
         super().sleep_until(t)
+
+
+def come_to_rest(clock: HeldClock, sim: SimBus, unit: float, limit: float = 5.0) -> np.ndarray:
+    """Run the plant's clock until the arm is still (its joints within ``unit`` over a whole
+    second), within ``limit`` s; the pose it rests in. An arm stopped mid-move coasts past
+    the pose it holds and creeps back on the compliance servos' punch (the PUMA's base
+    about 4 units out and back over 2.5 s)."""
+    readings = [sim.joint_positions()]
+    while np.ptp(np.array(readings[-5:]), axis=0).max() > unit or len(readings) < 5:
+        assert SETTLED_TIME * len(readings) <= limit, f"not still after {limit} s: {readings}"
+        clock.advance(SETTLED_TIME)
+        readings.append(sim.joint_positions())
+    return readings[-1]

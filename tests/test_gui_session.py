@@ -11,12 +11,11 @@ import pytest
 
 from armlab import load_robot
 from armlab.app.gui.session import Session
-from armlab.bus.arm import SETTLED_TIME
-from armlab.bus.sim import SimBus, VirtualClock
+from armlab.bus.sim import VirtualClock
 from armlab.errors import KinematicsError
 from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
-from bus_testutils import DEADLINE, STARTUP, HeldClock, scaled
+from bus_testutils import DEADLINE, STARTUP, HeldClock, come_to_rest, scaled
 
 
 def wait_for(cond: Callable[[], bool], timeout: float = DEADLINE) -> None:
@@ -145,19 +144,6 @@ def test_switching_robot_reconnects_to_its_simulated_arm(session: Session) -> No
     wait_for(lambda: session.connected)
     assert session.connected_url == "sim://scara"
     assert session.joint_labels == ["theta1 (°)", "theta2 (°)", "l5 (mm)", "theta3 (°)"]
-
-
-def come_to_rest(clock: HeldClock, sim: SimBus, unit: float, limit: float = 5.0) -> np.ndarray:
-    """Run the plant's clock until the arm is still (its joints within ``unit`` over a whole
-    second), within ``limit`` s; the pose it rests in. An arm stopped mid-move coasts past
-    the pose it holds and creeps back on the compliance servos' punch (the PUMA's base
-    about 4 units out and back over 2.5 s)."""
-    readings = [sim.joint_positions()]
-    while np.ptp(np.array(readings[-5:]), axis=0).max() > unit or len(readings) < 5:
-        assert SETTLED_TIME * len(readings) <= limit, f"not still after {limit} s: {readings}"
-        clock.advance(SETTLED_TIME)
-        readings.append(sim.joint_positions())
-    return readings[-1]
 
 
 @pytest.mark.slow

@@ -27,10 +27,11 @@ from armlab.app.gui.session import Session
 from armlab.app.gui.view import WATCHING, GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
 from bus_testutils import DEADLINE as BUS_DEADLINE
-from bus_testutils import HeldClock
+from bus_testutils import HeldClock, come_to_rest
 
 DEADLINE = 2 * BUS_DEADLINE     # s, for anything that involves the bus worker
 GOAL_TOL = 1.0      # degrees (mm for the prismatic joint): servo resolution is ~0.3°
+SHOWN = 0.05 + 1e-9  # degrees, mm: the joints table's rounding
 
 
 class Waiter:
@@ -116,22 +117,32 @@ def _user(session: Session, q: np.ndarray | None) -> list[float]:
     return [float(v) for v in units.joints_to_user(q, session.robot.model.prismatic)]
 
 
-def joint_gap(session: Session) -> float:
-    """Largest gap between the measured and the commanded joints (degrees, mm)."""
-    return max(abs(a - b) for a, b in zip(_user(session, session.measured),
-                                           session.commanded_user(), strict=True))
+def sag(session: Session) -> list[float]:
+    """Where the driver says a loaded servo rests, per joint (degrees, mm;
+    :attr:`Arm.sag_tolerance`): the physical simulated arm's compliance servos hold
+    gravity short of their goals."""
+    tolerance = session.worker.sag_tolerance
+    assert tolerance is not None, "the port is closed"
+    return _user(session, tolerance)
 
 
-def readout_gap(app: GuiApp, goal: list[float]) -> float:
-    """Largest gap in the joints table between the goal and the commanded and measured
-    columns."""
-    gap = 0.0
-    for row, q in zip(app.panels.readout.content.splitlines()[2:], goal, strict=True):
+def at_goal(session: Session) -> bool:
+    """The measured joints at the commanded ones, each within the driver's sag tolerance."""
+    return all(abs(a - b) <= tol for a, b, tol in zip(
+        _user(session, session.measured), session.commanded_user(), sag(session),
+        strict=True))
+
+
+def readout_at(app: GuiApp, goal: list[float]) -> bool:
+    """The joints table shows the goal in its commanded column and the measured column
+    within the driver's sag tolerance of it (each within the table's rounding)."""
+    for row, q, tol in zip(app.panels.readout.content.splitlines()[2:], goal,
+                           sag(app.session), strict=True):
         _, commanded, measured = (c.strip() for c in row.strip("|").split("|"))
-        if measured == "—":
-            return float("inf")
-        gap = max(gap, abs(float(commanded) - q), abs(float(measured) - q))
-    return gap
+        if measured == "—" or abs(float(commanded) - q) > SHOWN \
+                or abs(float(measured) - q) > tol + SHOWN:
+            return False
+    return True
 
 
 @pytest.mark.slow
@@ -168,9 +179,9 @@ def test_calculate_lists_every_solution_and_move_reaches_the_goal(
     assign(p.move, True)
     wait.until(lambda: "arrived: " in p.message.content, "the move shown arrived")
     assert not s.moving and s.message.text.startswith("arrived")
-    wait.until(lambda: joint_gap(s) < GOAL_TOL, "the servos at the goal")
+    wait.until(lambda: at_goal(s), "the servos at the goal")
     goal = s.commanded_user()
-    wait.until(lambda: readout_gap(app, goal) < GOAL_TOL, "the joints table at the goal")
+    wait.until(lambda: readout_at(app, goal), "the joints table at the goal")
 
 
 def test_unreachable_target_says_why_and_move_stays_disabled(
@@ -232,7 +243,7 @@ def test_robot_switch_rebuilds_joints_plots_and_arm(
     assert not p.move.disabled
     assign(p.move, True)
     wait.until(lambda: not s.moving and s.message.text.startswith("arrived"), "the move")
-    wait.until(lambda: joint_gap(s) < GOAL_TOL, "the SCARA at the goal")
+    wait.until(lambda: at_goal(s), "the SCARA at the goal")
 
 
 def test_fk_inputs_move_the_commanded_arm(
@@ -328,11 +339,19 @@ def test_stop_during_a_move_halts_the_arm(
     clock.release()
     wait.until(lambda: not s.moving and "stopped" in p.message.content, "the move stopped")
     assert s.worker.wait_idle(DEADLINE)      # the worker has sent the hold too
-    clock.advance(1.0)                       # time for the hold to be reached, and more
-    sim = s.worker._arm.link.simulator  # type: ignore[union-attr]
-    held = _user(s, sim.joint_positions())
+    arm = s.worker._arm
+    assert arm is not None
+    sim = arm.link.simulator  # type: ignore[attr-defined]
+    unit = max(b.model.resolution for b in arm.map.bindings)
+    # the arm coasts a little past the hold and creeps back on the servos' punch: at rest,
+    # it holds within the driver's sag tolerance of the hold (goal = where it was)
+    held_q = come_to_rest(clock, sim, unit)
+    hold = arm.last_goal
+    assert hold is not None and np.all(np.abs(held_q - hold) <= arm.sag_tolerance), \
+        (held_q, hold)
     clock.advance(1.0)
-    assert _user(s, sim.joint_positions()) == held                      # it holds
+    assert np.all(np.abs(sim.joint_positions() - held_q) <= unit)       # it holds
+    held = _user(s, held_q)
     assert max(abs(a - b) for a, b in zip(held, goal, strict=True)) > 5.0   # short of it
     wait.until(lambda: max(abs(a - b) for a, b in zip(_user(s, s.measured), held,
                                                       strict=True)) < GOAL_TOL,
