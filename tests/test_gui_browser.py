@@ -21,13 +21,16 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from armlab import units
+from armlab.app.gui.session import Session
 from armlab.app.gui.view import WATCHING
+from armlab.bus.sim import VirtualClock
 from armlab_testutils import STARTUP, scaled, scaled_ms, stop_process
 
 pytestmark = pytest.mark.slow   # starts Chromium
@@ -47,7 +50,7 @@ PAGE_TIMEOUT = scaled_ms(60.0)     # ms: the page's first render, the GUI's firs
 COMPILE_TIMEOUT = scaled_ms(90.0)  # ms: the first IK of an arm compiles its numba kernel
 MOVE_TIMEOUT = scaled_ms(20.0)     # ms: a 2 s move, its settling and the report
 TABLE_TIMEOUT = scaled(5.0)        # s: the joints table catching up with the servos
-GOAL_TOL = 1.0            # degrees (mm): the servos' resolution is ~0.3°
+SHOWN = 0.05 + 1e-9       # degrees (mm): the joints table's rounding
 
 
 def _missing(reason: str) -> None:
@@ -99,6 +102,33 @@ def gui_url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 
 
 @pytest.fixture(scope="module")
+def sag() -> Callable[[str], list[float]]:
+    """Where the driver says a robot's loaded servos rest, per joint (degrees, mm;
+    :attr:`Arm.sag_tolerance` through the session's worker): the simulated arm the GUI
+    opens, ``sim://ROBOT`` on its defaults (physical, held), its compliance servos holding
+    gravity short of their goals. Read from a session of its own on the same simulator."""
+    known: dict[str, list[float]] = {}
+
+    def of(robot: str) -> list[float]:
+        if robot not in known:
+            s = Session(robot, connect_options={"clock": VirtualClock()})
+            try:
+                deadline = time.monotonic() + STARTUP
+                while not s.connected:
+                    assert time.monotonic() < deadline, f"{robot}: {s.message.text!r}"
+                    time.sleep(0.01)
+                tolerance = s.worker.sag_tolerance
+                assert tolerance is not None
+                known[robot] = [float(v) for v in
+                                units.joints_to_user(tolerance, s.robot.model.prismatic)]
+            finally:
+                s.close()
+        return known[robot]
+
+    return of
+
+
+@pytest.fixture(scope="module")
 def page(browser: Any, gui_url: str) -> Iterator[Any]:
     from playwright.sync_api import expect
     page = new_page(browser)
@@ -128,10 +158,12 @@ def joints_table(page: Any) -> list[tuple[str, float, float | None]]:
     return out
 
 
-def move_to(page: Any, xyz: tuple[float, float, float], moving: Path | None = None
-            ) -> list[tuple[str, float, float | None]]:
-    """Type the target, Calculate, Move; wait for the servos at the goal, in the page.
-    ``moving``: also a screenshot there once the arm is a third of the way."""
+def move_to(page: Any, xyz: tuple[float, float, float], tolerance: list[float],
+            moving: Path | None = None) -> list[tuple[str, float, float | None]]:
+    """Type the target, Calculate, Move; wait for the servos at the goal, in the page:
+    each measured joint within ``tolerance`` (the driver's sag tolerance, :func:`sag`) of
+    the commanded one. ``moving``: also a screenshot there once the arm is a third of the
+    way."""
     from playwright.sync_api import expect
     for label, value in zip(("X (mm)", "Y (mm)", "Z (mm)"), xyz, strict=True):
         box = page.get_by_label(label, exact=True)
@@ -146,22 +178,22 @@ def move_to(page: Any, xyz: tuple[float, float, float], moving: Path | None = No
     page.get_by_role("button", name="Move", exact=True).click()    # waits until enabled
     if moving is not None:
         expect(page.get_by_text("moving…")).to_be_visible()
-        _wait_table(page, lambda c, m: abs(c) < 1 or (m is not None and abs(m) > abs(c) / 3),
-                    TABLE_TIMEOUT)
+        _wait_table(page, lambda _, c, m: abs(c) < 1
+                    or (m is not None and abs(m) > abs(c) / 3), TABLE_TIMEOUT)
         keep_screenshot(page, moving)
     expect(message).to_contain_text("arrived: ", timeout=MOVE_TIMEOUT)
-    return _wait_table(page, lambda c, m: m is not None and abs(c - m) < GOAL_TOL,
-                       TABLE_TIMEOUT)
+    return _wait_table(page, lambda j, c, m: m is not None
+                       and abs(c - m) <= tolerance[j] + 2 * SHOWN, TABLE_TIMEOUT)
 
 
 def _wait_table(page: Any, joint_ok: Any, timeout: float
                 ) -> list[tuple[str, float, float | None]]:
     """Poll the joints table (it refreshes from the 25 Hz reads) until every joint
-    passes ``joint_ok(commanded, measured)``."""
+    passes ``joint_ok(index, commanded, measured)``."""
     deadline = time.monotonic() + timeout
     while True:
         table = joints_table(page)
-        if all(joint_ok(c, m) for _, c, m in table):
+        if all(joint_ok(j, c, m) for j, (_, c, m) in enumerate(table)):
             return table
         assert time.monotonic() < deadline, f"joints table still {table}"
         page.wait_for_timeout(50)
@@ -206,17 +238,20 @@ def select_robot(page: Any, name: str) -> None:
     expect(page.get_by_text("armlab — " + TITLES[name])).to_be_visible()
 
 
-def test_puma_moves_to_a_typed_target(page: Any, tmp_path: Path) -> None:
-    table = move_to(page, TARGETS["puma"], moving=tmp_path / "gui_puma_moving.png")
+def test_puma_moves_to_a_typed_target(page: Any, tmp_path: Path,
+                                      sag: Callable[[str], list[float]]) -> None:
+    table = move_to(page, TARGETS["puma"], sag("puma"),
+                    moving=tmp_path / "gui_puma_moving.png")
     assert [label for label, _, _ in table] == [f"theta{i} (°)" for i in range(1, 7)]
     assert page.get_by_text("armlab — PUMA").is_visible()
     assert screenshot(page, tmp_path, "gui_puma.png").stat().st_size > 20_000
 
 
 @pytest.mark.parametrize("robot", ["scara", "anthropomorphic"])
-def test_robot_selector_then_move(page: Any, tmp_path: Path, robot: str) -> None:
+def test_robot_selector_then_move(page: Any, tmp_path: Path, robot: str,
+                                  sag: Callable[[str], list[float]]) -> None:
     select_robot(page, robot)
-    table = move_to(page, TARGETS[robot])
+    table = move_to(page, TARGETS[robot], sag(robot))
     assert len(table) == {"scara": 4, "anthropomorphic": 5}[robot]
     if robot == "scara":
         assert [label for label, _, _ in table].count("l5 (mm)") == 1
@@ -271,12 +306,12 @@ def _servo_case_pixels(path: Path) -> int:
 
 
 def test_the_arm_has_its_shapes_and_the_tracking_error_is_plotted(
-        page: Any, tmp_path: Path) -> None:
+        page: Any, tmp_path: Path, sag: Callable[[str], list[float]]) -> None:
     """After a move: the arm drawn as capsules and servo boxes (the boxes' dark slate is
     in the 3D view), and the tracking-error tab plotting measured − commanded per joint."""
     from playwright.sync_api import expect
     select_robot(page, "puma")
-    move_to(page, (300, -100, 200))
+    move_to(page, (300, -100, 200), sag("puma"))
     page.get_by_role("tab", name="Tracking error").click()
     plot = page.locator(".uplot", has_text="Measured − commanded")
     expect(plot).to_be_visible()
