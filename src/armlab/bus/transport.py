@@ -4,8 +4,8 @@
 ``sim://puma``             the simulated arm in this process (any shipped arm or a
                            model file path: ``sim://./my_arm.toml``), on the physics;
                            options after ``?``: ``servo=physics|ideal``,
-                           ``engine=own|mujoco``, ``payload=KG``
-                           (:mod:`armlab.bus.sim.options`)
+                           ``engine=own|mujoco``, ``payload=KG``,
+                           ``power=held|limp`` (:mod:`armlab.bus.sim.options`)
 ``/dev/ttyUSB0``, ``COM3`` a serial port (pyserial), e.g. a U2D2-class adapter
 ``/dev/pts/5``             a pty, e.g. the one ``armlab sim-bus`` prints
 ``socket://host:port``     TCP, e.g. ``armlab sim-bus ROBOT --tcp PORT``

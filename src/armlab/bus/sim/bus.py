@@ -18,10 +18,11 @@ back, each with the clock time its last byte is on the wire:
   delay (register × 2 µs), the reply's bytes, and the next instruction starts after that.
   A device handles the instruction when its last byte arrives.
 
-The servos are physical with ``options.servo == "physics"``: the catalog's DC
-motors behind the AX/RX compliance controller on the arm's dynamics, one plant for the
-whole arm (:mod:`.physical`, :mod:`.physics`), with ``options.payload`` kg at the tool and
-``options.engine`` integrating it. ``servo="ideal"`` (the default) keeps the closed-form servo
+The servos are physical with ``options.servo == "physics"`` (the default): the catalog's
+DC motors behind the AX/RX compliance controller on the arm's dynamics, one plant for the
+whole arm (:mod:`.physical`, :mod:`.physics`), with ``options.payload`` kg at the tool,
+``options.engine`` integrating it and ``options.power`` its power-up state (held, or limp).
+``servo="ideal"`` keeps the closed-form servo
 (:class:`~.servo.Servo`): it slews to its goal at the commanded speed, the load register is
 the gravity torque. Motion is evaluated lazily from the clock, so a
 :class:`~.clock.VirtualClock` runs a 2-second move in no time. The bus is not thread-safe:
