@@ -287,3 +287,19 @@ def _stream_lag(url: str, goal: np.ndarray) -> float:
         if "ideal" not in url:
             assert arm.move_to(goal, 0.35).arrived          # it gets there, late
         return float(np.max(ref - np.array([q for _, q in seen])))
+
+
+def test_the_power_up_settle_is_integrated_at_construction_and_a_server_keeps_up() -> None:
+    # the first packet must not pay for the 3 s power-up settle (sim-bus's first reply was
+    # late for a scan's timeout), nor a packet after a quiet spell for the whole spell
+    from armlab.bus.sim.physics import POWER_UP_SETTLE
+    from armlab.bus.sim.serving import BaseServer
+    clock = VirtualClock()
+    bus = SimBus(load_model("puma"), clock=clock)
+    assert bus.physics is not None
+    assert bus.physics.plant.t >= POWER_UP_SETTLE - 1e-9
+    assert bus.physics.plant_time(clock.now()) == pytest.approx(bus.physics.plant.t)
+    clock.advance(0.5)
+    before = bus.physics.plant.t
+    BaseServer(bus, None).idle()                  # what the servers call while idle
+    assert bus.physics.plant.t == pytest.approx(before + 0.5, abs=1e-3)

@@ -220,6 +220,14 @@ class SimBus:
         return out
 
     # -- helpers for tests and tools ----------------------------------------------------
+    def keep_up(self) -> None:
+        """Bring the physics to the clock's present (a server calls this while idle, so
+        that a packet after a quiet spell finds the plant caught up instead of integrating
+        the whole gap before it can reply: an arm that never comes quite to rest costs
+        about 25 ms of compute per plant second)."""
+        if self.physics is not None:
+            self.physics.advance(self.clock.now())
+
     def joint_positions(self) -> NDArray[np.float64]:
         """``(n,)`` joint values (rad, m) the servos and the board axis are at now."""
         if self.physics is not None:

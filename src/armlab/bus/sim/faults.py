@@ -142,6 +142,12 @@ class FaultyBus:
         self._decoder = Decoder()
         self._last_rx = float("-inf")
 
+    def keep_up(self) -> None:
+        """The wrapped bus's :meth:`~.bus.SimBus.keep_up`, if it has one."""
+        keep_up = getattr(self.bus, "keep_up", None)
+        if keep_up is not None:
+            keep_up()
+
     def transact(self, data: bytes) -> list[Reply]:
         """Bytes from the host → the replies that survive the faults, in order."""
         now = self.clock.now()

@@ -9,7 +9,7 @@ and the plant integrates up to it in one compiled call, so a
 Power-up (``options.power``). ``held``, the default: the arm is as a lab leaves it between
 sessions, its servos' torque on at the power-up pose (goal = that pose), and it has
 settled into its sag for :data:`POWER_UP_SETTLE` s of plant time before the clock's
-first reading, so the first packet finds it at rest, short of its goals by what the
+first reading (integrated when the physics is made), so the first packet finds it at rest, short of its goals by what the
 compliance law leaves under gravity. ``limp``: torque off, as the servos leave the
 factory; the arm droops from the first moment (an RX-64 shoulder falls 75° in 0.6 s).
 
@@ -59,6 +59,9 @@ class ArmPhysics:
         self.q = self.plant.q
         self.qd = self.plant.qd
         self.now = t
+        # the power-up settle is integrated now, at construction (before a server takes
+        # clients), not at the first packet: that reply would be late by its compute time
+        self.advance(t)
 
     def advance(self, t: float) -> None:
         """Bring the plant to clock time ``t`` (whole steps; never backwards)."""

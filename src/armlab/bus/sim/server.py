@@ -146,6 +146,7 @@ class PtyServer(BaseServer):
                     return read()
                 except BlockingIOError:
                     continue
+            self.idle()
         return None
 
     def _write(self, data: bytes, fd: int, send: Callable[[memoryview], int],

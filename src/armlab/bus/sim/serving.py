@@ -87,6 +87,13 @@ class BaseServer:
             else clock.sleep_until
         self.stats = ServerStats()
         self.hot = HOT
+        self._keep_up = getattr(bus, "keep_up", None)
+
+    def idle(self) -> None:
+        """Nothing to do for now: let the bus catch its physics up to the present (a
+        packet after a quiet spell then replies at once)."""
+        if self._keep_up is not None:
+            self._keep_up()
 
     def serve(self, stop: threading.Event) -> None:  # pragma: no cover - abstract
         raise NotImplementedError

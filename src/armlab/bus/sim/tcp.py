@@ -102,6 +102,8 @@ class TcpServer(BaseServer):
                 else:
                     timeout = max(0.0, min(POLL, next_sweep - time.monotonic()))
                 events = sel.select(timeout)
+                if not events and timeout > 0.0:
+                    self.idle()
                 now = time.monotonic()
                 for key, mask in events:
                     if key.data is None:
