@@ -9,9 +9,10 @@ and the plant integrates up to it in one compiled call, so a
 Power-up (``options.power``). ``held``, the default: the arm is as a lab leaves it between
 sessions, its servos' torque on at the power-up pose (goal = that pose), and it has
 settled into its sag for :data:`POWER_UP_SETTLE` s of plant time before the clock's
-first reading (integrated when the physics is made), so the first packet finds it at rest, short of its goals by what the
-compliance law leaves under gravity. ``limp``: torque off, as the servos leave the
-factory; the arm droops from the first moment (an RX-64 shoulder falls 75° in 0.6 s).
+first reading (integrated when the physics is made), so the first packet finds it at
+rest, short of its goals by what the compliance law leaves under gravity. ``limp``:
+torque off, as the servos leave the factory; the arm droops from the first moment (an
+RX-64 shoulder falls 75° in 0.6 s).
 
 Plant time is clock time minus an origin. While the arm rests (every joint slower than
 :data:`REST_SPEED`, every setpoint on its goal, no overload timer running) nothing can
