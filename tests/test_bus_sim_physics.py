@@ -303,3 +303,25 @@ def test_the_power_up_settle_is_integrated_at_construction_and_a_server_keeps_up
     before = bus.physics.plant.t
     BaseServer(bus, None).idle()                  # what the servers call while idle
     assert bus.physics.plant.t == pytest.approx(before + 0.5, abs=1e-3)
+
+
+def test_a_server_catches_the_physics_up_before_it_takes_clients() -> None:
+    # sim-bus makes its bus, then spends a second or so (compiling the gravity torques)
+    # before it serves: the SDK's first PING timed out while that gap was integrated
+    import threading
+
+    from armlab.bus.sim.server import serve
+    clock = VirtualClock()
+    bus = SimBus(load_model("puma"), clock=clock)
+    assert bus.physics is not None
+    clock.advance(1.0)
+    seen: list[float] = []
+    stop = threading.Event()
+
+    def ready(url: str) -> None:
+        assert bus.physics is not None
+        seen.append(bus.physics.plant.t - bus.physics.plant_time(clock.now()))
+        stop.set()
+
+    serve(bus, stop, tcp=0, ready=ready)
+    assert seen and abs(seen[0]) <= 1e-3

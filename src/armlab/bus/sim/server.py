@@ -208,7 +208,8 @@ def serve(bus: Transactor, stop: threading.Event, *, tcp: int | None = None,
                                       max_clients=max_clients, idle_timeout=idle_timeout,
                                       packet_timeout=packet_timeout, framing=framing))
     try:
-        if ready is not None:
+        server.idle()      # the plant caught up with what making the bus took: the first
+        if ready is not None:    # packet finds it there, not seconds behind
             ready(server.url)
         server.serve(stop)
     finally:
