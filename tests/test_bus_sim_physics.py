@@ -325,3 +325,32 @@ def test_a_server_catches_the_physics_up_before_it_takes_clients() -> None:
 
     serve(bus, stop, tcp=0, ready=ready)
     assert seen and abs(seen[0]) <= 1e-3
+
+
+def test_the_feed_forward_drives_the_arm_through_the_bus() -> None:
+    """Model-based control of the position servos on the arm itself: the goals
+    armlab.control.servo_feedforward pre-compensates for the sag its servo model predicts,
+    streamed by the driver as any motion, end the move closer to the reference than the
+    plain goals (the PUMA with 250 g: the shoulder's sag is most of the plain error)."""
+    from armlab import sampled_motion
+    from armlab.control import servo_feedforward
+    from armlab.sim import ServoBank
+    from armlab.trajectory import point_to_point
+
+    ends = {}
+    for control in ("none", "feedforward"):
+        with Arm.connect("puma", "sim://puma?payload=0.25", clock=VirtualClock()) as arm:
+            plan = point_to_point(arm.robot, arm.model.home, POSE, 2.0, "quintic", 0.01)
+            s = plan.samples()
+            goals = s.q
+            if control == "feedforward":
+                goals, _ = servo_feedforward(arm.model, ServoBank(arm.model), s.q, s.qd,
+                                             s.qdd, payload=0.25)
+            arm.move_to(goals[0], 1.0)      # the arm holds the stream's first goal
+            motion = sampled_motion(arm.model, s.t, goals, np.gradient(goals, s.t, axis=0),
+                                    np.zeros_like(goals))
+            report = arm.follow(motion, settle=2.0)
+            ends[control] = np.abs(arm.joints() - POSE)[SHOULDER]
+            assert report.sent == len(s.t)
+    assert ends["none"] > 5 * RES                       # the plain goal leaves it sagging
+    assert ends["feedforward"] < ends["none"] / 3        # the compensated one does not
