@@ -79,6 +79,12 @@ class Recorder:
         self.packets += [(p.id, p.code, p.params) for p in self._decoder.feed(data)]
         return self.sim.transact(data)
 
+    def keep_up(self) -> None:
+        """The server's idle call, passed on: the physics stays at the clock between
+        clients (without it a client's first packet integrated the seconds since the
+        fixture started, and its PING reply came too late)."""
+        self.sim.keep_up()
+
     def writes(self) -> list[tuple[int, int, bytes]]:
         """Every packet that changes a register (WRITE, REG_WRITE, SYNC_WRITE)."""
         kinds = (Instruction.WRITE, Instruction.REG_WRITE, Instruction.SYNC_WRITE)

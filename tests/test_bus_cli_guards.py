@@ -16,7 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from armlab.bus import Instruction
+from armlab.bus import Arm, Instruction
 from armlab.bus.conversions import JointMap
 from armlab_testutils import run_cli
 from bus_testutils import DEADLINE, STARTUP, Tcp, serve_tcp
@@ -148,7 +148,14 @@ def test_ctrl_c_during_move_holds_the_arm_and_says_so_in_one_line(tcp_puma: Tcp)
     sim = tcp_puma.sim
     held = sim.joint_positions()
     assert np.degrees(held[0]) < 30.0                     # far from the goal: stopped
-    # the hold: every servo's goal is where it stands (not the move's goal)
-    raw = JointMap.of(sim.model).raw_positions(held)
-    goals = {sid: sim.devices[sid].value("goal_position") for sid in raw}
-    assert all(abs(goals[sid] - raw[sid]) <= 2 for sid in raw), (goals, raw)
+    # the hold: every servo's goal is the reported hold (not the move's goal), to the
+    # message's rounding, and the loaded arm rests on it within the driver's sag tolerance
+    joints = JointMap.of(sim.model)
+    said = np.radians([float(v) for v in re.findall(r"= (-?[\d.]+)°", err)])
+    goals = {sid: sim.devices[sid].value("goal_position") for sid in joints.servo_ids}
+    reported = joints.raw_positions(said)
+    assert all(abs(goals[sid] - reported[sid]) <= 1 for sid in goals), (goals, reported)
+    with Arm.connect("puma", tcp_puma.url) as arm:
+        tolerance = arm.sag_tolerance
+    goal_q = joints.joints_from_raw(goals)
+    assert np.all(np.abs(held - goal_q) <= tolerance), (held, goal_q, tolerance)

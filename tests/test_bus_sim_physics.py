@@ -305,6 +305,27 @@ def test_the_power_up_settle_is_integrated_at_construction_and_a_server_keeps_up
     assert bus.physics.plant.t == pytest.approx(before + 0.5, abs=1e-3)
 
 
+@pytest.mark.parametrize("wrapper", ["legacy board", "fault injector"])
+def test_a_server_keeps_the_physics_up_through_what_wraps_the_bus(wrapper: str) -> None:
+    # the legacy board's emulator hid keep_up from sim-bus --legacy's idle loop
+    from armlab.bus.legacy import emulated_board
+    from armlab.bus.sim.faults import Faults, FaultyBus
+    from armlab.bus.sim.serving import BaseServer
+    clock = VirtualClock()
+    model = load_model("puma")
+    if wrapper == "legacy board":
+        served = emulated_board(model, clock=clock)
+        inner = served.bus
+    else:
+        inner = SimBus(model, clock=clock)
+        served = FaultyBus(inner, Faults())
+    assert isinstance(inner, SimBus) and inner.physics is not None
+    clock.advance(0.5)
+    before = inner.physics.plant.t
+    BaseServer(served, None).idle()
+    assert inner.physics.plant.t == pytest.approx(before + 0.5, abs=1e-3)
+
+
 def test_a_server_catches_the_physics_up_before_it_takes_clients() -> None:
     # sim-bus makes its bus, then spends a second or so (compiling the gravity torques)
     # before it serves: the SDK's first PING timed out while that gap was integrated

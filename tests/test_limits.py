@@ -193,7 +193,10 @@ def test_a_goal_on_a_limit_is_taken_everywhere_and_sent_as_the_limit(
         assert cli_outside(capsys, robot, q) == []
         plan = point_to_point(robot, robot.home, q, 2.0)
         assert plan.waypoints is not None and plan.waypoints[-1, j] == limit[j]
-    with Arm.connect(robot, clock=VirtualClock()) as arm:
+    # the ideal servos, deliberately: the test pins the goal sent (the limit itself) on a
+    # motion from the model's home, and the physical arm powers up held with its loaded
+    # shoulder resting 1.2° into its sag, off that start (the driver's start rule refuses)
+    with Arm.connect(robot, "sim://puma?servo=ideal", clock=VirtualClock()) as arm:
         assert arm.check_goals(beyond)[0].tolist() == limit.tolist()
         follow_to(arm, beyond)
         assert arm.last_goal is not None and arm.last_goal.tolist() == limit.tolist()

@@ -123,6 +123,13 @@ class LegacyBoardEmulator:
         """The gripper servo's pulse width (µs) for :attr:`gripper_angle`."""
         return gripper_pulse(self.gripper_angle, self.gripper_pulse_range)
 
+    def keep_up(self) -> None:
+        """The inner bus's :meth:`~armlab.bus.sim.bus.SimBus.keep_up`, if it has one (a
+        server's idle call: the physics stays at the clock between commands)."""
+        keep_up = getattr(self.bus, "keep_up", None)
+        if keep_up is not None:
+            keep_up()
+
     def transact(self, data: bytes) -> list[Reply]:
         """Bytes from the PC, in any chunks; the 8-byte chunks forwarded to the PC."""
         now = self.clock.now()
