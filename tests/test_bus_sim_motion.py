@@ -436,6 +436,18 @@ def test_gripper_pulses() -> None:
     assert read(bus, 100, 42, 1) == 120             # 12 V supply
 
 
+@pytest.mark.parametrize(("pulse_min", "pulse_max", "pulse"), [(500, 501, 501), (501, 500, 501)])
+def test_gripper_pulse_rounds_an_exact_half_up(pulse_min: int, pulse_max: int,
+                                               pulse: int) -> None:
+    """90° halfway between pulses 1 µs apart is an exact .5: up, as the firmware rounds
+    (round() would give the even 500)."""
+    bus, _ = make("scara")
+    assert write(bus, 100, 10, le16(pulse_min) + le16(pulse_max)) == 0
+    write(bus, 100, 24, b"\x01")
+    assert read(bus, 100, 34, 1) == 90
+    assert read(bus, 100, 44) == pulse
+
+
 # --------------------------------------------------------------------------------------
 # The gravity cache (the one numpy call of the per-packet path)
 # --------------------------------------------------------------------------------------

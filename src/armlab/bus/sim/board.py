@@ -163,9 +163,11 @@ class Board(Device):
 
     # -- registers ----------------------------------------------------------------------
     def gripper_pulse(self) -> int:
-        """µs of the pulse the gripper goal angle asks for."""
+        """µs of the pulse the gripper goal angle asks for, an exact half rounded up (in
+        integers, as the firmware computes it, not round()'s half to even)."""
         lo, hi = self._get(PULSE_MIN), self._get(PULSE_MAX)
-        return round(lo + (hi - lo) * self.mem[GRIPPER_GOAL] / GRIPPER_SPAN)
+        span = GRIPPER_SPAN
+        return (lo * span + (hi - lo) * self.mem[GRIPPER_GOAL] + span // 2) // span
 
     def _check(self, trial: bytearray, start: int, end: int) -> int:
         if start < SPEED + 2 and end > GOAL:         # the axis' goal or speed
