@@ -80,7 +80,7 @@ class ControlTable:
     load_unit: float        # fraction of the stall torque per load unit; 0 for the board
     servo: ServoModel | None = None   # the catalog entry (position data); None: the board
 
-    @property
+    @cached_property
     def size(self) -> int:
         """Bytes in the whole table (last address + its size)."""
         return max(r.end for r in self.registers)
@@ -121,12 +121,17 @@ class ControlTable:
         return name in self._by_name
 
     def defaults(self) -> bytearray:
-        """The whole table at its factory values (0 where a register has no default)."""
+        """The whole table at its factory values (0 where a register has no default): a
+        new copy each call (every simulated device's power-up and RESET takes one)."""
+        return bytearray(self._defaults)
+
+    @cached_property
+    def _defaults(self) -> bytes:
         mem = bytearray(self.size)
         for r in self.registers:
             if r.default is not None:
                 mem[r.address:r.end] = r.default.to_bytes(r.size, "little")
-        return mem
+        return bytes(mem)
 
 
 # --------------------------------------------------------------------------------------
