@@ -203,15 +203,35 @@ def lib() -> Iterator[MockBoard]:
     yield MockBoard(build("lib") / LIB_PATH.relative_to(FIRMWARE))
 
 
-def differential(lib: MockBoard, name: str, count: int) -> None:
+def count_cases(seen: Counter[str], s: Stream, py: Side) -> None:
+    """What the Python board did with ``s``: the statuses it sent (data, each error bit,
+    from a new ID), what went to the servos, bad checksums, the longest packet, stalls."""
+    for p in Decoder().feed(py.pc):
+        seen["new ID" if p.id != BOARD_ID else "data" if p.params else "no data"] += 1
+        for bit in ErrorBit:
+            seen[bit.name or ""] += bool(p.code & bit)
+    for p in Decoder().feed(py.bus):
+        seen["broadcast" if p.id == BROADCAST_ID else "to a servo"] += 1
+        seen["board's portion"] += (p.code == 0x83 and len(p.params) > 2
+                                    and BOARD_ID in p.params[2::p.params[1] + 1])
+    framing = Decoder()
+    framing.feed(s.data)
+    seen["bad checksum"] += framing.bad_checksums
+    seen["longest packet"] += b"\xff\xff\x64\xff" in s.data or b"\xff\xff\xfe\xff" in s.data
+    seen["stall"] += len(s.stalls)
+    seen["byte by byte"] += sum(len(c) == 1 for c in s.chunks) > 5
+
+
+def differential(lib: MockBoard, name: str, count: int) -> Counter[str]:
+    """Compare ``count`` streams; what the Python board did with them (count_cases)."""
     ref = Reference(load_model(BOARDS[name]))
-    axis = ref.axis
-    failures, skipped = [], 0
+    failures, skipped, seen = [], 0, Counter[str]()
     start = time.perf_counter()
     for index in range(count):
-        s = stream(SEED, index, axis=axis, stalls=not axis)
+        s = stream(SEED, index, axis=ref.axis, stalls=not ref.axis)
         py, comparable = ref.run(s)
         c = c_side(lib, ref, s)
+        count_cases(seen, s, py)
         if not comparable:
             skipped += 1
         elif py != c:
@@ -222,11 +242,17 @@ def differential(lib: MockBoard, name: str, count: int) -> None:
     assert skipped <= count // 1000, f"{skipped} streams framed a live-axis read"
     assert not failures, (f"{len(failures)} of {count} streams differ:\n"
                           + "\n".join(failures[:SHOWN]))
+    return seen
 
 
 @pytest.mark.parametrize("name", BOARDS)
 def test_replies_are_byte_identical(lib: MockBoard, name: str) -> None:
-    differential(lib, name, FAST_STREAMS)
+    """The comparison, and the streams reach every case (at least 5 times each)."""
+    seen = differential(lib, name, FAST_STREAMS)
+    wanted = ["data", "no data", "new ID", "RANGE", "INSTRUCTION", "to a servo", "broadcast",
+              "board's portion", "bad checksum", "longest packet", "byte by byte"]
+    wanted += ["ANGLE_LIMIT"] if name == "axis" else ["stall"]
+    assert {case: seen[case] for case in wanted if seen[case] < 5} == {}
 
 
 @pytest.mark.slow
@@ -236,43 +262,8 @@ def test_replies_are_byte_identical_over_100_000_streams(lib: MockBoard, name: s
 
 
 # --------------------------------------------------------------------------------------
-# The streams are not vacuous; what the random streams leave out, tested alone
+# What the random streams leave out, tested alone
 # --------------------------------------------------------------------------------------
-
-def _cases(name: str, count: int) -> Counter[str]:
-    """What the Python board did over the fast run's streams of board ``name``."""
-    ref = Reference(load_model(BOARDS[name]))
-    seen: Counter[str] = Counter()
-    for index in range(count):
-        s = stream(SEED, index, axis=ref.axis, stalls=not ref.axis)
-        side, _ = ref.run(s)
-        for p in Decoder().feed(side.pc):
-            seen["new ID" if p.id != BOARD_ID else "data" if p.params else "no data"] += 1
-            for bit in ErrorBit:
-                seen[bit.name or ""] += bool(p.code & bit)
-        for p in Decoder().feed(side.bus):
-            seen["broadcast" if p.id == BROADCAST_ID else "to a servo"] += 1
-            seen["board's portion"] += (p.code == 0x83 and len(p.params) > 2
-                                        and BOARD_ID in p.params[2::p.params[1] + 1])
-        framing = Decoder()
-        framing.feed(s.data)
-        seen["bad checksum"] += framing.bad_checksums
-        seen["longest packet"] += b"\xff\xff\x64\xff" in s.data or b"\xff\xff\xfe\xff" in s.data
-        seen["stall"] += len(s.stalls)
-        seen["byte by byte"] += sum(len(c) == 1 for c in s.chunks) > 5
-    return seen
-
-
-@pytest.mark.parametrize("name", BOARDS)
-def test_the_streams_reach_every_case(name: str) -> None:
-    """Python only: the statuses the streams earn (data, every error bit a board sets),
-    the ID changed, packets forwarded, bad checksums, the longest packet, stalls."""
-    seen = _cases(name, FAST_STREAMS)
-    wanted = ["data", "no data", "new ID", "RANGE", "INSTRUCTION", "to a servo", "broadcast",
-              "board's portion", "bad checksum", "longest packet", "byte by byte"]
-    wanted += ["ANGLE_LIMIT"] if name == "axis" else ["stall"]
-    assert {case: seen[case] for case in wanted if seen[case] < 5} == {}
-
 
 def _power_up(lib: MockBoard, ref: Reference, nv: bytes | None) -> None:
     lib.power_up(axis=ref.axis, nv=nv, supply_dv=ref.supply_dv, echo_us=ECHO_US,

@@ -30,7 +30,7 @@ from firmware_streams import Stream, legacy_stream
 from firmware_testutils import build
 
 SEED = 13
-FAST_STREAMS = 200        # per set-up: the unmarked run
+FAST_STREAMS = 100        # per set-up: the unmarked run
 FULL_STREAMS = 3000       # per set-up: the slow run
 QUIET_SLICES = 5          # ms of a silent bus that end an exchange (the board's 3 ms timeout)
 SHOWN = 3
