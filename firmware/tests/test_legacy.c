@@ -172,6 +172,53 @@ static void axis_holds_its_power_up_length(void)
     CHECK(mock_motor() > 0);
 }
 
+static uint32_t lcg(uint32_t *seed)
+{
+    *seed = *seed * 1664525u + 1013904223u;
+    return *seed;
+}
+
+/* Random bytes from the PC and the servos, in random chunks (run under ASan by `make
+ * asan`): every servo byte reaches the PC, 8 at a time, and nothing wedges: once the
+ * PC's bytes are used up and any command left open is filled (24 bytes that start none),
+ * a read goes out. */
+static void random_bytes_never_wedge_it(void)
+{
+    static const uint8_t zeros[24] = { 0 };
+    uint8_t chunk[64], out[UTIL_CAP];
+    uint32_t seed = 0x1313u, bus_bytes = 0, pc_bytes = 0, k;
+    uint16_t n, j;
+    boot_legacy();
+    for (k = 0; k < 20000u; k++) {
+        uint32_t r = lcg(&seed);
+        n = (uint16_t)((r >> 8) % ((r & 0x10000u) ? sizeof chunk : 16u));
+        for (j = 0; j < n; j++)
+            chunk[j] = (uint8_t)(lcg(&seed) >> 24);
+        if (r & 0x10000u) {
+            mock_bus_feed(chunk, n);
+            bus_bytes += n;
+        } else {
+            mock_pc_feed(chunk, n);
+        }
+        board_step();
+        mock_advance_us(4000u);                 /* past the 3 ms wait: one exchange a pass */
+        pc_bytes += util_pc(out);
+        (void)util_bus(out);
+    }
+    k = 0;
+    do {                                        /* the PC's backlog, until a quiet pass */
+        board_step();
+        mock_advance_us(4000u);
+    } while (util_bus(out) != 0 && ++k < 100000u);
+    CHECK(k < 100000u);
+    CHECK_EQ(pc_bytes + util_pc(out), bus_bytes / 8u * 8u);
+    mock_pc_feed(zeros, sizeof zeros);
+    board_step();
+    mock_advance_us(4000u);
+    (void)util_bus(out);
+    CHECK_EQ(command((const uint8_t *)"P", 1, out), 8);
+}
+
 void suite_test_legacy(void)
 {
     RUN(links_at_the_documents_rates);
@@ -183,4 +230,5 @@ void suite_test_legacy(void)
     RUN(one_exchange_at_a_time);
     RUN(gripper_degrees);
     RUN(axis_holds_its_power_up_length);
+    RUN(random_bytes_never_wedge_it);
 }
