@@ -1,0 +1,24 @@
+# The host build (`make host`): the portable core on pseudo-terminals, with the
+# simulated axis, as build/host/armlab-board.
+
+HOST_DIR    := $(BUILD)/host
+# the core's sources as mk/core.mk lists them (a hook module not written yet from
+# core/stubs/), or the same rule here when that fragment is absent
+HOST_CORE   := $(or $(CORE_SRC),$(sort $(wildcard core/*.c)) \
+                 $(foreach m,axis gripper legacy,$(if $(wildcard core/$(m).c),,core/stubs/$(m).c)))
+HOST_SRC    := $(HOST_CORE) hal/posix/posix_hal.c hal/posix/main.c sim/axis_plant.c
+HOST_OBJ    := $(patsubst %.c,$(HOST_DIR)/%.o,$(HOST_SRC))
+HOST_CFLAGS := $(CFLAGS_COMMON) -O2 -Isim -Ihal/posix -MMD -MP
+
+.PHONY: host
+all: host
+host: $(HOST_DIR)/armlab-board
+
+$(HOST_DIR)/armlab-board: $(HOST_OBJ)
+	$(CC) -o $@ $^ -lm
+
+$(HOST_DIR)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) -c $< -o $@
+
+-include $(HOST_OBJ:.o=.d)
