@@ -47,6 +47,10 @@ if TYPE_CHECKING:
 
 __all__ = ["Served", "Serving", "build_bus", "register"]
 
+_WATCH = 0.2          # s between looks at whether a board program is still running
+# armlab.bus.sim.firmware.BOARDS, spelled out: registering the command loads no bus module
+BOARDS = ("python", "firmware", "simavr")
+
 
 @dataclass(frozen=True)
 class Serving:
@@ -104,6 +108,10 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--seed", type=Count(0), default=0, metavar="N",
                    help="seed of the board's sensor noise and of the fault injection "
                    "(default 0)")
+    p.add_argument("--board", choices=BOARDS, default="python",
+                   help="the board in front of the servos: python (armlab's simulated "
+                   "board, the default), firmware (the C firmware's host build) or simavr "
+                   "(its ATmega2560 image on simavr); the last two need --pty")
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -121,34 +129,40 @@ def _check(args: argparse.Namespace) -> None:
         if value is not None and not 0 < value <= MAX_TIMEOUT:
             raise InputError(f"--{option.replace('_', '-')} must be a number of seconds in "
                              f"(0, {MAX_TIMEOUT:g}]; got {value:g}")
+    if args.board != "python" and args.tcp is not None:
+        raise InputError(f"--board {args.board} serves on a pty (the board program opens "
+                         f"its own): use --pty, not --tcp")
 
 
 def build_bus(robot: str, *, baud: int = 1_000_000, pace: bool = True,
-              faults: str | None = None, seed: int = 0, legacy: bool = False
-              ) -> Transactor:
+              faults: str | None = None, seed: int = 0, legacy: bool = False,
+              board: bool = True) -> Transactor:
     """The simulated bus ``sim-bus`` serves: a SimBus of ``robot`` (a shipped arm's name or
     a model file), wrapped in a FaultyBus when ``faults`` is given; with ``legacy``, the
-    emulated original board in front of it."""
+    emulated original board in front of it. ``board=False`` leaves the board out (the
+    servos alone, at status return level 1 with ``legacy``), for a board program to sit
+    in front of them."""
     from armlab.bus.sim.bus import SimBus
+    from armlab.bus.sim.faults import Faults, FaultyBus
     from armlab.dynamics import gravity_torques
     model = load_robot(robot).model
-    if legacy:
-        from armlab.bus.clock import RealClock
-        from armlab.bus.legacy import emulated_board
-        from armlab.bus.sim.faults import Faults, FaultyBus
-        spec = Faults.parse(faults, seed=seed) if faults else None
-        gravity_torques(model, model.home)
-        return emulated_board(model, clock=RealClock(), pace=pace, servo_baud=baud,
-                              wrap=(lambda b: FaultyBus(b, spec)) if spec else None)
-    bus = SimBus(model, baud=baud, pace=pace, seed=seed)
+    spec = Faults.parse(faults, seed=seed) if faults is not None else None
     # the servos' load comes from the gravity torques, whose first evaluation compiles
     # (~0.2 s): do it now, not on the first torque-on, where it would hold the reply past
     # a client's timeout (the dynamixel-sdk waits 34 ms)
     gravity_torques(model, model.home)
-    if faults is None:
-        return bus
-    from armlab.bus.sim.faults import Faults, FaultyBus
-    return FaultyBus(bus, Faults.parse(faults, seed=seed))
+    if legacy and board:
+        from armlab.bus.clock import RealClock
+        from armlab.bus.legacy import emulated_board
+        return emulated_board(model, clock=RealClock(), pace=pace, servo_baud=baud,
+                              wrap=(lambda b: FaultyBus(b, spec)) if spec else None)
+    if legacy:
+        from armlab.bus.legacy import legacy_servos
+        bus = legacy_servos(model, servo_baud=baud)
+        bus.pace = pace              # the set-up was done long ago: it costs no wire time
+    else:
+        bus = SimBus(model, baud=baud, pace=pace, seed=seed, board=board)
+    return bus if spec is None else FaultyBus(bus, spec)
 
 
 @contextmanager
@@ -168,6 +182,35 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
     finally:
         for sig, old in saved.items():
             signal.signal(sig, old)
+
+
+def _run_board_program(args: argparse.Namespace, bus: Transactor, stop: threading.Event,
+                       where: Serving, ready: Callable[[str], None]
+                       ) -> tuple[Serving, str]:
+    """``--board firmware|simavr``: the servos on an internal pty, the board program in
+    front of them; its PC-side pty is what is served. Runs until ``stop`` or until the
+    program ends by itself (an error, with its last words)."""
+    from armlab.bus.errors import FirmwareError
+    from armlab.bus.sim.board import board_axis
+    from armlab.bus.sim.firmware import FirmwareBoard
+    model = load_robot(args.robot).model
+    axis = board_axis(model)
+    with FirmwareBoard(bus, args.board, legacy=args.legacy,
+                       axis_start=None if axis is None else float(model.home[axis])
+                       ) as program:
+        ready(program.path)
+        while not stop.wait(_WATCH) and program.running():
+            pass
+        if not stop.is_set():
+            said = f": {program.stderr[-1]}" if program.stderr else ""
+            raise FirmwareError(f"{args.board} board exited with status "
+                                f"{program.process.returncode}{said}")
+        status = program.close()
+        stats = program.server.stats
+    data = Served(where.robot, where.transport, program.path, stats.received, stats.sent,
+                  stats.replies, stats.dropped)
+    return data, (f"sim-bus: the {args.board} board stopped (status {status}) after the "
+                  f"servos' {stats.replies} replies")
 
 
 def _run(args: argparse.Namespace) -> tuple[Serving, str]:
@@ -193,9 +236,11 @@ def _run(args: argparse.Namespace) -> tuple[Serving, str]:
             from armlab.bus.legacy import LEGACY_NOTICE
             print(f"armlab: note: {LEGACY_NOTICE}", file=sys.stderr, flush=True)
         bus = build_bus(args.robot, baud=args.baud, pace=args.pace, faults=args.faults,
-                        seed=args.seed, legacy=args.legacy)
+                        seed=args.seed, legacy=args.legacy, board=args.board == "python")
         if stop.is_set():
             return where, "sim-bus: interrupted before serving"
+        if args.board != "python":
+            return _run_board_program(args, bus, stop, where, ready)
         framing: Callable[[], Framer] = PacketFramer
         if args.legacy:
             from armlab.bus.legacy.commands import CommandFramer

@@ -5,6 +5,8 @@
     ArmlabError
     └── BusError                         anything on the Dynamixel bus
         ├── TransportError               a URL that cannot be opened, a port that fails
+        │   └── FirmwareError            the board's firmware program cannot be found,
+        │                                built or started (the missing tool or file)
         ├── PacketError                  bytes that are not a valid packet (checksum, length)
         ├── BusTimeoutError              no (complete) reply in time: servo ID, instruction
         ├── ServoError                   a status packet with error bits set: servo ID, the
@@ -42,6 +44,7 @@ __all__ = [
     "BusError",
     "BusTimeoutError",
     "DriverError",
+    "FirmwareError",
     "GoalLimitError",
     "MoveStopped",
     "NotAtStartError",
@@ -63,6 +66,12 @@ class TransportError(BusError):
     def __init__(self, message: str, *, url: str | None = None):
         self.url = url
         super().__init__(message if url is None else f"{url}: {message}")
+
+
+class FirmwareError(TransportError):
+    """The board's firmware program (the host build, the simavr image) cannot be found,
+    built or started; the message names the missing tool or file, or the program's own
+    one-line complaint."""
 
 
 class PacketError(BusError):

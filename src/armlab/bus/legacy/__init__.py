@@ -17,6 +17,7 @@ from armlab.bus.legacy.commands import LEGACY_BAUD, SERVO_IDS
 from armlab.bus.legacy.emulator import (
     LegacyBoardEmulator,
     emulated_board,
+    legacy_servos,
     set_status_return_level,
 )
 from armlab.bus.legacy.link import LEGACY_NOTICE, LegacyLink
@@ -28,5 +29,6 @@ __all__ = [
     "LegacyBoardEmulator",
     "LegacyLink",
     "emulated_board",
+    "legacy_servos",
     "set_status_return_level",
 ]

@@ -48,7 +48,7 @@ from armlab.errors import InputError
 from armlab.model import RobotModel
 
 __all__ = ["STATUS_RETURN_LEVEL_ADDRESS", "LegacyBoardEmulator", "emulated_board",
-           "innermost", "set_status_return_level"]
+           "innermost", "legacy_servos", "set_status_return_level"]
 
 STATUS_RETURN_LEVEL_ADDRESS = 16
 TORQUE_ENABLE_ADDRESS = 24
@@ -212,21 +212,17 @@ def _write_each(bus: Any, address: int, value: int, ids: Iterable[int] | None) -
     return targets
 
 
-def emulated_board(model: RobotModel, *, clock: Any = None, pace: bool = False,
-                   servo_baud: int = DEFAULT_SERVO_BAUD, status_return_level: int | None = 1,
-                   torque: bool = True, wrap: Any = None,
-                   options: SimOptions | None = None) -> LegacyBoardEmulator:
-    """The lab's set-up in simulation: ``model``'s servos on a SimBus at ``servo_baud``
-    (without the new board, which the old one replaces), set to ``status_return_level``
-    (None: leave the servos' default, 2), behind an emulated legacy board.
+def legacy_servos(model: RobotModel, *, clock: Any = None, servo_baud: int = DEFAULT_SERVO_BAUD,
+                  status_return_level: int | None = 1, torque: bool = True,
+                  options: SimOptions | None = None) -> SimBus:
+    """The lab's servos behind the legacy board: ``model``'s servos on a SimBus at
+    ``servo_baud`` (without the new board, which the old one replaces), set to
+    ``status_return_level`` (None: leave the servos' default, 2), unpaced.
 
     ``torque``: switch every servo's torque on first. The firmware has no torque command,
     so the lab's servos drive on a goal write alone; the simulated servo drives only with
     torque enabled (address 24), so the emulated lab powers up with it on.
-
-    ``wrap(bus)`` may put something between the board and the servos, e.g.
-    ``lambda bus: FaultyBus(bus, faults)``; ``options``: the servo model and its physics
-    (default: the physical servos).
+    ``options``: the servo model and its physics (default: the physical servos).
     """
     bus = SimBus(model, clock=clock, baud=servo_baud, pace=False, board=False,
                  options=options)
@@ -234,7 +230,22 @@ def emulated_board(model: RobotModel, *, clock: Any = None, pace: bool = False,
         set_status_return_level(bus, status_return_level)
     if torque:
         _write_each(bus, TORQUE_ENABLE_ADDRESS, 1, None)
+    return bus
+
+
+def emulated_board(model: RobotModel, *, clock: Any = None, pace: bool = False,
+                   servo_baud: int = DEFAULT_SERVO_BAUD, status_return_level: int | None = 1,
+                   torque: bool = True, wrap: Any = None,
+                   options: SimOptions | None = None) -> LegacyBoardEmulator:
+    """The lab's set-up in simulation: :func:`legacy_servos` (the other arguments are
+    its) behind an emulated legacy board.
+
+    ``wrap(bus)`` may put something between the board and the servos, e.g.
+    ``lambda bus: FaultyBus(bus, faults)``.
+    """
+    bus = legacy_servos(model, clock=clock, servo_baud=servo_baud,
+                        status_return_level=status_return_level, torque=torque,
+                        options=options)
     bus.pace = pace                  # the set-up was done long ago: it costs no wire time
     inner = bus if wrap is None else wrap(bus)
     return LegacyBoardEmulator(inner, servo_baud=servo_baud, pace=pace)
-
