@@ -23,7 +23,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define HOST_REPLY_TIMEOUT_US 10000u  /* a simulator on a busy host answers in ms, not us */
+/* the bridge's wait: a simulator on a busy host answers in ms, not us; kept below a
+ * host's own timeout (armlab's 10 ms margin) so that its next packet, sent when it has
+ * given up, finds the board listening */
+#define HOST_REPLY_TIMEOUT_US 8000u
 #define BUSY_WAIT_US 100u             /* a pass's wait while a reply or status is due */
 #define AXIS_MIN_MM 10.0              /* the simulated axis' mechanical stops */
 #define AXIS_MAX_MM 210.0

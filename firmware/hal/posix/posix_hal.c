@@ -195,13 +195,13 @@ static int next_byte(struct input *in, int is_bus)
 
 void posix_hal_wait_us(uint32_t us)
 {
-    if (pc.head < pc.tail)
-        return;
     fd_set fds;
     FD_ZERO(&fds);
-    FD_SET(pc.fd, &fds);
-    /* bus bytes already read wait for the core (it takes them while it waits for a
-     * reply, and drops them otherwise): only an empty bus input is watched */
+    /* bytes already read wait for the core, which takes them when it is ready (the
+     * PC's next packet while a reply is awaited, a late reply never): only a link with
+     * nothing waiting is watched, so a full one does not turn the wait into a spin */
+    if (pc.head == pc.tail)
+        FD_SET(pc.fd, &fds);
     if (!bus_lost && bus.head == bus.tail)
         FD_SET(bus.fd, &fds);
     int top = pc.fd > bus.fd ? pc.fd : bus.fd;

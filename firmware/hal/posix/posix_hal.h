@@ -33,8 +33,8 @@ struct posix_hal_config {
  * -1 with a one-line reason in error. */
 int posix_hal_open(const struct posix_hal_config *config, char *pc_path, size_t path_cap,
                    char *error, size_t error_cap);
-/* Wait until a byte arrives on either link, or us microseconds (hal_idle waits 1 ms);
- * returns at once while bytes already read are waiting for the core. */
+/* Wait until a byte arrives on a link whose bytes read so far the core has taken, or
+ * us microseconds (hal_idle waits 1 ms). */
 void posix_hal_wait_us(uint32_t us);
 /* 1 once the servo bus has hung up (its other side closed): the loop should end. */
 int posix_hal_bus_lost(void);
