@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-import armlab
 from armlab.bus.errors import FirmwareError
 from armlab.bus.sim.server import RunningServer, start_pty
 from armlab.bus.sim.serving import Transactor
@@ -40,7 +39,6 @@ __all__ = ["BOARDS", "FIRMWARE_ENV", "PROGRAMS", "FirmwareBoard", "Program", "bo
            "firmware_dir"]
 
 FIRMWARE_ENV = "ARMLAB_FIRMWARE"     # where the firmware sources are, if not beside armlab
-BOARDS = ("python", "firmware", "simavr")    # the CLI spells them out too
 STARTUP = 10.0         # s for a board program to print its pty's path
 STOP = 5.0             # s for it to end after SIGTERM, before it is killed
 _TAIL = 20             # lines of the program's stderr kept for an error message
@@ -66,13 +64,17 @@ PROGRAMS = {
                       ("make", "gcc", "avr-gcc", "pkg-config"),
                       image="build/avr/armlab-board-m2560.elf"),
 }
+#: the boards sim-bus can put in front of the servos: armlab's own, and the programs
+#: (the CLI spells them out: registering it loads no bus module)
+BOARDS = ("python", *PROGRAMS)
 
 
 def firmware_dir() -> Path:
     """The firmware's folder (the one with its Makefile): ``$ARMLAB_FIRMWARE``, else
     ``firmware/`` in the source checkout armlab runs from."""
     given = os.environ.get(FIRMWARE_ENV)
-    where = Path(given) if given else Path(armlab.__file__).resolve().parents[2] / "firmware"
+    # src/armlab/bus/sim/firmware.py → the checkout's root
+    where = Path(given) if given else Path(__file__).resolve().parents[4] / "firmware"
     if not (where / "Makefile").is_file():
         source = f"${FIRMWARE_ENV}" if given else "beside the armlab package"
         raise FirmwareError(f"no firmware sources at {where} ({source}): set "

@@ -1,0 +1,294 @@
+"""The firmware's host build in the loop: the C board program on a pty in front of the
+simulated servos (armlab's servers, without the Python board), driven by armlab's CLI,
+the Arm driver, the legacy link and ROBOTIS's dynamixel-sdk, as a lab would drive the
+real board.
+
+Expected values come from ROBOTIS's manuals (model numbers, addresses), the project's
+board (ID 100, model number 2816, lengths in 0.1 mm, the gripper 0..180° onto its pulse
+registers 600..2400 µs, the axis' ±1 mm settling) and the model files (which servo sits
+at which ID, the SCARA's l5 at 20 mm at home). What the board forwards is checked where
+the servos are: a recorder between the board and them keeps every packet it passed on.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from armlab.app import cmd_simbus
+from armlab.app.cmd_simbus import build_bus
+from armlab.bus import Arm, BusError, DriverError
+from armlab.bus.errors import FirmwareError
+from armlab.bus.protocol import Instruction
+from armlab.bus.sim import Faults, FaultyBus, SimBus, firmware
+from armlab.bus.sim.firmware import FirmwareBoard, board_command
+from armlab.model import load_model
+from armlab_testutils import run_cli
+from bus_testutils import DEADLINE, REPLY_MARGIN, STARTUP, Recorder, start_sim_bus, stop_sim_bus
+from firmware_testutils import build
+
+BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
+GOAL, PRESENT, MOVING = 30, 36, 46                          # servo and board alike
+TORQUE_ENABLE, GRIPPER_GOAL, GRIPPER_PULSE = 24, 34, 44     # board registers
+SCARA = load_model("scara")
+SCARA_IDS = (1, 2, 3)                                       # scara.toml: three AX-12A
+AX_UNIT = np.radians(300 / 1024)                            # rad per AX-12A position unit
+# the board's wait for a servo: half the client's (both hang guards on a loaded machine),
+# so a late servo reply is still bridged and the client's next packet finds the board free
+BRIDGE_WAIT = ("--reply-timeout-us", str(round(REPLY_MARGIN / 2 * 1e6)))
+
+
+@pytest.fixture(scope="module")
+def host_build() -> None:
+    build("host")
+
+
+def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> Any:
+    deadline = time.monotonic() + DEADLINE
+    while True:
+        value = what()
+        if done(value):
+            return value
+        assert time.monotonic() < deadline, f"{message}: last {value}"
+
+
+def syncs(recorder: Recorder) -> list[dict[int, bytes]]:
+    """Every SYNC_WRITE that reached the servos, as {ID: its portion}."""
+    out = []
+    for _, code, params in recorder.packets:
+        if code == Instruction.SYNC_WRITE:
+            step = params[1] + 1
+            out.append({params[k]: params[k + 1:k + step] for k in range(2, len(params), step)})
+    return out
+
+
+@pytest.fixture
+def scara_board(host_build: None) -> Iterator[tuple[FirmwareBoard, Recorder]]:
+    """The host build in front of the SCARA's servos (paced at 1 Mbps), l5 at home."""
+    recorder = Recorder(SimBus(SCARA, pace=True, board=False))
+    with FirmwareBoard(recorder, "firmware", axis_start=0.020, extra=BRIDGE_WAIT,
+                       startup=STARTUP) as board:
+        yield board, recorder
+        assert board.close() == 0, board.stderr
+
+
+# --------------------------------------------------------------------------------------
+# What cannot be found, built or started: one line naming it
+# --------------------------------------------------------------------------------------
+
+def test_the_cli_offers_the_launchers_boards() -> None:
+    assert cmd_simbus.BOARDS == firmware.BOARDS == ("python", *firmware.PROGRAMS)
+
+
+def test_a_board_program_needs_a_pty(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(capsys, "sim-bus", "scara", "--tcp", "0", "--board", "firmware")
+    assert code == 2 and out == ""
+    assert err.strip() == ("armlab: error: --board firmware serves on a pty (the board "
+                           "program opens its own): use --pty, not --tcp")
+
+
+def test_missing_firmware_sources_are_named(tmp_path: Any,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ARMLAB_FIRMWARE", str(tmp_path))
+    with pytest.raises(FirmwareError) as info:
+        board_command("firmware")
+    assert str(info.value) == (f"no firmware sources at {tmp_path} ($ARMLAB_FIRMWARE): set "
+                               f"ARMLAB_FIRMWARE to the repository's firmware folder")
+
+
+def test_a_missing_tool_is_named_in_one_line(tmp_path: Any, monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "Makefile").write_text("host:\n\ttrue\n")      # sources, nothing built
+    monkeypatch.setenv("ARMLAB_FIRMWARE", str(tmp_path))
+    monkeypatch.setenv("PATH", str(tmp_path))                    # no make, no gcc
+    code, out, err = run_cli(capsys, "sim-bus", "scara", "--pty", "--board", "firmware")
+    assert code != 0 and out == ""
+    assert err.strip() == ("armlab: error: cannot build the firmware's host build: make is not "
+                           "installed (not on PATH)")
+    assert len(err.strip().splitlines()) == 1
+
+
+# --------------------------------------------------------------------------------------
+# The CLI: sim-bus --board firmware, bus scan, move
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_sim_bus_with_the_firmware_board_answers_and_stops_cleanly(
+        host_build: None, capsys: pytest.CaptureFixture[str]) -> None:
+    proc, path = start_sim_bus("--pty", "--board", "firmware", robot="scara")
+    try:
+        assert path.startswith("/dev/"), path
+        for device, number in ((1, 12), (BOARD_ID, BOARD_MODEL_NUMBER)):
+            code, out, err = run_cli(capsys, "bus", "ping", path, str(device))
+            assert code == 0, err
+            assert f"model {number}" in out
+    finally:
+        stop_sim_bus(proc)                     # SIGTERM: status 0, nothing on stderr
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_bus_scan_finds_the_servos_and_the_board(
+        scara_board: tuple[FirmwareBoard, Recorder], capsys: pytest.CaptureFixture[str]
+        ) -> None:
+    board, _ = scara_board
+    found = []
+    for ids in ("0-4", "98-102"):              # every absent ID costs a timeout
+        code, out, err = run_cli(capsys, "bus", "scan", board.path, "--ids", ids)
+        assert code == 0, err
+        found += [line.split() for line in out.splitlines() if line.strip().startswith("ID")]
+    assert [(int(f[1]), int(f[3])) for f in found] == [
+        (1, 12), (2, 12), (3, 12), (BOARD_ID, BOARD_MODEL_NUMBER)]
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_move_sends_the_servos_and_the_prismatic_axis_in_one_sync_write(
+        scara_board: tuple[FirmwareBoard, Recorder], capsys: pytest.CaptureFixture[str]
+        ) -> None:
+    board, recorder = scara_board
+    goal = (20.0, -30.0, 60.0, 10.0)          # degrees, and l5 from 20 mm to 60 mm
+    code, _, err = run_cli(capsys, "move", "scara", "--to", *map(str, goal),
+                           "--bus", board.path, "--period", "2.0")
+    assert code == 0, err
+    # every streamed sample reached the servos as one packet with all four portions
+    assert syncs(recorder) and all(set(s) == {*SCARA_IDS, BOARD_ID} for s in syncs(recorder))
+    assert int.from_bytes(syncs(recorder)[-1][BOARD_ID][:2], "little") == 600   # 0.1 mm
+    sim = recorder.sim
+    q = poll(sim.joint_positions, lambda q: np.allclose(
+        q[[0, 1, 3]], np.radians([20, -30, 10]), atol=1.5 * AX_UNIT), "the servos")
+    assert np.allclose(q[[0, 1, 3]], np.radians([20, -30, 10]), atol=1.5 * AX_UNIT)
+    with Arm.connect("scara", board.path) as arm:     # the board's own sensor, settled
+        length = poll(lambda: arm.link.read_value(BOARD_ID, PRESENT, 2),
+                      lambda v: abs(v - 600) <= 10, "the board's present length")
+        assert abs(length - 600) <= 10                                   # ±1 mm
+        assert arm.link.read_value(BOARD_ID, GOAL, 2) == 600
+
+
+# --------------------------------------------------------------------------------------
+# The Arm driver
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_the_arm_moves_through_the_board_and_arrives(
+        scara_board: tuple[FirmwareBoard, Recorder]) -> None:
+    board, recorder = scara_board
+    goal = np.array([-0.3, 0.4, 0.080, -0.2])          # l5 20 → 80 mm
+    with Arm.connect("scara", board.path) as arm:
+        assert arm.drives_axis and arm.link.model_number(BOARD_ID) == BOARD_MODEL_NUMBER
+        assert abs(arm.joints()[2] - 0.020) <= 2e-3      # the sensor, at power-up
+        report = arm.move_to(goal, 0.8, fit=True, settle=DEADLINE)
+        assert report.arrived, report.summary()
+        poll(lambda: arm.link.read_value(BOARD_ID, MOVING, 1), lambda v: v == 0,
+             "the board's moving flag")            # the PI loop settles within ±1 mm
+        assert abs(arm.joints()[2] - 0.080) <= 1e-3
+    q = recorder.sim.joint_positions()
+    assert np.allclose(q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT)
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_the_gripper_pulse_follows_the_goal_angle(
+        scara_board: tuple[FirmwareBoard, Recorder]) -> None:
+    board, _ = scara_board
+    with Arm.connect("scara", board.path) as arm:
+        assert arm.link.read_value(BOARD_ID, GRIPPER_PULSE, 2) == 0    # torque off: none
+        arm.torque(True)
+        arm.gripper(0.020)                      # 20 of 80 mm, linear: 45°
+        assert arm.link.read_value(BOARD_ID, GRIPPER_GOAL, 1) == 45
+        pulse = poll(lambda: arm.link.read_value(BOARD_ID, GRIPPER_PULSE, 2),
+                     lambda v: v == 1050, "gripper pulse")    # 600 + 1800 · 45 / 180
+        assert pulse == 1050
+        arm.torque(False)
+        assert arm.link.read_value(BOARD_ID, GRIPPER_PULSE, 2) == 0
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_streamed_moves_with_bus_faults_arrive_and_the_board_keeps_bridging(
+        host_build: None) -> None:
+    # 5 % of packets lost and 1 % corrupted each way, 2 % of replies 5 ms late, between
+    # the board and the servos (the board's own answers are not touched)
+    faults = Faults(drop=0.05, corrupt=0.01, delay=0.02, seed=5)
+    servos = FaultyBus(SimBus(load_model("puma"), pace=True, board=False), faults)
+    with FirmwareBoard(servos, "firmware", extra=BRIDGE_WAIT, startup=STARTUP) as board:
+        outcomes = []
+        with Arm.connect("puma", board.path) as arm:
+            for goal in (np.radians([20, 15, -25, 30, -20, 40]),
+                         np.radians([-15, -10, 20, -25, 35, -30])):
+                try:
+                    report = arm.move_to(goal, 0.8, settle=DEADLINE)
+                except (DriverError, BusError) as exc:
+                    assert "servo" in str(exc), exc
+                    outcomes.append("error")
+                    continue
+                assert report.arrived, report.summary()
+                outcomes.append("arrived")
+            assert arm.link.stats.retries > 0           # the faults were met
+            assert arm.link.model_number(BOARD_ID) == BOARD_MODEL_NUMBER
+            assert arm.link.model_number(1) == 12       # still bridging
+        assert "arrived" in outcomes, outcomes
+        assert servos.stats.dropped_instructions + servos.stats.dropped_replies > 0
+        assert board.close() == 0, board.stderr
+
+
+# --------------------------------------------------------------------------------------
+# The legacy mode, with armlab's legacy link
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_the_legacy_mode_moves_the_revolute_joints(host_build: None) -> None:
+    servos = build_bus("scara", legacy=True, board=False)
+    with FirmwareBoard(servos, "firmware", legacy=True, axis_start=0.020, extra=BRIDGE_WAIT,
+                       startup=STARTUP) as board:
+        with Arm.connect("scara", f"legacy+{board.path}") as arm:
+            assert not arm.drives_axis
+            q = arm.joints()
+            assert np.isnan(q[2]) and np.allclose(q[[0, 1, 3]], 0.0, atol=AX_UNIT)
+            goal = np.array([0.3, -0.2, 0.020, 0.1])      # l5 stays (the old protocol)
+            report = arm.move_to(goal, 0.8, settle=DEADLINE)
+            assert report.arrived, report.summary()
+        sim: Any = servos
+        assert np.allclose(sim.joint_positions()[[0, 1, 3]], goal[[0, 1, 3]],
+                           atol=1.5 * AX_UNIT)
+        assert board.close() == 0, board.stderr
+
+
+# --------------------------------------------------------------------------------------
+# ROBOTIS's dynamixel-sdk, unmodified, through the board
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_the_dynamixel_sdk_pings_reads_and_sync_writes_through_the_board(
+        scara_board: tuple[FirmwareBoard, Recorder]) -> None:
+    dx: Any = pytest.importorskip("dynamixel_sdk")
+    from test_bus_sdk_interop import Port, check, retried
+    board, recorder = scara_board
+    port = Port(board.path)
+    assert port.openPort() and port.setBaudRate(1_000_000)
+    ph = dx.PacketHandler(1.0)
+    try:
+        numbers = {}
+        for servo_id in (*SCARA_IDS, BOARD_ID):
+            numbers[servo_id], result, error = retried(ph.ping, port, servo_id)
+            check(result, error)
+        assert numbers == {1: 12, 2: 12, 3: 12, BOARD_ID: BOARD_MODEL_NUMBER}
+        _, result, _ = ph.ping(port, 42)               # nobody: the board times out too
+        assert result == dx.COMM_RX_TIMEOUT
+        for servo_id in (*SCARA_IDS, BOARD_ID):
+            check(*retried(ph.write1ByteTxRx, port, servo_id, TORQUE_ENABLE, 1))
+        goals = {1: 562, 2: 462, 3: 542, BOARD_ID: 500}    # the board's: 50 mm
+        group = dx.GroupSyncWrite(port, ph, GOAL, 2)
+        for servo_id, goal in goals.items():
+            assert group.addParam(servo_id, [dx.DXL_LOBYTE(goal), dx.DXL_HIBYTE(goal)])
+        assert group.txPacket() == dx.COMM_SUCCESS
+        for servo_id, goal in goals.items():
+            value, result, error = retried(ph.read2ByteTxRx, port, servo_id, GOAL)
+            check(result, error)
+            assert value == goal
+        assert set(syncs(recorder)[-1]) == set(goals)   # forwarded whole
+        length = poll(lambda: retried(ph.read2ByteTxRx, port, BOARD_ID, PRESENT)[0],
+                      lambda v: abs(v - 500) <= 10, "the board's present length")
+        assert abs(length - 500) <= 10
+    finally:
+        port.closePort()
