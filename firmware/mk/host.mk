@@ -3,10 +3,8 @@
 # library (build/host/libaxis_plant.so) for the tests to load with ctypes.
 
 HOST_DIR    := $(BUILD)/host
-# the core's sources as mk/core.mk lists them (a hook module not written yet from
-# core/stubs/), or the same rule here when that fragment is absent
-HOST_CORE   := $(or $(CORE_SRC),$(sort $(wildcard core/*.c)) \
-                 $(foreach m,axis gripper legacy,$(if $(wildcard core/$(m).c),,core/stubs/$(m).c)))
+# the core's sources as mk/core.mk lists them (every core/*.c when it is absent)
+HOST_CORE   := $(or $(CORE_SRC),$(sort $(wildcard core/*.c)))
 HOST_SRC    := $(HOST_CORE) hal/posix/posix_hal.c hal/posix/main.c sim/axis_plant.c
 HOST_OBJ    := $(patsubst %.c,$(HOST_DIR)/%.o,$(HOST_SRC))
 HOST_CFLAGS := $(CFLAGS_COMMON) -O2 -Isim -Ihal/posix -MMD -MP
