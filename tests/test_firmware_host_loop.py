@@ -12,6 +12,8 @@ the servos are: a recorder between the board and them keeps every packet it pass
 
 from __future__ import annotations
 
+import signal
+import subprocess
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -21,7 +23,7 @@ import pytest
 
 from armlab.app import cmd_simbus
 from armlab.app.cmd_simbus import build_bus
-from armlab.bus import Arm, BusError, DriverError
+from armlab.bus import Arm, BusError, DriverError, open_bus
 from armlab.bus.errors import FirmwareError
 from armlab.bus.protocol import Instruction
 from armlab.bus.sim import Faults, FaultyBus, SimBus, firmware
@@ -292,3 +294,76 @@ def test_the_dynamixel_sdk_pings_reads_and_sync_writes_through_the_board(
         assert abs(length - 500) <= 10
     finally:
         port.closePort()
+
+
+# --------------------------------------------------------------------------------------
+# The program itself: its EEPROM file, its signals, its bad arguments
+# --------------------------------------------------------------------------------------
+
+RETURN_DELAY, LOWER_LIMIT = 5, 6                # board EEPROM registers
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_the_nv_file_keeps_the_eeprom_across_runs(host_build: None, tmp_path: Any) -> None:
+    nv = tmp_path / "board.nv"
+
+    def run() -> FirmwareBoard:
+        return FirmwareBoard(SimBus(SCARA, board=False), "firmware", axis_start=0.020,
+                             extra=("--nv", str(nv)), startup=STARTUP)
+
+    with run() as board, open_bus(board.path) as bus:
+        assert bus.read_value(BOARD_ID, LOWER_LIMIT, 2) == 200      # factory: 20 mm
+        bus.write_value(BOARD_ID, LOWER_LIMIT, 300, 2)
+        bus.write_value(BOARD_ID, RETURN_DELAY, 10, 1)              # 20 µs
+    assert nv.stat().st_size == 4096                                     # the Mega's EEPROM
+    with run() as board, open_bus(board.path) as bus:
+        assert bus.read_value(BOARD_ID, LOWER_LIMIT, 2) == 300
+        assert bus.read_value(BOARD_ID, RETURN_DELAY, 1) == 10
+    nv.write_bytes(bytes(4096))                  # a corrupt image: factory values
+    with run() as board, open_bus(board.path) as bus:
+        assert bus.read_value(BOARD_ID, LOWER_LIMIT, 2) == 200
+
+
+@pytest.mark.slow    # board programs and servers on ptys
+def test_sigint_ends_the_program_with_status_0(host_build: None) -> None:
+    board = FirmwareBoard(SimBus(SCARA, board=False), "firmware", startup=STARTUP)
+    try:
+        board.process.send_signal(signal.SIGINT)
+        assert board.process.wait(timeout=DEADLINE) == 0
+    finally:
+        board.close()
+
+
+@pytest.mark.slow    # starts the program
+@pytest.mark.parametrize(("args", "status", "message"), [
+    (["--axis-start", "500"], 2, "--axis-start must be a length in 10..210 mm; got: 500"),
+    (["--reply-timeout-us", "0"], 2,
+     "--reply-timeout-us must be a whole number of us in 1..10000000; got: 0"),
+    (["--speed", "3"], 2, "unknown option: --speed"),
+    (["--nv"], 2, "a value is missing after: --nv"),
+    ([], 2, "--bus PATH is required (the servo bus's device)"),
+])
+def test_bad_arguments_are_named_in_one_line(host_build: None, args: list[str], status: int,
+                                             message: str, tmp_path: Any) -> None:
+    (program,) = board_command("firmware")
+    bus = [] if not args or args[0] == "--nv" else ["--bus", "/dev/null"]
+    done = subprocess.run([program, *bus, *args], capture_output=True, text=True,
+                          timeout=DEADLINE, check=False)
+    assert done.returncode == status and done.stdout == ""
+    assert done.stderr.splitlines()[0] == f"armlab-board: {message}"
+
+
+@pytest.mark.slow    # starts the program
+def test_a_bus_that_cannot_be_opened_is_named(host_build: None, tmp_path: Any) -> None:
+    missing = tmp_path / "no-such-tty"
+    with pytest.raises(FirmwareError) as info:
+        FirmwareBoard(SimBus(SCARA, board=False), "firmware", startup=STARTUP,
+                      extra=("--nv", str(tmp_path)))      # a folder is no NV file
+    assert str(info.value).startswith("armlab-board exited with status 1: armlab-board: "
+                                      f"cannot use the NV file {tmp_path}: ")
+    (program,) = board_command("firmware")
+    done = subprocess.run([program, "--bus", str(missing)], capture_output=True, text=True,
+                          timeout=DEADLINE, check=False)
+    assert done.returncode == 1 and done.stdout == ""
+    assert done.stderr.strip() == (f"armlab-board: cannot open the servo bus {missing}: "
+                                   f"No such file or directory")
