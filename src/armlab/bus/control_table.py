@@ -98,6 +98,13 @@ class ControlTable:
                 cover[a] = r
         return tuple(cover)
 
+    @cached_property
+    def write_ranges(self) -> tuple[tuple[int, int, int, int] | None, ...]:
+        """Per address 0..size-1: (its register's first address, end, lo, hi) for a
+        writable register, None where a write is refused (reserved or read-only)."""
+        return tuple(None if r is None or r.lo is None or r.hi is None
+                     else (r.address, r.end, r.lo, r.hi) for r in self.by_address)
+
     def register(self, key: str | int) -> Register:
         """A register by name (``"goal_position"``) or by its first address (30)."""
         if isinstance(key, str):

@@ -109,10 +109,7 @@ class Device:
         self._size = table.size
         self._registered: tuple[int, bytes] | None = None
         self._reg_addr = table.address("registered") if table.has("registered") else None
-        # per address: (register start, end, lo, hi), None where a write is refused
-        self._spec: tuple[tuple[int, int, int, int] | None, ...] = tuple(
-            None if r is None or r.lo is None or r.hi is None
-            else (r.address, r.end, r.lo, r.hi) for r in table.by_address)
+        self._spec = table.write_ranges
 
     # -- subclass hooks -----------------------------------------------------------------
     def observe(self, t: float) -> None:
