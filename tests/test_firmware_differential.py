@@ -196,6 +196,7 @@ def report(index: int, s: Stream, py: Side, c: Side) -> str:
 
 
 BOARDS = {"no-axis": "puma", "axis": "scara"}
+ERROR_BITS = tuple((bit.name or "", int(bit)) for bit in ErrorBit)
 
 
 @pytest.fixture(scope="module")
@@ -208,8 +209,9 @@ def count_cases(seen: Counter[str], s: Stream, py: Side) -> None:
     from a new ID), what went to the servos, bad checksums, the longest packet, stalls."""
     for p in Decoder().feed(py.pc):
         seen["new ID" if p.id != BOARD_ID else "data" if p.params else "no data"] += 1
-        for bit in ErrorBit:
-            seen[bit.name or ""] += bool(p.code & bit)
+        for name, bit in ERROR_BITS:
+            if p.code & bit:
+                seen[name] += 1
     for p in Decoder().feed(py.bus):
         seen["broadcast" if p.id == BROADCAST_ID else "to a servo"] += 1
         seen["board's portion"] += (p.code == 0x83 and len(p.params) > 2
@@ -222,8 +224,9 @@ def count_cases(seen: Counter[str], s: Stream, py: Side) -> None:
     seen["byte by byte"] += sum(len(c) == 1 for c in s.chunks) > 5
 
 
-def differential(lib: MockBoard, name: str, count: int) -> Counter[str]:
-    """Compare ``count`` streams; what the Python board did with them (count_cases)."""
+def differential(lib: MockBoard, name: str, count: int, *, cases: bool = True) -> Counter[str]:
+    """Compare ``count`` streams; what the Python board did with them (count_cases,
+    unless ``cases`` is False)."""
     ref = Reference(load_model(BOARDS[name]))
     failures, skipped, seen = [], 0, Counter[str]()
     start = time.perf_counter()
@@ -231,7 +234,8 @@ def differential(lib: MockBoard, name: str, count: int) -> Counter[str]:
         s = stream(SEED, index, axis=ref.axis, stalls=not ref.axis)
         py, comparable = ref.run(s)
         c = c_side(lib, ref, s)
-        count_cases(seen, s, py)
+        if cases:
+            count_cases(seen, s, py)
         if not comparable:
             skipped += 1
         elif py != c:
@@ -258,7 +262,7 @@ def test_replies_are_byte_identical(lib: MockBoard, name: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BOARDS)
 def test_replies_are_byte_identical_over_100_000_streams(lib: MockBoard, name: str) -> None:
-    differential(lib, name, FULL_STREAMS)
+    differential(lib, name, FULL_STREAMS, cases=False)
 
 
 # --------------------------------------------------------------------------------------
