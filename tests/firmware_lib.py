@@ -1,12 +1,14 @@
 """The board's C core on the mock machine (``firmware/build/lib/libarmlab_board.so``,
 ``make -C firmware lib``), driven from Python with ctypes: power it up with a programmed
-EEPROM, write bytes from the PC in chunks, let the mock clock run, take what it sent.
+EEPROM, write bytes from the PC, let the mock clock run, take what it sent.
 
-Time moves only when :class:`MockBoard` moves it. After each chunk the board runs until it
-has nothing pending, the clock stepping ``slice_us`` at a time (a delayed status, a
-bridged packet's reply timeout: each fits in one slice), at most ``max_slices`` times
-(40 ms): a partial packet is pending too, and must not be aged past the 100 ms a partial
-packet survives.
+Time moves only when :class:`MockBoard` moves it, ``slice_us`` at a time with a
+``board_step`` after each slice (a delayed status and a bridged packet's reply timeout
+each end within one slice): :meth:`~MockBoard.pc_write` runs the board until nothing is
+pending, at most ``max_slices`` slices (40 ms: a partial packet is pending too, and must
+not age past the 100 ms a partial survives); :meth:`~MockBoard.pause` runs it through a
+silence; :meth:`~MockBoard.drain` until nothing is pending, the partial packet left
+dropped after its 100 ms.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-__all__ = ["BOARD_DEVICE", "BOARD_LEGACY", "LIB_PATH", "MockBoard", "nv_image"]
+__all__ = ["BOARD_DEVICE", "BOARD_LEGACY", "FIRMWARE", "LIB_PATH", "MockBoard", "nv_image"]
 
 FIRMWARE = Path(__file__).resolve().parent.parent / "firmware"
 LIB_PATH = FIRMWARE / "build" / "lib" / "libarmlab_board.so"
@@ -115,14 +117,16 @@ class MockBoard:
 
     def pc_feed(self, data: bytes) -> None:
         """Bytes from the PC into the board's link (it has not run yet)."""
-        for k in range(0, len(data), 0xFFFF):
-            self._pc_feed(data[k:k + 0xFFFF], len(data[k:k + 0xFFFF]))
+        for k in range(0, len(data), 0xFFFF):      # the feed takes a uint16_t count
+            piece = data[k:k + 0xFFFF]
+            self._pc_feed(piece, len(piece))
 
     def bus_write(self, data: bytes) -> None:
         """Bytes from the servos."""
         self._bus_feed(data, len(data))
 
     def run(self, slices: int | None = None) -> None:
+        """A step, then a slice and a step while anything is pending (module docstring)."""
         step, busy, advance, dt = self.step, self.busy, self._advance, self.slice_us
         step()
         for _ in range(self.max_slices if slices is None else slices):

@@ -9,8 +9,9 @@ identical set of simulated servos: every packet the firmware puts on the bus is 
 to them and their status bytes are fed back. Both boards must send the servos the same
 packets and the PC the same bytes (the servos' statuses, 8 bytes at a time, shifted as
 the document's board shifts them when a servo also answers writes), and pulse the
-gripper alike. The clocks stand still: the servos' present positions are their power-up
-ones on both sides (a goal is taken, not yet travelled), so the replies are deterministic.
+gripper alike. The servos' clocks stand still (the mock's runs the board's reply
+timeouts): their present positions are their power-up ones on both sides (a goal is taken,
+not yet travelled), so the replies are deterministic.
 """
 
 from __future__ import annotations
