@@ -25,7 +25,8 @@ length and echo, the motor's speed, moving): they come from the mock's echo and 
 loop on one side and from the noisy closed-form sensor on the other, and the axis is
 tested in the loop instead. Its goal register starts at the present length on both: the
 Python axis is put at 34.3 mm and the mock's echo is 200 µs (200 × 343 / 2 / 100 = 343
-tenths of a mm). Streams with a stall (a pause over 100 ms that drops a partial packet)
+tenths of a mm); the firmware sets it from its first reading, which it is let take
+before the host's first byte. Streams with a stall (a pause over 100 ms that drops a partial packet)
 run on the board without the axis.
 
 The baud rate is the one thing the two do not share: the Python device stops hearing the
