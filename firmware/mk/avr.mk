@@ -12,7 +12,8 @@ AVR_CFLAGS  := $(CFLAGS_COMMON) -Ihal/avr -mmcu=$(AVR_MCU) -DF_CPU=$(AVR_F_CPU) 
 AVR_LDFLAGS := -mmcu=$(AVR_MCU) -Wl,--gc-sections
 
 AVR_HAL_SRC := hal/avr/uart.c hal/avr/timers.c hal/avr/board_io.c
-AVR_CORE_SRC = $(filter-out core/%_test.c,$(wildcard core/*.c))
+# the core's sources are mk/core.mk's CORE_SRC (included after this file: the rules below
+# expand it in a second pass)
 AVR_ELF     := $(BUILD)/avr/armlab-board-m2560.elf
 AVR_HEX     := $(AVR_ELF:.elf=.hex)
 AVR_SELFTEST := $(BUILD)/avr/hal-selftest-m2560.elf
@@ -30,11 +31,11 @@ all: avr harness
 avr: $(AVR_HEX)
 	$(AVR_SIZE) -C --mcu=$(AVR_MCU) $(AVR_ELF)
 
-$(AVR_ELF): $(AVR_CORE_SRC) $(AVR_HAL_SRC) hal/avr/main.c $(wildcard core/*.h) \
+.SECONDEXPANSION:
+$(AVR_ELF): $$(CORE_SRC) $(AVR_HAL_SRC) hal/avr/main.c $(wildcard core/*.h) \
             hal/hal.h $(wildcard hal/avr/*.h)
 	@mkdir -p $(@D)
-	$(AVR_CC) $(AVR_CFLAGS) -Icore $(AVR_LDFLAGS) -o $@ \
-	    $(AVR_CORE_SRC) $(AVR_HAL_SRC) hal/avr/main.c
+	$(AVR_CC) $(AVR_CFLAGS) $(AVR_LDFLAGS) -o $@ $(CORE_SRC) $(AVR_HAL_SRC) hal/avr/main.c
 
 $(AVR_HEX): $(AVR_ELF)
 	$(AVR_OBJCOPY) -O ihex -R .eeprom $< $@

@@ -7,6 +7,7 @@
  * input capture (ICP4, D49) timestamps both edges of the echo in hardware: the width
  * is exact to the tick whatever the main loop is doing. An echo is at most ~30 ms (the
  * SRF05 gives up), inside one wrap of the 16-bit count, so the difference is safe.
+ * Its compare B wakes the idle CPU every 200 us.
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -18,6 +19,7 @@
 #include "pins.h"
 
 #define GRIP_TOP 39999u             /* 20 ms at 0.5 us a tick: 50 Hz */
+#define WAKE_TICKS 400u             /* 200 us at 0.5 us a tick */
 
 enum sonar_state { SONAR_IDLE, SONAR_RISE, SONAR_FALL, SONAR_DONE };
 
@@ -29,6 +31,14 @@ static volatile uint16_t echo_ticks;
 ISR(TIMER4_OVF_vect)
 {
     t4_overflows++;
+}
+
+/* The idle wake-up: hal_idle sleeps until an interrupt, and this one comes every
+ * 200 us so that the core's clock-driven work (the 20 ms sonar tick) is never late by
+ * more than that. */
+ISR(TIMER4_COMPB_vect)
+{
+    OCR4B += WAKE_TICKS;
 }
 
 ISR(TIMER4_CAPT_vect)
@@ -50,16 +60,17 @@ void avr_timers_init(void)
 {
     TCCR4A = 0;                                         /* normal mode */
     TCCR4B = PIN_BIT(ICNC4) | PIN_BIT(CS41);            /* noise canceller, F_CPU / 8 */
-    TIMSK4 = PIN_BIT(TOIE4);
+    OCR4B = WAKE_TICKS;
+    TIMSK4 = PIN_BIT(TOIE4) | PIN_BIT(OCIE4B);
     ECHO_DDR &= (uint8_t)~ECHO_BIT;
     ECHO_PORT &= (uint8_t)~ECHO_BIT;
     TRIG_DDR |= TRIG_BIT;
     TRIG_PORT &= (uint8_t)~TRIG_BIT;
 
     GRIP_DDR |= GRIP_BIT;
+    ICR1 = GRIP_TOP;                /* TOP before the mode: simavr takes it only then */
     TCCR1A = PIN_BIT(WGM11);                            /* fast PWM, TOP = ICR1 (mode 14) */
     TCCR1B = PIN_BIT(WGM13) | PIN_BIT(WGM12) | PIN_BIT(CS11);
-    ICR1 = GRIP_TOP;
 
     EN_DDR |= EN_BIT;
     IN_DDR |= IN1_BIT | IN2_BIT;
@@ -81,11 +92,6 @@ uint32_t hal_micros(void)
         }
     }
     return (overflows << 15) + (uint32_t)(count >> 1);
-}
-
-void hal_idle(void)
-{
-    /* nothing: the main loop polls the clock for the return delay and the 20 ms tick */
 }
 
 void hal_sonar_trigger(void)

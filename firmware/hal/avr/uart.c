@@ -15,6 +15,7 @@
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <util/atomic.h>
 
 #include "avr_hal.h"
@@ -163,6 +164,23 @@ uint16_t hal_avr_pc_dropped(void)
     uint16_t n;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { n = pc_rx.dropped; }
     return n;
+}
+
+/* Nothing to do: sleep (idle mode: the timers, the USARTs and their interrupts run on)
+ * until an interrupt, a received byte or the 200 us wake-up. A byte that came in since
+ * the core last looked keeps it awake; sei and sleep run back to back, so an interrupt
+ * between the check and the sleep still wakes it. */
+void hal_idle(void)
+{
+    set_sleep_mode(SLEEP_MODE_IDLE);
+    cli();
+    if (pc_rx.head == pc_rx.tail && bus_rx.head == bus_rx.tail) {
+        sleep_enable();
+        sei();
+        sleep_cpu();
+        sleep_disable();
+    }
+    sei();
 }
 
 /* -- servo bus -------------------------------------------------------------------- */
