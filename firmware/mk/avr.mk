@@ -22,7 +22,8 @@ SIMAVR_PKG    := simavr simavrparts
 SIMAVR_CFLAGS := $(patsubst -I%,-isystem %,$(shell pkg-config --cflags $(SIMAVR_PKG) 2>/dev/null))
 SIMAVR_LIBS   := $(shell pkg-config --libs $(SIMAVR_PKG) 2>/dev/null) -lelf -lm
 HARNESS       := $(BUILD)/sim/armlab-board-simavr
-HARNESS_SRC   := sim/simavr_harness.c sim/simavr_links.c sim/simavr_pins.c sim/axis_plant.c
+HARNESS_SRC   := sim/simavr_harness.c sim/simavr_links.c sim/simavr_pins.c sim/simavr_watch.c \
+                 sim/axis_plant.c
 HARNESS_HDR   := sim/simavr_harness.h sim/axis_plant.h
 
 .PHONY: avr harness avr-selftest

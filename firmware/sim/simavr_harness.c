@@ -9,7 +9,7 @@
  * byte by byte in simulated cycles, and the simulation never runs ahead of the wall
  * clock, since the servos on PATH answer in real time. The SRF05's echo comes from the
  * simulated axis (axis_plant.h), which the L293D's pins drive; the gripper's pulses are
- * measured in cycles. --trace FILE writes JSON lines: the gripper's width when it
+ * measured in cycles. --legacy and --no-axis fit the board's jumpers (D22, D23 to GND). --trace FILE writes JSON lines: the gripper's width when it
  * changes, the axis at every measurement, and each READ of ID 100's reply latency in
  * cycles (from the instruction's last stop bit to the status's first start bit).
  * Runs until SIGTERM or SIGINT, then exits 0.
@@ -29,8 +29,6 @@
 
 #include "simavr_harness.h"
 
-#define BOARD_ID 100
-#define READ_DATA 0x02
 #define IO_PERIOD (50u * CYCLES_PER_US)     /* the fds are served every 50 us simulated */
 #define MAX_LEAD_NS 200000L                 /* simulated time may lead the wall by this */
 #define MAX_DEBT_NS 50000000L               /* a stall longer than this is not caught up */
@@ -105,49 +103,6 @@ static int open_bus(const char *path)
     return fd;
 }
 
-/* -- the READ latency: a small Protocol 1.0 framer on what the PC sends ------------- */
-
-static struct {
-    uint8_t buf[260];
-    unsigned n;
-    bool pending;
-    avr_cycle_count_t end;
-} R;
-
-static void on_pc_rx(uint8_t value, avr_cycle_count_t end)
-{
-    if (R.n < 2u) {
-        R.n = value == 0xFF ? R.n + 1u : 0u;
-        return;
-    }
-    if (R.n == 2u && value == 0xFF) {
-        return;                                 /* FF FF FF: still the header */
-    }
-    R.buf[R.n++] = value;
-    if (R.n >= 4u && R.n == 4u + R.buf[3]) {    /* FF FF ID LEN ... CHK */
-        unsigned sum = 0;
-        for (unsigned i = 2; i + 1u < R.n; i++) {
-            sum += R.buf[i];
-        }
-        bool valid = (uint8_t)~sum == value;
-        R.pending = valid && R.buf[2] == BOARD_ID && R.buf[4] == READ_DATA;
-        R.end = end;
-        R.n = 0;
-    } else if (R.n >= sizeof R.buf) {
-        R.n = 0;
-    }
-}
-
-static void on_pc_tx(const struct tx_byte *byte)
-{
-    if (R.pending && byte->start >= R.end) {
-        R.pending = false;
-        trace_line("{\"cycle\": %llu, \"read_latency_cycles\": %llu}",
-                   (unsigned long long)byte->start,
-                   (unsigned long long)(byte->start - R.end));
-    }
-}
-
 /* -- the run ---------------------------------------------------------------------- */
 
 static void on_signal(int sig)
@@ -161,6 +116,17 @@ static int64_t wall_ns(void)
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
     return (int64_t)t.tv_sec * 1000000000LL + t.tv_nsec;
+}
+
+/* Held (the servos are thinking): wait up to 100 us for their bytes; the wall time
+ * spent is not owed by the simulation afterwards. */
+static int64_t hold_wait(void)
+{
+    int64_t start = wall_ns();
+    struct pollfd fd = {.fd = H.bus.fd, .events = POLLIN};
+    struct timespec wait = {.tv_sec = 0, .tv_nsec = 100000};
+    ppoll(&fd, 1, &wait, NULL);
+    return wall_ns() - start;
 }
 
 /* Never ahead of the wall clock: while simulated time leads, wait on the fds (a byte
@@ -184,6 +150,11 @@ static int run(void)
     int64_t origin = wall_ns(), start = origin;
     avr_cycle_count_t next_io = 0;
     while (!stopping) {
+        if (watch_holding()) {
+            link_poll(&H.bus);
+            origin += hold_wait();
+            continue;
+        }
         int state = avr_run(H.avr);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "armlab-board-simavr: the firmware stopped (%s)\n",
@@ -224,7 +195,6 @@ static avr_t *load(const char *image)
 struct options {
     const char *bus, *image, *trace;
     double axis_start_mm;
-    bool no_axis;
 };
 
 static struct options parse(int argc, char **argv)
@@ -248,7 +218,7 @@ static struct options parse(int argc, char **argv)
         } else if (!strcmp(a, "--legacy")) {
             H.legacy = true;
         } else if (!strcmp(a, "--no-axis")) {
-            o.no_axis = true;
+            H.no_axis = true;
         } else {
             fprintf(stderr, "armlab-board-simavr: unknown or incomplete option %s\n", a);
             usage("bad command line");
@@ -290,8 +260,6 @@ int main(int argc, char **argv)
     axis_plant_defaults(&axis);
     axis.start = o.axis_start_mm / 1000.0;
     axis_plant_init(&H.plant, &axis);
-    (void)o.no_axis;                /* the image always drives the axis; the servos' side
-                                       does not change: the pins simply stay unread */
     char path[128];
     int pc = open_pc_pty(path, sizeof path);
     if (pc < 0) {
@@ -300,8 +268,9 @@ int main(int argc, char **argv)
     }
     setup_link(&H.pc, "PC", '0', pc, REG_UBRR0L, REG_UCSR0A);
     setup_link(&H.bus, "bus", '1', bus, REG_UBRR1L, REG_UCSR1A);
-    H.pc.on_rx = on_pc_rx;
-    H.pc.on_tx = on_pc_tx;
+    H.pc.on_rx = watch_pc_rx;
+    H.pc.on_tx = watch_pc_tx;
+    H.bus.on_tx = watch_bus_tx;
     H.bus.gate = pins_bus_transmitting;
     pins_attach();
     signal(SIGTERM, on_signal);

@@ -63,7 +63,8 @@ struct harness {
     struct link pc, bus;
     struct axis_plant plant;
     FILE *trace;
-    bool legacy;
+    bool legacy;                    /* --legacy: the D22 jumper fitted */
+    bool no_axis;                   /* --no-axis: the D23 jumper fitted */
 };
 
 extern struct harness H;
@@ -77,6 +78,12 @@ void link_cut(struct link *link);           /* the line released: unfinished byt
 /* pins (simavr_pins.c) */
 void pins_attach(void);
 bool pins_bus_transmitting(void);
+
+/* what passes on the links (simavr_watch.c): the READ latency, the hold for the servos */
+void watch_pc_rx(uint8_t value, avr_cycle_count_t end);
+void watch_pc_tx(const struct tx_byte *byte);
+void watch_bus_tx(const struct tx_byte *byte);
+bool watch_holding(void);                   /* simulated time waits for the servos now */
 
 /* the trace (simavr_harness.c): one JSON object a line, flushed */
 void trace_line(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

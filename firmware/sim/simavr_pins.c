@@ -1,7 +1,7 @@
 /*
  * The harness's pins: the bus direction (D2), the gripper's pulses (OC1A), the L293D
  * (EN1 on OC3A, IN1, IN2) driving the simulated axis, the SRF05 (trigger D4, echo on
- * ICP4) measuring it, the supply on A0 and the legacy jumper on D22.
+ * ICP4) measuring it, the supply on A0 and the jumpers on D22 (legacy) and D23 (no axis).
  *
  * Times are simulated cycles. The timers' compare outputs are read from the timers'
  * own IRQs, not the port pins': simavr re-sends every output pin of a port on any write
@@ -181,9 +181,10 @@ void pins_attach(void)
     avr_irq_register_notify(port_irq('G', 5), on_trigger, NULL);
     P.echo = port_irq('L', 0);
     avr_raise_irq(avr_io_getirq(H.avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0), A0_MV);
-    if (H.legacy) {                                 /* the jumper holds D22 at GND */
-        avr_ioport_external_t jumper = {.name = 'A', .mask = 1u, .value = 0u};
-        avr_ioctl(H.avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('A'), &jumper);
+    if (H.legacy || H.no_axis) {        /* jumpers hold D22 (legacy), D23 (no axis) low */
+        avr_ioport_external_t jumpers = {.name = 'A', .value = 0u,
+                                         .mask = (H.legacy ? 1u : 0u) | (H.no_axis ? 2u : 0u)};
+        avr_ioctl(H.avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('A'), &jumpers);
     }
     avr_cycle_timer_register(H.avr, PLANT_TICK, plant_tick, NULL);
 }

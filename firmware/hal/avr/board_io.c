@@ -1,6 +1,6 @@
 /*
  * The ATmega2560's small things: the supply voltage on A0, the EEPROM, the LED and the
- * legacy-mode jumper.
+ * jumpers (legacy mode, no axis).
  */
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
@@ -26,8 +26,8 @@ static uint8_t decivolts(uint16_t adc)
 
 void avr_board_io_init(void)
 {
-    JUMPER_DDR &= (uint8_t)~JUMPER_BIT;
-    JUMPER_PORT |= JUMPER_BIT;                          /* pull-up: open reads high (the
+    JUMPER_DDR &= (uint8_t)~(JUMPER_BIT | NO_AXIS_BIT);
+    JUMPER_PORT |= JUMPER_BIT | NO_AXIS_BIT;            /* pull-ups: open reads high (the
                                                            ADC's first conversion below
                                                            gives it 100 us to settle) */
     ADMUX = PIN_BIT(REFS0);                             /* AVcc reference, ADC0 */
@@ -66,6 +66,11 @@ void hal_led(bool on)
 bool hal_avr_legacy_jumper(void)
 {
     return !(JUMPER_PIN & JUMPER_BIT);
+}
+
+bool hal_avr_axis_fitted(void)
+{
+    return (JUMPER_PIN & NO_AXIS_BIT) != 0;
 }
 
 uint8_t hal_nv_read(uint16_t address)

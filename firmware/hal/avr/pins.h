@@ -10,6 +10,8 @@
  *   supply       A0 (ADC0) through a 22k / 6.8k divider from the 12 V supply
  *   LED          D13 (PB7)
  *   legacy mode  D22 (PA0) jumpered to GND; open (internal pull-up) = device mode
+ *   no axis      D23 (PA1) jumpered to GND: no prismatic axis fitted (the boards of the
+ *                arms without one); open = the SCARA's board with its axis
  */
 #ifndef ARMLAB_AVR_PINS_H
 #define ARMLAB_AVR_PINS_H
@@ -48,6 +50,7 @@
 #define JUMPER_DDR  DDRA
 #define JUMPER_PIN  PINA
 #define JUMPER_BIT  PIN_BIT(PA0)
+#define NO_AXIS_BIT PIN_BIT(PA1)
 
 /* The supply divider: A0 sees supply * R_LOW / (R_HIGH + R_LOW), AVcc (5 V) reference. */
 #define SUPPLY_R_HIGH_OHM 22000UL
