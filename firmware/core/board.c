@@ -71,7 +71,10 @@ static bool waiting(void)
 
 /* PC bytes until a packet leaves something pending or the link is empty. A partial
  * packet ages only while the board listens: the bytes that arrived while it waited for
- * a reply are in the link, on time, and are read as soon as the wait ends. */
+ * a reply are in the link, on time, and are read as soon as the wait ends. Each byte is
+ * timed when it is taken, not at the pass's start: on a slow machine (the AVR) bytes
+ * still arrive during the pass, and a return delay counted from before the last byte
+ * arrived would let the status leave early. */
 static void pc_input(uint32_t now_us)
 {
     if (waiting()) {
@@ -97,6 +100,7 @@ static void pc_input(uint32_t now_us)
         if (c < 0) {
             return;
         }
+        now_us = hal_micros();
         decoder_push(&bd.pc, (uint8_t)c, now_us);
     }
 }

@@ -33,6 +33,9 @@ void decoder_reset(struct decoder *d)
 static void drop(struct decoder *d, uint16_t k)
 {
     uint16_t i;
+    if (k == 0) {
+        return;                     /* nothing to drop: no pass over the held bytes */
+    }
     for (i = k; i < d->len; i++) {
         d->buf[i - k] = d->buf[i];
     }
