@@ -1,7 +1,7 @@
 """The board's ATmega2560 image in the loop: simavr runs it (the harness
 ``build/sim/armlab-board-simavr``) on a pty in front of the simulated SCARA's servos,
-driven by armlab's CLI, the Arm driver and ROBOTIS's dynamixel-sdk, as a lab would drive
-the real board; the harness's trace gives what only the simulated chip can show: the
+driven by armlab's CLI, the Arm driver (and, with the legacy jumper, armlab's legacy
+link) and ROBOTIS's dynamixel-sdk, as a lab would drive the real board; the harness's trace gives what only the simulated chip can show: the
 gripper's pulse and the reply latency in clock cycles, the axis' true length.
 
 Expected values come from ROBOTIS's manuals (model numbers, addresses, the return delay
@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from armlab.app.cmd_simbus import build_bus
 from armlab.bus import Arm
 from armlab.bus.client import MAX_RETURN_DELAY
 from armlab.bus.sim import SimBus
@@ -196,3 +197,19 @@ def test_the_dynamixel_sdk_pings_the_servos_and_the_board_through_it(
         assert value == 0
     finally:
         port.closePort()
+
+
+def test_the_legacy_jumper_runs_the_byte_protocol_and_the_joints_move(simavr_build: None
+                                                                     ) -> None:
+    servos = build_bus("scara", legacy=True, board=False)     # at status return level 1
+    with FirmwareBoard(servos, "simavr", legacy=True, axis_start=0.020,
+                       startup=STARTUP) as board:
+        with Arm.connect("scara", f"legacy+{board.path}") as arm:   # 115200 baud, 'P'..
+            assert not arm.drives_axis
+            goal = np.array([0.3, -0.2, 0.020, 0.1])      # l5 stays (the old protocol)
+            report = arm.move_to(goal, 0.8, settle=DEADLINE)
+            assert report.arrived, report.summary()
+        sim: Any = servos
+        unit = np.radians(300 / 1024)
+        assert np.allclose(sim.joint_positions()[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * unit)
+        assert board.close() == 0, board.stderr
