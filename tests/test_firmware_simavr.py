@@ -1,8 +1,9 @@
 """The board's ATmega2560 image in the loop: simavr runs it (the harness
 ``build/sim/armlab-board-simavr``) on a pty in front of the simulated SCARA's servos,
 driven by armlab's CLI, the Arm driver (and, with the legacy jumper, armlab's legacy
-link) and ROBOTIS's dynamixel-sdk, as a lab would drive the real board; the harness's trace gives what only the simulated chip can show: the
-gripper's pulse and the reply latency in clock cycles, the axis' true length.
+link) and ROBOTIS's dynamixel-sdk, as a lab would drive the real board; the harness's
+trace gives what only the simulated chip can show: the gripper's pulse and the reply
+latency in clock cycles, the axis' true length.
 
 Expected values come from ROBOTIS's manuals (model numbers, addresses, the return delay
 in 2 µs units), the project's board (ID 100, model number 2816, lengths in 0.1 mm, the
