@@ -14,7 +14,8 @@ import signal
 import subprocess
 import sys
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,7 +30,7 @@ from armlab.model import load_model
 from armlab_testutils import DEADLINE, STARTUP, scaled
 
 __all__ = ["DEADLINE", "REPLY_MARGIN", "STARTUP", "HeldClock", "Recorder", "Tcp", "come_to_rest",
-           "scaled", "serve_tcp", "start_sim_bus", "stop_sim_bus"]
+           "poll", "scaled", "serve_tcp", "start_sim_bus", "stop_sim_bus"]
 
 #: s the bus client allows the operating system on a reply over a pty or TCP, in the tests
 #: (conftest.py sets it for every test). The library's 10 ms suits a host that runs little
@@ -159,3 +160,15 @@ def come_to_rest(clock: HeldClock, sim: SimBus, unit: float, limit: float = 5.0)
         clock.advance(SETTLED_TIME)
         readings.append(sim.joint_positions())
     return readings[-1]
+
+
+def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> Any:
+    """``what()`` until ``done`` says its value is the one awaited (returned), within the
+    hang guard :data:`DEADLINE`; the message and the last value name what never came."""
+    deadline = time.monotonic() + DEADLINE
+    while True:
+        value = what()
+        if done(value):
+            return value
+        assert time.monotonic() < deadline, f"{message}: last {value}"
+        time.sleep(0.002)   # a poll's pause (the server thread needs the GIL), not a wait

@@ -16,8 +16,7 @@ measure, and the clean link's zero retries is checked on the simulated clock
 from __future__ import annotations
 
 import socket
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -36,7 +35,7 @@ from armlab.bus import (
 )
 from armlab.bus.sim import Faults, FaultyBus, VirtualClock
 from armlab.model import Motion
-from bus_testutils import DEADLINE, Tcp, serve_tcp, start_sim_bus, stop_sim_bus
+from bus_testutils import DEADLINE, Tcp, poll, serve_tcp, start_sim_bus, stop_sim_bus
 
 pytestmark = pytest.mark.slow   # sim-bus processes on a pty and TCP
 
@@ -117,15 +116,6 @@ def raw_of(binding: Any, q: float) -> float:
 
 def read_registers(arm: Arm, address: int, ids: list[int]) -> dict[int, int]:
     return {sid: arm.link.read_value(sid, address, 2) for sid in ids}
-
-
-def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> Any:
-    deadline = time.monotonic() + DEADLINE
-    while True:
-        value = what()
-        if done(value):
-            return value
-        assert time.monotonic() < deadline, f"{message}: last {value}"
 
 
 def followed(arm: Arm) -> list[Motion]:

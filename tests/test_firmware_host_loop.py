@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -30,7 +29,15 @@ from armlab.bus.sim import Faults, FaultyBus, SimBus, firmware
 from armlab.bus.sim.firmware import FirmwareBoard, board_command
 from armlab.model import load_model
 from armlab_testutils import run_cli
-from bus_testutils import DEADLINE, REPLY_MARGIN, STARTUP, Recorder, start_sim_bus, stop_sim_bus
+from bus_testutils import (
+    DEADLINE,
+    REPLY_MARGIN,
+    STARTUP,
+    Recorder,
+    poll,
+    start_sim_bus,
+    stop_sim_bus,
+)
 from firmware_testutils import build
 
 BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
@@ -47,15 +54,6 @@ BRIDGE_WAIT = ("--reply-timeout-us", str(round(REPLY_MARGIN / 2 * 1e6)))
 @pytest.fixture(scope="module")
 def host_build() -> None:
     build("host")
-
-
-def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> Any:
-    deadline = time.monotonic() + DEADLINE
-    while True:
-        value = what()
-        if done(value):
-            return value
-        assert time.monotonic() < deadline, f"{message}: last {value}"
 
 
 def syncs(recorder: Recorder) -> list[dict[int, bytes]]:

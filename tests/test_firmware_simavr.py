@@ -17,8 +17,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +31,7 @@ from armlab.bus.sim import SimBus
 from armlab.bus.sim.firmware import FirmwareBoard
 from armlab.model import load_model
 from armlab_testutils import run_cli
-from bus_testutils import DEADLINE, STARTUP, Recorder, start_sim_bus, stop_sim_bus
+from bus_testutils import DEADLINE, STARTUP, Recorder, poll, start_sim_bus, stop_sim_bus
 from firmware_testutils import build
 
 pytestmark = pytest.mark.slow      # simavr and the servos' server on ptys
@@ -70,15 +69,6 @@ def traced(trace: Path, key: str) -> list[dict[str, Any]]:
     lines = trace.read_text().splitlines() if trace.exists() else []
     events = [json.loads(line) for line in lines if line.strip()]
     return [e for e in events if key in e]
-
-
-def poll(what: Callable[[], Any], done: Callable[[Any], bool], message: str) -> Any:
-    deadline = time.monotonic() + DEADLINE
-    while True:
-        value = what()
-        if done(value):
-            return value
-        assert time.monotonic() < deadline, f"{message}: last {value}"
 
 
 def test_sim_bus_with_the_simavr_board_is_scanned_and_stops_cleanly(simavr_build: None
