@@ -1,7 +1,8 @@
 """The firmware's host build in the loop: the C board program on a pty in front of the
 simulated servos (armlab's servers, without the Python board), driven by armlab's CLI,
 the Arm driver, the legacy link and ROBOTIS's dynamixel-sdk, as a lab would drive the
-real board.
+real board. The Arm driver's tests (a move that arrives, streamed moves under bus faults)
+run on the ATmega2560 image on simavr too (its other tests: test_firmware_simavr.py).
 
 Expected values come from ROBOTIS's manuals (model numbers, addresses), the project's
 board (ID 100, model number 2816, lengths in 0.1 mm, the gripper 0..180° onto its pulse
@@ -64,6 +65,17 @@ def syncs(recorder: Recorder) -> list[dict[int, bytes]]:
             step = params[1] + 1
             out.append({params[k]: params[k + 1:k + step] for k in range(2, len(params), step)})
     return out
+
+
+def board_options(kind: str) -> tuple[str, ...]:
+    """The command-line extras of a board program: the host build's bridge wait (above);
+    the simavr harness pauses its simulated time while the servos answer instead."""
+    if kind == "simavr":
+        build("avr")
+        build("harness")
+        return ()
+    build("host")
+    return BRIDGE_WAIT
 
 
 @pytest.fixture
@@ -172,9 +184,17 @@ def test_move_sends_the_servos_and_the_prismatic_axis_in_one_sync_write(
 # --------------------------------------------------------------------------------------
 
 @pytest.mark.slow    # board programs and servers on ptys
-def test_the_arm_moves_through_the_board_and_arrives(
-        scara_board: tuple[FirmwareBoard, Recorder]) -> None:
-    board, recorder = scara_board
+@pytest.mark.parametrize("kind", ["firmware", "simavr"])
+def test_the_arm_moves_through_the_board_and_arrives(kind: str) -> None:
+    # the host build and the ATmega2560 image alike
+    recorder = Recorder(SimBus(SCARA, pace=True, board=False))
+    with FirmwareBoard(recorder, kind, axis_start=0.020, extra=board_options(kind),
+                       startup=STARTUP) as board:
+        moves_and_arrives(board, recorder)
+        assert board.close() == 0, board.stderr
+
+
+def moves_and_arrives(board: FirmwareBoard, recorder: Recorder) -> None:
     goal = np.array([-0.3, 0.4, 0.080, -0.2])          # l5 20 → 80 mm
     with Arm.connect("scara", board.path) as arm:
         assert arm.drives_axis and arm.link.model_number(BOARD_ID) == BOARD_MODEL_NUMBER
@@ -205,13 +225,15 @@ def test_the_gripper_pulse_follows_the_goal_angle(
 
 
 @pytest.mark.slow    # board programs and servers on ptys
+@pytest.mark.parametrize("kind", ["firmware", "simavr"])
 def test_streamed_moves_with_bus_faults_arrive_and_the_board_keeps_bridging(
-        host_build: None) -> None:
+        kind: str) -> None:
     # 5 % of packets lost and 1 % corrupted each way, 2 % of replies 5 ms late, between
-    # the board and the servos (the board's own answers are not touched)
+    # the board and the servos (the board's own answers are not touched); the host build
+    # and the ATmega2560 image alike
     faults = Faults(drop=0.05, corrupt=0.01, delay=0.02, seed=5)
     servos = FaultyBus(SimBus(load_model("puma"), pace=True, board=False), faults)
-    with FirmwareBoard(servos, "firmware", extra=BRIDGE_WAIT, startup=STARTUP) as board:
+    with FirmwareBoard(servos, kind, extra=board_options(kind), startup=STARTUP) as board:
         outcomes = []
         with Arm.connect("puma", board.path) as arm:
             for goal in (np.radians([20, 15, -25, 30, -20, 40]),
