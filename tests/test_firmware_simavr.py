@@ -128,19 +128,10 @@ def test_the_gripper_pulse_measured_in_cycles_is_the_calibrations_width(
         assert off[-1]["gripper_us"] == 0
 
 
-AXIS_STEP = 1500 * CYCLES_PER_US      # after an echo: the axis' control step (PI, speed)
-
-
-def latencies(trace: Path) -> list[tuple[int, bool]]:
-    """Each READ of the board's (latency cycles, whether its last byte arrived within
-    AXIS_STEP after an echo ended: the one time the board's loop is busy for ~0.3 ms)."""
-    echoes = [e["cycle"] + e["echo_us"] * CYCLES_PER_US for e in traced(trace, "axis_mm")]
-    out = []
-    for e in traced(trace, "read_latency_cycles"):
-        arrived = e["cycle"] - e["read_latency_cycles"]
-        out.append((e["read_latency_cycles"],
-                    any(0 <= arrived - end <= AXIS_STEP for end in echoes)))
-    return out
+def latencies(trace: Path) -> list[int]:
+    """Each READ of the board's latency in cycles, every one of them: those that meet the
+    axis' control step after an echo included."""
+    return [e["read_latency_cycles"] for e in traced(trace, "read_latency_cycles")]
 
 
 def test_a_read_of_the_board_is_answered_within_the_return_delay_budget(
@@ -157,14 +148,14 @@ def test_a_read_of_the_board_is_answered_within_the_return_delay_budget(
                 arm.link.read_value(BOARD_ID, PRESENT, 2)
         finally:
             arm.link.write_value(BOARD_ID, RETURN_DELAY, 0, 1)
-    fast = [c for c, busy in latencies(trace)[:count] if not busy]
-    assert len(fast) >= 20
+    fast = latencies(trace)[:count]
+    assert len(fast) >= 40
     assert max(fast) <= BUDGET_CYCLES                 # return delay 0: within the budget
-    everything = latencies(trace)[count:count + 20]
-    assert len(everything) == 20
+    delayed = latencies(trace)[count:count + 20]
+    assert len(delayed) == 20
     held = 2 * delay * CYCLES_PER_US
-    assert min(c for c, _ in everything) >= held      # never before the delay ...
-    assert max(c for c, busy in everything if not busy) <= held + BUDGET_CYCLES
+    assert min(delayed) >= held                       # never before the delay ...
+    assert max(delayed) <= held + BUDGET_CYCLES       # ... nor later than its budget
 
 
 def test_the_dynamixel_sdk_pings_the_servos_and_the_board_through_it(

@@ -51,6 +51,8 @@ static struct {
     int32_t position;       /* um, the tracker's */
     int32_t speed;          /* um/s, the tracker's */
     int16_t drive;          /* the last hal_motor drive */
+    uint16_t speed_reg;     /* the present speed register of speed: kept with it, so a
+                               READ does no 32-bit division (~600 cycles on the AVR) */
     uint16_t length;        /* 0.1 mm, the last reading */
     uint16_t echo;          /* us, the last echo */
 } ax;
@@ -122,6 +124,8 @@ static int16_t pi_drive(int32_t error)
     return (int16_t)clamp32(u, -DRIVE_MAX, DRIVE_MAX);
 }
 
+static uint16_t speed_register(void);
+
 /* The alpha-beta tracker (alpha 1/4, beta 1/32) on a reading z (um) dt_us after the last. */
 static void track(int32_t z, uint32_t dt_us)
 {
@@ -129,6 +133,7 @@ static void track(int32_t z, uint32_t dt_us)
     if (!ax.seen || dt_us == 0) {
         ax.position = z;
         ax.speed = 0;
+        ax.speed_reg = 0;
         return;
     }
     if (dt_us > 5 * PERIOD_US)
@@ -138,6 +143,7 @@ static void track(int32_t z, uint32_t dt_us)
     ax.position = predicted + residual / 4;
     ax.speed = clamp32(ax.speed + residual * 31250 / (int32_t)dt_us,
                        -SPEED_CLAMP_UMS, SPEED_CLAMP_UMS);
+    ax.speed_reg = speed_register();
 }
 
 static void control(int32_t z, uint32_t dt_us)
@@ -201,6 +207,7 @@ void axis_init(uint8_t has_axis, uint32_t now_us)
         ax.waiting = ax.seen = 0;
         ax.trigger_at = ax.sample_at = now_us;
         ax.reference = ax.position = ax.speed = 0;
+        ax.speed_reg = 0;
         ax.length = ax.echo = 0;
     }
     ax.goal_known = 0;
@@ -292,7 +299,7 @@ void axis_refresh(uint8_t start, uint8_t end, uint32_t now_us)
     if (end <= REG_PRISMATIC_PRESENT || start > REG_MOVING)
         return;
     table_put16(REG_PRISMATIC_PRESENT, ax.has_axis ? ax.length : 0);
-    table_put16(REG_PRISMATIC_PRESENT_SPEED, ax.has_axis ? speed_register() : 0);
+    table_put16(REG_PRISMATIC_PRESENT_SPEED, ax.has_axis ? ax.speed_reg : 0);
     table_put16(REG_ECHO_TIME, ax.has_axis ? ax.echo : 0);
     table_mem[REG_MOVING] = moving();
 }

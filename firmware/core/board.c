@@ -15,6 +15,12 @@
 
 #define LEGACY_PC_BAUD 115200UL
 #define LEGACY_BUS_BAUD 1000000UL
+/* The axis' step after a reading (its 32-bit divisions: ~4 000 cycles on the AVR, a
+ * quarter of a millisecond) waits while a packet from the PC is on its way, for at most
+ * this long after its last byte, and while the board's status waits to leave, so that
+ * it does not land between a READ and its reply. The sensor's echo is timed by the
+ * hardware meanwhile; the reading is only taken later. */
+#define AXIS_DEFER_US 3000UL
 
 static struct {
     struct board_config config;
@@ -71,12 +77,16 @@ static bool waiting(void)
 
 /* PC bytes until a packet leaves something pending or the link is empty. A partial
  * packet ages only while the board listens: the bytes that arrived while it waited for
- * a reply are in the link, on time, and are read as soon as the wait ends. Each byte is
- * timed when it is taken, not at the pass's start: on a slow machine (the AVR) bytes
- * still arrive during the pass, and a return delay counted from before the last byte
- * arrived would let the status leave early. */
+ * a reply are in the link, on time, and are read as soon as the wait ends. A packet is
+ * timed when its last byte has been taken, not at the pass's start: on a slow machine
+ * (the AVR) bytes still arrive during the pass, and a return delay counted from before
+ * the last byte arrived would let the status leave early. The bytes inside a packet
+ * take the decoder's fast path, untimed (at 1 Mbps a byte comes every 160 cycles of the
+ * ATmega2560, less than a clock reading and a decoder pass); the partial packet's age
+ * counts from the end of the drain, which is no earlier than its last byte. */
 static void pc_input(uint32_t now_us)
 {
+    bool appended = false;
     if (waiting()) {
         return;
     }
@@ -88,6 +98,7 @@ static void pc_input(uint32_t now_us)
     for (;;) {
         int c;
         if (decoder_next(&bd.pc, &bd.packet)) {
+            now_us = bd.pc.last_us;             /* when its last byte was taken */
             dispatch(&bd.packet, now_us);
             if (waiting()) {
                 bd.paused = true;
@@ -96,19 +107,32 @@ static void pc_input(uint32_t now_us)
             }
             continue;
         }
-        c = hal_pc_read();
-        if (c < 0) {
-            return;
-        }
-        now_us = hal_micros();
-        decoder_push(&bd.pc, (uint8_t)c, now_us);
+        do {
+            c = hal_pc_read();
+            if (c < 0) {
+                if (appended) {
+                    bd.pc.last_us = hal_micros();
+                }
+                return;
+            }
+            appended = true;
+        } while (decoder_append(&bd.pc, (uint8_t)c));
+        decoder_push(&bd.pc, (uint8_t)c, hal_micros());
     }
+}
+
+static bool axis_deferred(uint32_t now_us)
+{
+    return device_pending()
+           || (bd.pc.len != 0 && (uint32_t)(now_us - bd.pc.last_us) < AXIS_DEFER_US);
 }
 
 void board_step(void)
 {
     uint32_t now = hal_micros();
-    axis_step(now);
+    if (bd.config.mode == BOARD_LEGACY || !axis_deferred(now)) {
+        axis_step(now);
+    }
     if (bd.config.mode == BOARD_LEGACY) {
         legacy_step(now);
         return;

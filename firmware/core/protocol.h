@@ -35,11 +35,15 @@ struct packet {
 };
 
 struct decoder {
-    uint8_t buf[PROTO_MAX_PACKET];
     uint16_t len;                       /* bytes held that do not yet form a packet */
+    uint16_t end;                       /* the held header's packet length once checked
+                                           (FF FF, ID not FF, LEN >= 2); 0: not checked */
+    uint8_t sum;                        /* while end != 0: buf[2..min(len, end)) summed */
     uint32_t last_us;                   /* when the last byte was pushed */
     uint32_t skipped;                   /* bytes discarded while hunting */
     uint32_t bad_checksums;
+    uint8_t buf[PROTO_MAX_PACKET];      /* last: the fields above sit at small offsets,
+                                           which the AVR reaches in one instruction */
 };
 
 uint8_t proto_checksum(const uint8_t *body, uint16_t n);   /* ~sum & 0xFF of the body */
@@ -49,6 +53,13 @@ void decoder_init(struct decoder *d);
  * push: a push never overflows then (the buffer holds less than one whole packet). */
 void decoder_push(struct decoder *d, uint8_t byte, uint32_t now_us);
 bool decoder_next(struct decoder *d, struct packet *out);  /* the next whole packet */
+
+/* The fast path for a byte that leaves the hunt's verdict as it was: inside a packet
+ * whose header is checked and which the byte does not complete, or a header's next byte
+ * (FF, FF, an ID, a LEN of 2 or more), or a stray byte before any header (skipped).
+ * True: done (decoder_next would return false; the caller keeps last_us). False
+ * (nothing done): push it with decoder_push, then call decoder_next. */
+bool decoder_append(struct decoder *d, uint8_t byte);
 /* Drop a partial packet whose last byte is older than PROTO_STALL_US; true if dropped. */
 bool decoder_expire(struct decoder *d, uint32_t now_us);
 void decoder_reset(struct decoder *d);

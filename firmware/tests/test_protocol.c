@@ -158,6 +158,78 @@ static void stalled_partial_is_dropped(void)
     CHECK(decoder_expire(&d, 0xFFFFFF00u + PROTO_STALL_US + 1u));
 }
 
+/* A stream made to hit every rule: FF runs, LEN 0/1/2 and long, good and bad checksums. */
+static uint8_t stream_byte(uint32_t *x)
+{
+    uint8_t r;
+    *x = *x * 1103515245u + 12345u;
+    r = (uint8_t)(*x >> 16);
+    if (r < 90) return 0xFF;
+    if (r < 110) return (uint8_t)(r & 7u);      /* small LENs and instructions */
+    return (uint8_t)(*x >> 8);
+}
+
+/* decoder_append (the board's fast path) then push and next when it declines: the same
+ * packets, the same skipped and bad-checksum counts, the same held bytes as push and
+ * next after every byte. */
+static void fast_path_decodes_as_the_hunt(void)
+{
+    struct decoder slow, fast;
+    struct packet ps, pf;
+    uint32_t x = 13;
+    uint32_t i;
+    uint32_t packets = 0;
+    decoder_init(&slow);
+    decoder_init(&fast);
+    for (i = 0; i < 400000u; i++) {
+        uint8_t b = stream_byte(&x);
+        if (i % 97u == 0u) {                 /* a whole good packet now and then */
+            uint8_t params[3] = { (uint8_t)i, 2, 0xFF };
+            uint8_t pkt[PROTO_MAX_PACKET];
+            uint16_t k, n = proto_encode(pkt, (uint8_t)(x >> 24) % 0xFEu, INST_READ, params,
+                                         (uint8_t)(i % 4u));
+            for (k = 0; k < n; k++) {
+                decoder_push(&slow, pkt[k], 0);
+                if (!decoder_append(&fast, pkt[k])) {
+                    decoder_push(&fast, pkt[k], 0);
+                }
+                while (decoder_next(&slow, &ps)) {
+                    packets++;
+                    CHECK(decoder_next(&fast, &pf) && pf.id == ps.id && pf.n == ps.n);
+                }
+                CHECK(!decoder_next(&fast, &pf));
+            }
+        }
+        bool got_s, got_f;
+        decoder_push(&slow, b, 0);
+        if (!decoder_append(&fast, b)) {
+            decoder_push(&fast, b, 0);
+        }
+        do {
+            got_s = decoder_next(&slow, &ps);
+            got_f = decoder_next(&fast, &pf);   /* false after an append, as promised */
+            if (!CHECK_EQ(got_s, got_f)) {
+                return;
+            }
+            if (got_s) {
+                packets++;
+                if (!CHECK(ps.id == pf.id && ps.code == pf.code && ps.n == pf.n)) {
+                    return;
+                }
+                check_bytes(pf.params, pf.n, ps.params, ps.n, "params", __FILE__, __LINE__);
+            }
+        } while (got_s);
+        if (!CHECK(slow.len == fast.len && slow.skipped == fast.skipped
+                   && slow.bad_checksums == fast.bad_checksums)) {
+            return;
+        }
+        if (!check_bytes(fast.buf, fast.len, slow.buf, slow.len, "held", __FILE__, __LINE__)) {
+            return;
+        }
+    }
+    CHECK(packets > 1000u);
+}
+
 void suite_test_protocol(void)
 {
     RUN(checksum_of_manual_ping);
@@ -170,4 +242,5 @@ void suite_test_protocol(void)
     RUN(two_packets_from_one_byte);
     RUN(longest_packet_fits);
     RUN(stalled_partial_is_dropped);
+    RUN(fast_path_decodes_as_the_hunt);
 }

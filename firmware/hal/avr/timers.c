@@ -23,14 +23,17 @@
 
 enum sonar_state { SONAR_IDLE, SONAR_RISE, SONAR_FALL, SONAR_DONE };
 
-static volatile uint32_t t4_overflows;
+static volatile uint32_t t4_base_us;   /* the clock at the count's last wrap: overflows
+                                           x 32768 us, kept as such so that hal_micros
+                                           adds rather than shifts (a 32-bit shift by 15
+                                           is a 105-cycle loop on the AVR) */
 static volatile uint8_t sonar_state;
 static volatile uint16_t echo_start;
 static volatile uint16_t echo_ticks;
 
 ISR(TIMER4_OVF_vect)
 {
-    t4_overflows++;
+    t4_base_us += 0x8000u;
 }
 
 /* The idle wake-up: hal_idle sleeps until an interrupt, and this one comes every
@@ -82,16 +85,16 @@ void avr_timers_init(void)
 
 uint32_t hal_micros(void)
 {
-    uint32_t overflows;
+    uint32_t base;
     uint16_t count;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         count = TCNT4;
-        overflows = t4_overflows;
+        base = t4_base_us;
         if ((TIFR4 & PIN_BIT(TOV4)) && count < 0x8000u) {
-            overflows++;                                /* wrapped, not yet counted */
+            base += 0x8000u;                            /* wrapped, not yet counted */
         }
     }
-    return (overflows << 15) + (uint32_t)(count >> 1);
+    return base + (uint32_t)(count >> 1);
 }
 
 void hal_sonar_trigger(void)

@@ -43,25 +43,28 @@ static uint32_t pc_baud;            /* the PC link's baud since hal_pc_begin; 0:
 
 static inline void ring_push_isr(struct ring *r, uint8_t *data, uint16_t size, uint8_t b)
 {
-    uint16_t next = (uint16_t)((r->head + 1u) & (size - 1u));
+    uint16_t head = r->head;        /* one load of each volatile index */
+    uint16_t next = (uint16_t)((head + 1u) & (size - 1u));
     if (next == r->tail) {
         r->dropped++;
         return;
     }
-    data[r->head & (size - 1u)] = b;
+    data[head & (size - 1u)] = b;
     r->head = next;
 }
 
+/* One interrupt-free stretch for both indices (the receive side's per-byte cost counts:
+ * at 1 Mbps a byte comes every 160 cycles). */
 static int ring_pop(struct ring *r, const uint8_t *data, uint16_t size)
 {
-    uint16_t head;
-    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { head = r->head; }
-    if (head == r->tail) {
-        return -1;
+    int b = -1;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+        uint16_t tail = r->tail;
+        if (r->head != tail) {
+            b = data[tail & (size - 1u)];
+            r->tail = (uint16_t)((tail + 1u) & (size - 1u));
+        }
     }
-    uint8_t b = data[r->tail & (size - 1u)];
-    uint16_t next = (uint16_t)((r->tail + 1u) & (size - 1u));
-    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { r->tail = next; }
     return b;
 }
 
