@@ -282,8 +282,11 @@ def test_move_the_scara_with_its_prismatic_axis_in_mm(
 def test_move_over_tcp_moves_the_servers_arm(capsys: pytest.CaptureFixture[str],
                                             tcp_puma: Tcp) -> None:
     data = run_json(capsys, "move", "puma", "--to", *map(str, PUMA_GOAL), "--period", "0.5",
-                    "--bus", tcp_puma.url)
+                    "--bus", tcp_puma.url, "--gripper", "20")
     assert (data["bus"], data["arrived"]) == (tcp_puma.url, True)
+    # then the gripper: 20 of its 80 mm, linear: 45° on the board (600 + 10 µs a degree)
+    board = tcp_puma.sim.devices[100]
+    assert data["gripper_mm"] == 20.0 and board.value("gripper_goal") == 45
     assert np.max(np.abs(np.subtract(data["final"], PUMA_GOAL))) <= SAG_DEG
     # the simulated servos themselves rest within the sag tolerance (the goal rounds to 0.15°)
     deadline = time.monotonic() + DEADLINE

@@ -196,6 +196,9 @@ EXPLICIT: list[list[str]] = [
     ["move", "puma", "--to", "0"], ["move", "puma", "--to", "nan", *Z6[1:]],
     ["move", "puma", "--to", *Z6, "--period", "nan"],
     ["move", "puma", "--to", *Z6, "--period", "-1"],
+    ["move", "puma", "--to", *Z6, "--gripper", "-1"],
+    ["move", "puma", "--to", *Z6, "--gripper", "200"],
+    ["move", "puma", "--to", *Z6, "--gripper", "nan"],
     ["move", "puma", "--to", *Z6, "--baud", "x"],
     ["move", "puma", "--to", *Z6, "--bus", "nosuch://x"],
 ]

@@ -162,9 +162,10 @@ def test_move_sends_the_servos_and_the_prismatic_axis_in_one_sync_write(
         ) -> None:
     board, recorder = scara_board
     goal = (20.0, -30.0, 60.0, 10.0)          # degrees, and l5 from 20 mm to 60 mm
-    code, _, err = run_cli(capsys, "move", "scara", "--to", *map(str, goal),
-                           "--bus", board.path, "--period", "2.0")
+    code, out, err = run_cli(capsys, "move", "scara", "--to", *map(str, goal),
+                             "--bus", board.path, "--period", "2.0", "--gripper", "20")
     assert code == 0, err
+    assert out.endswith("gripper: 20.0 mm\n"), out
     # every streamed sample reached the servos as one packet with all four portions
     assert syncs(recorder) and all(set(s) == {*SCARA_IDS, BOARD_ID} for s in syncs(recorder))
     assert int.from_bytes(syncs(recorder)[-1][BOARD_ID][:2], "little") == 600   # 0.1 mm
@@ -177,6 +178,9 @@ def test_move_sends_the_servos_and_the_prismatic_axis_in_one_sync_write(
                       lambda v: abs(v - 600) <= 10, "the board's present length")
         assert abs(length - 600) <= 10                                   # ±1 mm
         assert arm.link.read_value(BOARD_ID, GOAL, 2) == 600
+        # then the gripper: 20 of 80 mm, linear: 45°, 600 + 1800 · 45 / 180 µs
+        assert arm.link.read_value(BOARD_ID, GRIPPER_GOAL, 1) == 45
+        assert arm.link.read_value(BOARD_ID, GRIPPER_PULSE, 2) == 1050
 
 
 # --------------------------------------------------------------------------------------

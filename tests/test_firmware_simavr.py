@@ -93,8 +93,13 @@ def test_move_drives_the_servos_and_the_traced_axis_settles_within_1_mm(
     board, recorder, trace = scara_board
     goal = (20.0, -30.0, 60.0, 10.0)          # degrees, and l5 from 20 mm to 60 mm
     code, _, err = run_cli(capsys, "move", "scara", "--to", *map(str, goal),
-                           "--bus", board.path, "--period", "2.0")
+                           "--bus", board.path, "--period", "2.0", "--gripper", "20")
     assert code == 0, err
+    # then the gripper: 20 of 80 mm, linear: 45°, 600 + 1800 · 45 / 180 µs on the pin
+    pulses = poll(lambda: traced(trace, "gripper_us"),
+                  lambda e: bool(e) and abs(e[-1]["gripper_us"] - 1050) <= 1,
+                  "the gripper pulse on the pin")
+    assert abs(pulses[-1]["gripper_us"] - 1050) <= 1
     unit = np.radians(300 / 1024)             # an AX-12A's position unit
     q = poll(recorder.sim.joint_positions, lambda q: np.allclose(
         q[[0, 1, 3]], np.radians([20, -30, 10]), atol=1.5 * unit), "the servos")

@@ -21,9 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from armlab.app.cli import Count, Number, Subcommands, add_command
+from armlab.app.results import OMIT_NONE
 from armlab.bus import Arm, Bus, control_table, open_bus
 from armlab.bus.client import IdChange
 from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
+from armlab.bus.conversions import gripper_degrees
 from armlab.bus.errors import (
     BusError,
     BusTimeoutError,
@@ -36,7 +38,7 @@ from armlab.bus.transport import latency_timer, latency_warning, set_latency_tim
 from armlab.checks import quote
 from armlab.errors import InputError
 from armlab.robot import Robot, load_robot
-from armlab.units import format_joint, joints_from_user, joints_to_user
+from armlab.units import format_joint, joints_from_user, joints_to_user, length_from_user
 
 __all__ = ["Found", "Latency", "MoveReport", "Ping", "RegisterRead", "RegisterWrite", "Scan",
            "bus_read", "bus_scan", "bus_write", "move", "register"]
@@ -113,6 +115,7 @@ class MoveReport:
     skipped: int
     late_ticks: int
     summary: str
+    gripper_mm: float | None = field(default=None, metadata=OMIT_NONE)  # set after the move
 
 
 def register(sub: Subcommands) -> None:
@@ -155,6 +158,8 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--bus", default=None, metavar="URL",
                    help="the arm's bus (default: sim://ROBOT, the simulated arm)")
     p.add_argument("--baud", type=Count(1), default=None, help="baud rate (default 1000000)")
+    p.add_argument("--gripper", type=Number("mm", "non-negative"), default=None, metavar="MM",
+                   help="then open the gripper to MM (0 = closed)")
 
 
 def _url(p: argparse.ArgumentParser) -> None:
@@ -352,11 +357,16 @@ def _latency(args: argparse.Namespace) -> tuple[Latency, str]:
 
 
 def move(robot: Robot, q_user: list[float], period: float | None = None,
-         url: str | None = None, baud: int | None = None) -> MoveReport:
-    """Move ``robot`` to ``q_user`` (degrees, mm) on ``url`` (default: the simulated arm)."""
+         url: str | None = None, baud: int | None = None,
+         gripper_mm: float | None = None) -> MoveReport:
+    """Move ``robot`` to ``q_user`` (degrees, mm) on ``url`` (default: the simulated arm),
+    then, with ``gripper_mm``, open the gripper to that aperture (mm; 0 = closed)."""
     if len(q_user) != robot.n:
         raise InputError(f"{robot.name} has {robot.n} joints, --to gave {len(q_user)} values")
     goal = joints_from_user(q_user, robot.model.prismatic)
+    aperture = None if gripper_mm is None else float(length_from_user(gripper_mm))
+    if aperture is not None:
+        gripper_degrees(robot.model, aperture)      # refused here, before anything is sent
     if url is not None and url.startswith("legacy+"):
         print(f"armlab: note: {LEGACY_NOTICE}", file=sys.stderr)
     warning = None if url is None else latency_warning(url)
@@ -368,12 +378,15 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
             report = arm.move_to(goal, period)
         except MoveStopped as exc:
             raise _stopped_by_the_user(robot, exc) from None
+        if aperture is not None:
+            arm.gripper(aperture)
     prismatic = robot.model.prismatic
     def user(q: np.ndarray) -> list[float]:
         return [float(v) for v in joints_to_user(q, prismatic)]
     return MoveReport(robot.name, arm.link.url, user(start), user(report.goal),
                       user(report.final), report.arrived, report.duration, report.samples,
-                      report.sent, report.ticks.skipped, report.ticks.late, report.summary())
+                      report.sent, report.ticks.skipped, report.ticks.late, report.summary(),
+                      gripper_mm)
 
 
 @contextlib.contextmanager
@@ -404,6 +417,9 @@ def _stopped_by_the_user(robot: Robot, exc: MoveStopped) -> MoveStopped:
 
 def _move(args: argparse.Namespace) -> tuple[MoveReport, str]:
     robot = load_robot(args.robot)
-    data = move(robot, args.to, args.period, args.bus, args.baud)
+    data = move(robot, args.to, args.period, args.bus, args.baud, args.gripper)
     fmt = ", ".join(f"{v:.1f}" for v in data.final)
-    return data, f"{robot.name} on {data.bus}: {data.summary}\nfinal joints: {fmt}"
+    text = f"{robot.name} on {data.bus}: {data.summary}\nfinal joints: {fmt}"
+    if data.gripper_mm is not None:
+        text += f"\ngripper: {data.gripper_mm:.1f} mm"
+    return data, text
