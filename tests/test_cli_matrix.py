@@ -10,6 +10,7 @@ on the simulated bus, before anything is served.
 
 from __future__ import annotations
 
+import socket
 import subprocess
 import sys
 import warnings
@@ -249,6 +250,29 @@ def test_bad_input_ends_in_one_line(argv: list[str], capsys: pytest.CaptureFixtu
     assert_one_line_failure(code, out, err)
     assert not caught, [str(w.message) for w in caught]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_http_port_in_use_is_one_line_naming_it(capsys: pytest.CaptureFixture[str]
+                                                    ) -> None:
+    """``armlab gui --http-port N`` with N taken fails, never moves to another port."""
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code = main(["gui", "--no-browser", "--http-port", str(port)])
+    out, err = capsys.readouterr()
+    assert_one_line_failure(code, out, err)
+    assert code == 2
+    assert err == f"armlab: error: cannot serve on 127.0.0.1:{port}: Address already in use\n"
+
+
+def test_a_bus_that_cannot_open_is_one_line_naming_it_and_the_reason(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    missing = tmp_path / "nosuchport"
+    code = main(["bus", "scan", str(missing)])
+    out, err = capsys.readouterr()
+    assert_one_line_failure(code, out, err)
+    assert err == f"armlab: error: {missing}: cannot open: No such file or directory\n"
 
 
 #: the issue's own cases, as real processes: the exit status and stderr a shell sees

@@ -82,7 +82,17 @@ if typing.TYPE_CHECKING:
         point_to_point,
     )
 
-__version__ = "0.1.0"
+
+def _installed_version() -> str:
+    """The version pyproject.toml gives, as installed (its one source)."""
+    import importlib.metadata
+    try:
+        return importlib.metadata.version("armlab")
+    except importlib.metadata.PackageNotFoundError:     # a source tree, not installed
+        return "0+unknown"
+
+
+__version__ = _installed_version()
 
 __all__ = [
     "SHIPPED_ROBOTS",

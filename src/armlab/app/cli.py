@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Literal, NoReturn, Protocol, TextIO
 
+from armlab import __version__
 from armlab.app.results import Report, to_json
 from armlab.checks import quote
 from armlab.errors import ArmlabError
@@ -210,6 +211,7 @@ def _parser(load: Collection[str] | None = None) -> argparse.ArgumentParser:
     parser = Parser(
         prog="armlab", description="Design, analyse and drive small servo-built arms. "
         "ROBOT is scara, anthropomorphic, puma or the path of a model file.")
+    parser.add_argument("--version", action="version", version=f"armlab {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     wanted = {COMMANDS[n].module for n in (COMMANDS if load is None else load)
               if n in COMMANDS}

@@ -15,10 +15,18 @@ import argparse
 import sys
 import threading
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from armlab.app.cli import Count, Subcommands, add_command
 
+if TYPE_CHECKING:
+    from armlab.app.gui.session import Session
+
 __all__ = ["Served", "register"]
+
+#: s the start waits for the port to open (or fail) before it says which: a simulated
+#: arm opens in well under a second, a serial device fails at once
+OPEN_WAIT = 30.0
 
 
 @dataclass(frozen=True)
@@ -66,8 +74,7 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         session.close()
         raise
     print(app.url, flush=True)
-    print(f"armlab gui: {session.robot.name} on "
-          f"{args.bus or 'sim://' + session.robot.name}; Ctrl-C stops", file=sys.stderr,
+    print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
           flush=True)
     try:
         stop.wait()
@@ -77,3 +84,14 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         app.stop()
         session.close()
     return Served(app.url), "armlab gui: stopped"
+
+
+def _port_line(session: Session, bus: str | None) -> str:
+    """What the port is, once its opening is over: connected, or not and why (the
+    session's own message, the one line the GUI shows too)."""
+    url = bus or f"sim://{session.robot.name}"
+    if not session.settled.wait(OPEN_WAIT):
+        return f"{session.robot.name}, still opening {url}"
+    if session.port_error is not None:
+        return f"{session.robot.name}, not connected: {session.port_error}"
+    return f"{session.robot.name} on {session.connected_url or url}"

@@ -316,6 +316,17 @@ def is_loopback_host(host: str) -> bool:
         return False
 
 
+def _reason(exc: BaseException) -> str:
+    """The OS's reason an open failed (``No such file or directory``), said once:
+    pyserial wraps the OSError in a message that repeats the port and the errno."""
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, OSError) and isinstance(seen.errno, int) and seen.errno > 0:
+            return os.strerror(seen.errno)
+        seen = seen.__cause__ or seen.__context__
+    return str(exc)
+
+
 def open_transport(url: str, baud: int = DEFAULT_BAUD, *,
                    endpoint_factory: Callable[[SplitURL, int], _Endpoint] | None = None,
                    echo: bool | None = None, latency: float | None = None,
@@ -341,7 +352,7 @@ def open_transport(url: str, baud: int = DEFAULT_BAUD, *,
         port = serial.serial_for_url(split.url, baudrate=baud, timeout=open_timeout,
                                      write_timeout=open_timeout)
     except (serial.SerialException, ValueError, OSError) as exc:
-        raise TransportError(f"cannot open: {exc}", url=url) from exc
+        raise TransportError(f"cannot open: {_reason(exc)}", url=url) from exc
     if split.scheme == "serial" and _is_posix_serial(port):
         try:
             import termios

@@ -3,7 +3,7 @@ and the motion (a robot's joint values over time) with its CSV and JSON files.""
 
 from armlab.model.geometry import LINK_RADIUS, Box, Capsule, LinkShapes, link_shapes
 from armlab.model.limits import TOLERANCE, JointLimits
-from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path
+from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path, shipped_name
 from armlab.model.motion import MOTION_FIELDS, Motion, SampledMotion, sampled_motion
 from armlab.model.motion_files import (
     motion_columns,
@@ -59,6 +59,7 @@ __all__ = [
     "read_motion_json",
     "sampled_motion",
     "servo_catalog",
+    "shipped_name",
     "write_motion_csv",
     "write_motion_json",
 ]

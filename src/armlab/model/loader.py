@@ -66,7 +66,7 @@ from armlab.model.robot import (
 )
 from armlab.model.servos import ServoModel, servo_catalog
 
-__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path"]
+__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path", "shipped_name"]
 
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 IK_FAMILIES = ("scara", "anthropomorphic", "puma", "numeric")
@@ -91,11 +91,22 @@ class _Units:
         self.mass = units.MASS_UNITS[f.string("mass", choices=list(units.MASS_UNITS))]
 
 
+def shipped_name(name_or_path: str | Path) -> str | None:
+    """The shipped robot that ``name_or_path`` names, in any case (``"PUMA"``,
+    ``"Scara"`` -> ``"puma"``, ``"scara"``); None for any other text and for a ``Path``:
+    a model file's path is never case-folded. The one place robot names are normalised."""
+    if not isinstance(name_or_path, str):
+        return None
+    folded = name_or_path.lower()
+    return folded if folded in SHIPPED_ROBOTS else None
+
+
 def model_path(name_or_path: str | Path) -> Path:
-    """The file for a shipped robot name, or the given path."""
-    if isinstance(name_or_path, str) and name_or_path in SHIPPED_ROBOTS:
+    """The file for a shipped robot name (any case), or the given path."""
+    name = shipped_name(name_or_path)
+    if name is not None:
         with resources.as_file(resources.files("armlab.model") / "data"
-                               / f"{name_or_path}.toml") as p:
+                               / f"{name}.toml") as p:
             return Path(p)
     path = Path(name_or_path)
     if not path.exists():
@@ -105,8 +116,8 @@ def model_path(name_or_path: str | Path) -> Path:
 
 
 def load_model(name_or_path: str | Path) -> RobotModel:
-    """Load a shipped robot by name (``"scara"``, ``"anthropomorphic"``, ``"puma"``) or a
-    user's model file by path."""
+    """Load a shipped robot by name (``"scara"``, ``"anthropomorphic"``, ``"puma"``, in
+    any case) or a user's model file by path."""
     path = model_path(name_or_path)
     root = Fields(read_toml(path), path)
     root.reject_unknown(["format", "robot", "units", "parameters", "joints", "base", "tool",

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from armlab.bus.transport import is_loopback_host
 from armlab.checks import quote
 from armlab.errors import InputError
-from armlab.model import SHIPPED_ROBOTS, model_path
+from armlab.model import SHIPPED_ROBOTS, model_path, shipped_name
 from armlab.robot import Robot, load_robot
 
 __all__ = ["ROBOTS", "Offer"]
@@ -53,7 +53,7 @@ class Offer:
         self._sources: dict[str, str] = {name: name for name in ROBOTS}
         given: set[str] = set()
         for entry in robots:
-            if isinstance(entry, str) and entry in SHIPPED_ROBOTS:
+            if isinstance(entry, str) and shipped_name(entry) is not None:
                 continue
             robot = load_robot(entry) if isinstance(entry, str) else entry
             source = robot.name if robot.model.source is None else str(robot.model.source)
@@ -72,7 +72,9 @@ class Offer:
         return tuple(self._robots)
 
     def robot(self, name: str) -> Robot:
-        """The offered arm ``name``; InputError for any other text."""
+        """The offered arm ``name`` (a shipped arm's in any case); InputError for any
+        other text."""
+        name = (shipped_name(name) or name) if isinstance(name, str) else name
         if not isinstance(name, str) or name not in self._robots:
             raise InputError(f"robot {quote(name)} is not offered: choose "
                              f"{', '.join(self._robots)}")
@@ -108,6 +110,7 @@ class Offer:
             return inner
         if inner.startswith("sim://"):
             name = inner[len("sim://"):]
+            name = shipped_name(name) or name
             if name in self._sources:
                 return f"sim://{self._sources[name]}"
             raise InputError(f"port URL {quote(url)}: sim:// takes an offered arm "

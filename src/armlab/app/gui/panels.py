@@ -231,12 +231,15 @@ class Panels:
 
     def show_status(self, session: Session) -> None:
         state = "moving…" if session.moving else "idle"
-        port = f"port open: {session.connected_url}" if session.connected else "port closed"
+        port = (f"port open: {session.connected_url}" if session.connected
+                else "not connected" if session.port_error else "port closed")
         self.status.content = f"**{session.robot.model.title}**  \n{port} · **{state}**"
 
     def show_port(self, session: Session) -> None:
-        self.port_state.content = (f"**open**: {session.connected_url}" if session.connected
-                                   else "**closed**")
+        self.port_state.content = (
+            f"**open**: {session.connected_url}" if session.connected
+            else f"**not connected**: {session.port_error}" if session.port_error
+            else "**closed**")
         self.move.disabled = not session.can_move
 
     def show_target(self, session: Session) -> None:

@@ -168,6 +168,10 @@ class Session:
         self._threads: list[threading.Thread] = []
         self._generation = 0
         self._reopening = False         # a payload's reconnection under way
+        #: why the last opening of the port failed (None: it did not); set with `settled`
+        self.port_error: str | None = None
+        #: set once the last opening of the port is over, connected or failed
+        self.settled = threading.Event()
         first = load_robot(robot) if isinstance(robot, str) else robot
         self.offer = Offer([first], bus=bus) if offer is None else offer
         self._start_thread(self._publish_measured, "armlab-measured")
@@ -304,6 +308,8 @@ class Session:
                     self._say(str(exc), "error")
                     return False
             url = self._port_url()
+            self.port_error = None
+            self.settled.clear()
             self._say(f"opening {url or self.offer.sim_url(self.robot.name)} …")
             self.worker.connect(url)
         return True
@@ -652,6 +658,7 @@ class Session:
             case Connected(url=url):
                 self.connected_url = url
                 self._reopening = False
+                self.settled.set()
                 self._changed("connection")
                 note = latency_warning(url)     # a 16 ms FTDI latency timer: say so
                 if note:
@@ -685,8 +692,11 @@ class Session:
                 if job == "follow":          # other jobs' errors leave a running move alone
                     self.moving = False
                     self._changed("moving")
-                if job == "connect":
+                if job == "connect":        # the port is not connected: say why, once
                     self._reopening = False
+                    self.port_error = text
+                    self.settled.set()
+                    self._changed("connection")
                 self._say(text, "error")
 
 
