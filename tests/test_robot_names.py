@@ -16,7 +16,7 @@ from armlab.app.cli import main
 from armlab.app.gui.offer import Offer
 from armlab.bus import open_bus
 from armlab.errors import InputError
-from armlab.model import model_path, shipped_name
+from armlab.model import model_path
 
 Z6 = ["0"] * 6
 
@@ -25,12 +25,14 @@ Z6 = ["0"] * 6
     ("PUMA", "puma"), ("Scara", "scara"), ("AnthroPomorphic", "anthropomorphic"),
     ("puma", "puma")])
 def test_a_shipped_robot_loads_in_any_case(text: str, name: str) -> None:
+    from armlab.model import shipped_name
     assert shipped_name(text) == name
     assert load_robot(text).name == name
     assert model_path(text) == model_path(name)
 
 
 def test_a_path_and_other_text_are_not_shipped_names() -> None:
+    from armlab.model import shipped_name
     assert shipped_name(Path("puma")) is None
     assert shipped_name("pumas") is None and shipped_name("") is None
 
