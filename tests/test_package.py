@@ -420,12 +420,13 @@ def _quick_start() -> list[str]:
 def test_ci_runs_the_readmes_test_command() -> None:
     install_and_run, test = _quick_start()
     assert test in (ROOT / ".ci" / "run").read_text().splitlines()
-    assert install_and_run == "python3 -m pip install -e . && python3 -m armlab gui"
+    assert install_and_run == ("python3 -m venv .venv && .venv/bin/python -m pip install -e . "
+                               "&& .venv/bin/python -m armlab gui")
 
 
 def test_the_readmes_main_job_is_a_command() -> None:
     from armlab.app.cli import _parser
-    command = _quick_start()[0].split("python3 -m armlab ", 1)[1].split()
+    command = _quick_start()[0].split(".venv/bin/python -m armlab ", 1)[1].split()
     args = _parser().parse_args([*command, "--no-browser"])
     assert args.command == "gui" and args.robot == ["puma"] and args.bus is None
 
