@@ -34,6 +34,7 @@ def free_port() -> int:
 def first_line_with(proc: subprocess.Popen[str], text: str, timeout: float) -> str:
     """The first line of ``proc``'s stdout that contains ``text`` (hang guard: timeout)."""
     assert proc.stdout is not None
+    seen: list[str] = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         ready, _, _ = select.select([proc.stdout], [], [], 0.5)
@@ -43,7 +44,9 @@ def first_line_with(proc: subprocess.Popen[str], text: str, timeout: float) -> s
                 return line
             if not line and proc.poll() is not None:
                 break
-    raise AssertionError(f"no line with {text!r} (exit {proc.poll()})")
+            seen.append(line)
+    raise AssertionError(f"no line with {text!r} (exit {proc.poll()}); it said: "
+                         + "".join(seen[-20:]))
 
 
 def test_the_first_command_installs_and_starts_the_gui_without_a_system_pip(
