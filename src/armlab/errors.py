@@ -23,6 +23,12 @@
     armlab.bus.errors: BusError → … DriverError → GoalLimitError (.violation), and
     MoveStopped (a user's stop, no failure).
 
+Inside a forbidden region of the safety envelope is one record too,
+:class:`EnvelopeViolation` (the link or tool, the sample, how deep), decided by
+:func:`armlab.kinematics.envelope.envelope_violation` and raised as
+``armlab.trajectory.errors.EnvelopeError`` by the planner and
+``armlab.bus.errors.GoalEnvelopeError`` by the driver.
+
 Outside a joint's position limits is one record everywhere, :class:`LimitViolation`
 (robot, joint and index, value, limits and their source, where: branch, sample, time or
 waypoint), and its one text, :meth:`LimitViolation.describe`; the rule that decides it is
@@ -56,6 +62,7 @@ from armlab.units import (
 
 __all__ = [
     "ArmlabError",
+    "EnvelopeViolation",
     "IKError",
     "InputError",
     "InsideInnerLimitError",
@@ -232,6 +239,43 @@ class LimitViolation:
         return (f"{self.joint} = {format_joint(self.value, self.prismatic)}{where} is "
                 f"{_amount(self.excess, self.prismatic)} outside its limits "
                 f"{format_interval(self.lower, self.upper, self.prismatic)}{source}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvelopeViolation:
+    """A link frame's origin or the tool point inside a forbidden region of the safety
+    envelope (below the floor, inside a keep-out), and where (SI: m, s).
+
+    ``robot``; ``point`` (``"link 3 (theta3)"`` or ``"tool"``), ``sample`` (the first
+    sample of the motion that leaves the envelope), ``depth`` (how far inside, m),
+    ``region`` (``"the floor z = 0.0 mm"``, ``"keep-out box 'camera'"``); ``time`` (s, or
+    None); the deepest point of the whole motion: ``worst_point``, ``worst_sample``,
+    ``worst_depth``. Every envelope error's text comes from :meth:`describe`.
+    """
+
+    robot: str
+    point: str
+    sample: int
+    depth: float
+    region: str
+    worst_point: str
+    worst_sample: int
+    worst_depth: float
+    time: float | None = None
+
+    def at(self, **where: object) -> EnvelopeViolation:
+        """A copy with ``sample``, ``worst_sample`` (shifted) or ``time`` set."""
+        return replace(self, **where)  # type: ignore[arg-type]
+
+    def describe(self) -> str:
+        """``tool at sample 12 (t = 0.120 s) is 0.4 mm below the floor z = 0.0 mm;
+        deepest: tool, 139.0 mm at sample 200``: the one text of an envelope violation."""
+        when = "" if self.time is None else f" (t = {self.time:.3f} s)"
+        how = "below" if self.region.startswith("the floor") else "inside"
+        return (f"{self.point} at sample {self.sample}{when} is "
+                f"{format_length(self.depth, 1)} {how} {self.region}; deepest: "
+                f"{self.worst_point}, {format_length(self.worst_depth, 1)} at sample "
+                f"{self.worst_sample}")
 
 
 def _amount(value: float, prismatic: bool) -> str:

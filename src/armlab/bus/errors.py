@@ -17,6 +17,8 @@
         └── DriverError                  the arm driver refuses or aborts a command
             ├── GoalLimitError           a goal outside a joint's limits (never sent):
             │                            ``.violation``, the shared LimitViolation
+            ├── GoalEnvelopeError        a goal or sample outside the safety envelope
+            │                            (never sent): ``.violation``, EnvelopeViolation
             ├── NotAtStartError          a trajectory that does not start where the arm
             │                            is (nothing sent): ``.here``, ``.start``
             └── ServoSetupError          at connect, the devices contradict the model:
@@ -37,7 +39,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.errors import ArmlabError, LimitViolation
+from armlab.errors import ArmlabError, EnvelopeViolation, LimitViolation
 from armlab.units import format_joint
 
 __all__ = [
@@ -45,6 +47,7 @@ __all__ = [
     "BusTimeoutError",
     "DriverError",
     "FirmwareError",
+    "GoalEnvelopeError",
     "GoalLimitError",
     "MoveStopped",
     "NotAtStartError",
@@ -139,6 +142,16 @@ class GoalLimitError(DriverError):
     def __init__(self, violation: LimitViolation):
         self.violation = violation
         super().__init__(f"{violation.robot}: goal {violation.describe()}; nothing was sent")
+
+
+class GoalEnvelopeError(DriverError):
+    """A motion given to follow takes a link frame or the tool out of the model's safety
+    envelope; the driver raises instead of sending any of it. ``violation``: the
+    :class:`~armlab.errors.EnvelopeViolation` (point, sample, depth, region)."""
+
+    def __init__(self, violation: EnvelopeViolation):
+        self.violation = violation
+        super().__init__(f"{violation.robot}: {violation.describe()}; nothing was sent")
 
 
 class NotAtStartError(DriverError):

@@ -2,9 +2,11 @@
 
 :meth:`Goals.check` refuses a goal (or any sample of a trajectory) outside a joint's limits
 (the model's rule, :class:`armlab.model.JointLimits`) with a
-:class:`~armlab.bus.errors.GoalLimitError` naming the joint, the sample and the limit, and a
-wrong shape or a value that is not finite with an :class:`~armlab.errors.InputError`;
-nothing is sent then. A goal within the tolerance of a limit is sent as the limit itself.
+:class:`~armlab.bus.errors.GoalLimitError` naming the joint, the sample and the limit, one
+that takes a link frame or the tool out of the model's safety envelope with a
+:class:`~armlab.bus.errors.GoalEnvelopeError`, and a wrong shape or a value that is not
+finite with an :class:`~armlab.errors.InputError`; nothing is sent then. A goal within the
+tolerance of a limit is sent as the limit itself.
 :meth:`Goals.payloads` turns checked goals into the 4-byte record of each device (goal
 position, moving speed; the board's prismatic goal length and speed have the same layout)
 and rounds raw positions toward the inside of the limits, so not even the half unit of
@@ -21,9 +23,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from armlab.bus import conversions as cv
 from armlab.bus.control_table import BOARD_ID, control_table
-from armlab.bus.errors import GoalLimitError
+from armlab.bus.errors import GoalEnvelopeError, GoalLimitError
 from armlab.checks import real_array
 from armlab.errors import InputError
+from armlab.kinematics.envelope import envelope_violation
 from armlab.model import RobotModel
 
 __all__ = ["Goals"]
@@ -82,7 +85,9 @@ class Goals:
         onto a limit it is within the tolerance of; :class:`~armlab.bus.errors.GoalLimitError`
         for the first sample that is not inside (``first_sample``: the index of ``q``'s
         first row in its trajectory); :class:`~armlab.errors.InputError` naming the
-        argument (``name``) for anything but an array of real numbers of that shape."""
+        argument (``name``) for anything but an array of real numbers of that shape; then
+        :class:`~armlab.bus.errors.GoalEnvelopeError` for the first sample whose link
+        frames or tool leave the model's safety envelope."""
         limits = self.model.limits
         qa = np.atleast_2d(real_array(name, q))
         if qa.ndim != 2 or qa.shape[-1] != limits.n or qa.shape[0] == 0:
@@ -94,7 +99,13 @@ class Goals:
             assert k is not None
             raise GoalLimitError(violation.at(
                 sample=None if first_sample is None else first_sample + k))
-        return limits.snap(qa)
+        snapped = limits.snap(qa)
+        outside = envelope_violation(self.model, snapped)
+        if outside is not None:
+            shift = 0 if first_sample is None else first_sample
+            raise GoalEnvelopeError(outside.at(sample=outside.sample + shift,
+                                               worst_sample=outside.worst_sample + shift))
+        return snapped
 
     def payloads(self, q: FloatArray, speed: FloatArray) -> dict[int, bytes]:
         """``{device id: goal L, H, speed L, H}`` for checked ``q (n,)`` and speeds (SI).

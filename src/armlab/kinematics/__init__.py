@@ -3,6 +3,7 @@
 Functions of a :class:`~armlab.model.RobotModel`; batch-first, SI.
 """
 
+from armlab.kinematics.envelope import envelope_violation
 from armlab.kinematics.fk import forward_kinematics, forward_kinematics_reference
 from armlab.kinematics.ik import FAMILIES, IKSolutions, OrientationWarning, solve_ik
 from armlab.kinematics.jacobian import jacobian, manipulability
@@ -22,6 +23,7 @@ __all__ = [
     "SingularityCondition",
     "SingularityReport",
     "automatic_orientation",
+    "envelope_violation",
     "forward_kinematics",
     "forward_kinematics_reference",
     "jacobian",

@@ -1,6 +1,7 @@
 """Layer 1, the model: robot descriptions and the servo catalog as validated, frozen data,
 and the motion (a robot's joint values over time) with its CSV and JSON files."""
 
+from armlab.model.envelope import Envelope, KeepOutBox, KeepOutCylinder
 from armlab.model.geometry import LINK_RADIUS, Box, Capsule, LinkShapes, link_shapes
 from armlab.model.limits import TOLERANCE, JointLimits
 from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path, shipped_name
@@ -35,10 +36,13 @@ __all__ = [
     "Capsule",
     "DHRow",
     "DHTable",
+    "Envelope",
     "Gripper",
     "Joint",
     "JointKind",
     "JointLimits",
+    "KeepOutBox",
+    "KeepOutCylinder",
     "Link",
     "LinkShapes",
     "Motion",

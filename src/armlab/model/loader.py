@@ -14,6 +14,8 @@ File layout (see the shipped ``data/*.toml``)::
     [tool]        xyz + rpy                  (T_n_tool)
     [poses]       home = [...], rest = [...] (joint units: angle, length for prismatic)
     [gripper]     servo, max_aperture, pulse_range, calibration = {angle, aperture}
+    [envelope]    floor, boxes = [{name, min, max}], cylinders = [{name, centre, radius, z}]
+                  (base frame, lengths; :mod:`armlab.model.envelope`)
 
 A link's ``inertia`` is about its centre of mass, in the link's own DH frame: either the
 array ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` (this order: the diagonal first; the Robotics
@@ -52,6 +54,7 @@ import numpy as np
 from armlab import spatial, units
 from armlab.errors import InputError, ModelError
 from armlab.model._fields import Fields, read_toml
+from armlab.model.envelope import Envelope, parse_envelope
 from armlab.model.hardware import check_reach, check_supply
 from armlab.model.limits import JointLimits
 from armlab.model.robot import (
@@ -121,7 +124,7 @@ def load_model(name_or_path: str | Path) -> RobotModel:
     path = model_path(name_or_path)
     root = Fields(read_toml(path), path)
     root.reject_unknown(["format", "robot", "units", "parameters", "joints", "base", "tool",
-                         "poses", "gripper"])
+                         "poses", "gripper", "envelope"])
     root.integer("format", lo=1, hi=1)
     u = _Units(root.table("units"))
     robot = root.table("robot")
@@ -150,6 +153,8 @@ def load_model(name_or_path: str | Path) -> RobotModel:
         parameters=MappingProxyType(params),
         placeholders=placeholders,
         source=path,
+        envelope=(parse_envelope(root.table("envelope"), u.length, MAX_LENGTH)
+                  if root.has("envelope") else Envelope()),
     )
     return model
 

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
+from armlab.model.envelope import Envelope
 from armlab.model.limits import JointLimits
 from armlab.model.servos import ServoModel
 from armlab.units import format_length
@@ -170,6 +171,7 @@ class RobotModel:
     parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     placeholders: tuple[str, ...] = ()
     source: Path | None = None
+    envelope: Envelope = field(default_factory=Envelope)   # base frame; default: none
 
     @property
     def n(self) -> int:

@@ -6,6 +6,12 @@
     └── TrajectoryError                    a planned or sampled trajectory cannot be used
         ├── JointRangeError                a waypoint or a sample leaves a joint's limits:
         │                                  ``.violation``, the shared LimitViolation
+        ├── EnvelopeError                  a sample takes a link frame or the tool out of
+        │                                  the safety envelope (below the floor, into a
+        │                                  keep-out): ``.violation``, an EnvelopeViolation
+        ├── EnvelopeError                  a sample takes a link frame or the tool out of
+        │                                  the safety envelope: ``.violation``, the shared
+        │                                  EnvelopeViolation
         ├── SpeedLimitError                a sample's speed or acceleration exceeds a joint's
         │   │                              limit (joint, time, needed, limit, time stretch)
         │   └── PeriodTooShortError        a requested period is too short for a joint:
@@ -29,11 +35,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.errors import ArmlabError, IKError, LimitViolation
+from armlab.errors import ArmlabError, EnvelopeViolation, IKError, LimitViolation
 from armlab.units import format_joint, format_length
 
-__all__ = ["JointRangeError", "LineError", "PeriodTooShortError", "SpeedLimitError",
-           "TrajectoryError", "format_rate"]
+__all__ = ["EnvelopeError", "JointRangeError", "LineError", "PeriodTooShortError",
+           "SpeedLimitError", "TrajectoryError", "format_rate"]
 
 Quantity = Literal["speed", "acceleration"]
 
@@ -61,6 +67,16 @@ class JointRangeError(TrajectoryError):
     """
 
     def __init__(self, violation: LimitViolation):
+        self.violation = violation
+        super().__init__(f"{violation.robot}: {violation.describe()}")
+
+
+class EnvelopeError(TrajectoryError):
+    """A sample puts a link frame's origin or the tool point below the floor or inside a
+    keep-out of the model's safety envelope. ``violation``: the
+    :class:`~armlab.errors.EnvelopeViolation` (point, sample, time, depth, region)."""
+
+    def __init__(self, violation: EnvelopeViolation):
         self.violation = violation
         super().__init__(f"{violation.robot}: {violation.describe()}")
 

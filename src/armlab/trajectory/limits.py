@@ -29,10 +29,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
+from armlab.kinematics.envelope import envelope_violation
 from armlab.model import JointLimits, RobotModel
 from armlab.model.motion import Motion
 from armlab.model.robot import Joint, frozen_array
-from armlab.trajectory.errors import JointRangeError, Quantity, SpeedLimitError
+from armlab.trajectory.errors import EnvelopeError, JointRangeError, Quantity, SpeedLimitError
 
 __all__ = ["DEFAULT_ACCELERATION_TIME", "DEFAULT_PRISMATIC_SPEED", "DEFAULT_REVOLUTE_SPEED",
            "LIMIT_NAMES", "RATE_TOLERANCE", "MotionLimits", "check_samples", "check_waypoints",
@@ -174,3 +175,12 @@ def check_samples(samples: Motion, limits: MotionLimits) -> None:
                           limit_source=limits.source(quantity, int(j)),
                           prismatic=limits.prismatic[j], stretch=float(stretch[k, j]),
                           time=float(samples.t[k]))
+
+
+def check_envelope(model: RobotModel, samples: Motion) -> None:
+    """Raise :class:`EnvelopeError` at the first sample (in time) of ``samples.q (N, n)``
+    whose link frames or tool leave ``model``'s safety envelope
+    (:func:`armlab.kinematics.envelope.envelope_violation`)."""
+    violation = envelope_violation(model, samples.q)
+    if violation is not None:
+        raise EnvelopeError(violation.at(time=float(samples.t[violation.sample])))

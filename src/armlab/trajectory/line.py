@@ -5,7 +5,9 @@
 with the line's own data (path parameter, requested poses); :meth:`CartesianLine.trajectory`
 wraps it in a :class:`~armlab.trajectory.Trajectory` to evaluate between samples. Or it
 raises :class:`~armlab.trajectory.errors.LineError` (a TrajectoryError: sample index,
-time, tool position, kind, the IK error as ``cause``).
+time, tool position, kind, the IK error as ``cause``), or
+:class:`~armlab.trajectory.errors.EnvelopeError` when a sample takes a link frame or the
+tool out of the model's safety envelope.
 
 Path, for s in [0, 1]: position ``p(s) = p0 + s·(p1 − p0)``; orientation
 ``R(s) = slerp(R0, R1; s)`` (scipy's Slerp: ``R(s) = exp(s·[φ]×)·R0`` with φ the
@@ -56,7 +58,7 @@ from armlab.model.robot import frozen_array
 from armlab.robot import Robot
 from armlab.spatial import rotation_angle, rpy_from_matrix
 from armlab.trajectory.errors import LineError
-from armlab.trajectory.limits import MotionLimits, motion_limits
+from armlab.trajectory.limits import MotionLimits, check_envelope, motion_limits
 from armlab.trajectory.trajectory import Trajectory, sample_times
 from armlab.units import format_angle, format_joint
 
@@ -135,6 +137,7 @@ def cartesian_line(robot: Robot, start: ArrayLike, goal: ArrayLike, duration: fl
                       f"{format_angle(float(ori.max()))} not honoured (positions exact)",
                       OrientationWarning, stacklevel=2)
     m = sampled_motion(robot.model, t, q, qd, qdd, source=f"Cartesian line of {robot.name}")
+    check_envelope(robot.model, m)
     return CartesianLine(m.robot, m.joint_names, m.prismatic, m.t, m.q, m.qd, m.qdd,
                          m.source, s=frozen_array(s), T_world_tool=frozen_array(T),
                          orientation_error=frozen_array(ori), limits=motion_limits(robot.model))

@@ -36,7 +36,13 @@ from armlab.model.motion_files import motion_record
 from armlab.model.robot import frozen_array
 from armlab.robot import Robot
 from armlab.trajectory._piecewise import PiecewisePolynomial, quintic_coefficients
-from armlab.trajectory.limits import LIMIT_NAMES, MotionLimits, check_samples, motion_limits
+from armlab.trajectory.limits import (
+    LIMIT_NAMES,
+    MotionLimits,
+    check_envelope,
+    check_samples,
+    motion_limits,
+)
 
 __all__ = ["MAX_SAMPLES", "Trajectory", "sample_count", "sample_times"]
 
@@ -219,8 +225,10 @@ class Trajectory:
         """Check every default sample against ``limits`` (default: the plan's, or the
         model's with ``velocity=``/``acceleration=`` overrides); returns ``self``.
 
-        Raises :class:`~armlab.trajectory.errors.JointRangeError` or
-        :class:`~armlab.trajectory.errors.SpeedLimitError`.
+        Then every sample's link frames and tool against the model's safety envelope.
+        Raises :class:`~armlab.trajectory.errors.JointRangeError`,
+        :class:`~armlab.trajectory.errors.SpeedLimitError` or
+        :class:`~armlab.trajectory.errors.EnvelopeError`.
         """
         unknown = sorted(set(overrides) - set(LIMIT_NAMES))
         if unknown:
@@ -230,6 +238,7 @@ class Trajectory:
             limits = (self.limits if self.limits is not None and not overrides
                       else motion_limits(self.model, **overrides))
         check_samples(self.samples(), limits)
+        check_envelope(self.model, self.samples())
         return self
 
     # -- export ------------------------------------------------------------------------
