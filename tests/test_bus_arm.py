@@ -16,6 +16,7 @@ from armlab.bus import (
     BusError,
     Decoder,
     DriverError,
+    GoalEnvelopeError,
     GoalLimitError,
     Instruction,
     MoveStopped,
@@ -27,6 +28,7 @@ from armlab.dynamics import gravity_torques
 from armlab.errors import InputError
 from armlab.model import sampled_motion
 from armlab.trajectory import Trajectory, cartesian_line
+from armlab.trajectory.errors import EnvelopeError
 
 ROBOTS = ["puma", "anthropomorphic", "scara"]
 
@@ -258,13 +260,19 @@ def test_no_goal_outside_the_limits_ever_leaves_the_driver(name: str,
         inside = bool(np.all((goal >= lo - 1e-9) & (goal <= hi + 1e-9)))
         # 3 s: in 1 s the SCARA's theta1 needs 6.2 N·m to go from home to its limit (the
         # quintic's inverse dynamics); its AX-12A stalls at 1.5 N·m, and overloads
+        # a goal (or the move to it) inside the limits may still go through the table:
+        # the safety envelope refuses it and nothing is sent either
+        refused = False
         if inside:
-            arm.move_to(goal, 3.0, fit=True)
+            try:
+                arm.move_to(goal, 3.0, fit=True)
+            except (GoalEnvelopeError, EnvelopeError):
+                refused = True
         else:
             with pytest.raises(GoalLimitError):
                 arm.move_to(goal, 3.0, fit=True)
         sent = goal_joint_values(arm, spy.goals(arm))
-        assert bool(sent) == inside
+        assert bool(sent) == (inside and not refused)
         for j, value in sent:
             assert lo[j] <= value <= hi[j], (arm.model.joints[j].name, value)
 

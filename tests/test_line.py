@@ -31,7 +31,8 @@ from armlab_testutils import get_robot
 #: lines every arm follows (mm; automatic orientation unless rpy, degrees)
 LINES: dict[str, tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...] | None]] = {
     "scara": ((300, 100, 100), (100, 350, 150), (0, 0, 30)),
-    "anthropomorphic": ((333, 36, -120), (195, 191, 32), None),
+    # above the table (z = 0, where the arm stands): a line through it is refused
+    "anthropomorphic": ((300, 36, 20), (195, 191, 32), None),
     "puma": ((350, 100, 200), (250, -200, 350), None),
 }
 #: continuity: no step between consecutive samples larger than the peak speed × dt

@@ -35,7 +35,7 @@ from numpy.polynomial import polynomial as npoly
 import armlab
 from armlab.app import cli, cmd_traj
 from armlab.errors import ArmlabError, InputError
-from armlab.model import read_motion_csv, write_motion_csv
+from armlab.model import Envelope, read_motion_csv, write_motion_csv
 from armlab.trajectory import (
     DEFAULT_ACCELERATION_TIME,
     DEFAULT_PRISMATIC_SPEED,
@@ -62,7 +62,12 @@ def puma() -> armlab.Robot:
 
 @pytest.fixture(scope="module")
 def robots() -> dict[str, armlab.Robot]:
-    return {name: armlab.load_robot(name) for name in ARMS}
+    """The arms in free space, without their safety envelope: these random moves sweep
+    each joint's whole range, many of them through the table (tests/test_envelope.py
+    checks the envelope); here the rules are the joints' limits and the timing."""
+    return {name: armlab.Robot(dataclasses.replace(armlab.load_robot(name).model,
+                                                   envelope=Envelope()))
+            for name in ARMS}
 
 
 def random_move(robot: armlab.Robot, rng: np.random.Generator, vias: int = 0,

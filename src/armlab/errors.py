@@ -269,13 +269,16 @@ class EnvelopeViolation:
 
     def describe(self) -> str:
         """``tool at sample 12 (t = 0.120 s) is 0.4 mm below the floor z = 0.0 mm;
-        deepest: tool, 139.0 mm at sample 200``: the one text of an envelope violation."""
+        deepest: tool, 139.0 mm at sample 200`` (the deepest left out when it is the same
+        point and sample): the one text of an envelope violation."""
         when = "" if self.time is None else f" (t = {self.time:.3f} s)"
         how = "below" if self.region.startswith("the floor") else "inside"
-        return (f"{self.point} at sample {self.sample}{when} is "
-                f"{format_length(self.depth, 1)} {how} {self.region}; deepest: "
-                f"{self.worst_point}, {format_length(self.worst_depth, 1)} at sample "
-                f"{self.worst_sample}")
+        text = (f"{self.point} at sample {self.sample}{when} is "
+                f"{format_length(self.depth, 1)} {how} {self.region}")
+        if (self.worst_point, self.worst_sample) == (self.point, self.sample):
+            return text
+        return (f"{text}; deepest: {self.worst_point}, "
+                f"{format_length(self.worst_depth, 1)} at sample {self.worst_sample}")
 
 
 def _amount(value: float, prismatic: bool) -> str:
