@@ -15,8 +15,6 @@ ATmega2560 at 16 MHz (16 cycles a µs) and armlab's host, which allows any devic
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -71,18 +69,22 @@ def traced(trace: Path, key: str) -> list[dict[str, Any]]:
     return [e for e in events if key in e]
 
 
-def test_sim_bus_with_the_simavr_board_is_scanned_and_stops_cleanly(simavr_build: None
-                                                                    ) -> None:
+def test_sim_bus_with_the_simavr_board_is_scanned_and_stops_cleanly(
+        simavr_build: None, capsys: pytest.CaptureFixture[str]) -> None:
     proc, path = start_sim_bus("--pty", "--board", "simavr", robot="scara")
+    found = []
     try:
         assert path.startswith("/dev/"), path
-        scan = subprocess.run([sys.executable, "-m", "armlab", "bus", "scan", path,
-                               "--ids", "0-110"], capture_output=True, text=True,
-                              timeout=STARTUP, check=False)
+        # in process, so with the tests' reply margin (the library's 10 ms is for a host
+        # that runs little else: a scan subprocess beside simavr on two loaded cores
+        # missed servo 1); every absent ID costs a timeout, so two short ranges
+        for ids in ("0-4", "98-102"):
+            code, out, err = run_cli(capsys, "bus", "scan", path, "--ids", ids)
+            assert code == 0, err
+            found += [line.split() for line in out.splitlines()
+                      if line.strip().startswith("ID")]
     finally:
         stop_sim_bus(proc)                     # SIGTERM: status 0, nothing on stderr
-    assert scan.returncode == 0, scan.stderr
-    found = [line.split() for line in scan.stdout.splitlines() if line.strip().startswith("ID")]
     assert [(int(f[1]), int(f[3])) for f in found] == [
         (1, 12), (2, 12), (3, 12), (BOARD_ID, BOARD_MODEL_NUMBER)]
 
