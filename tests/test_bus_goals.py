@@ -4,6 +4,7 @@ as 1023)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,11 +12,18 @@ import pytest
 
 from armlab.bus.conversions import BOARD_LENGTH_UNIT, JointMap, raw_to_joint
 from armlab.bus.goals import Goals
-from armlab.model import load_model
+from armlab.model import Envelope, RobotModel, load_model
+
+
+def free(model_name: str) -> RobotModel:
+    """The arm without its safety envelope: these goals sit on every joint's limit at
+    once, some through the table (tests/test_envelope.py checks the envelope); here the
+    rule is the encoding."""
+    return dataclasses.replace(load_model(model_name), envelope=Envelope())
 
 
 def decode(model_name: str, q: np.ndarray) -> dict[int, int]:
-    goals = Goals(load_model(model_name))
+    goals = Goals(free(model_name))
     return {sid: item[0] | item[1] << 8 for sid, item in
             goals.payloads(goals.check(q)[0], np.zeros(len(q))).items()}
 
