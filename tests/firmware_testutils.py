@@ -14,12 +14,14 @@ import os
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from armlab_testutils import scaled
 
-__all__ = ["FIRMWARE", "build", "missing_tools", "under_ci"]
+__all__ = ["FIRMWARE", "build", "missing_tools", "sdk_pings_the_scara_and_its_board",
+           "under_ci"]
 
 FIRMWARE = Path(__file__).resolve().parents[1] / "firmware"
 
@@ -70,3 +72,19 @@ def build(target: str) -> Path:
     if failure is not None:
         pytest.fail(failure)
     return FIRMWARE
+
+
+def sdk_pings_the_scara_and_its_board(port: Any, ph: Any) -> None:
+    """ROBOTIS's dynamixel-sdk, through a board program, pings the SCARA's three AX-12A
+    (IDs 1..3, model 12) and the board (ID 100, model 2816), and an absent ID times out
+    through the board as it would without one."""
+    import dynamixel_sdk as dx
+
+    from test_bus_sdk_interop import check, retried
+    numbers = {}
+    for servo_id in (1, 2, 3, 100):
+        numbers[servo_id], result, error = retried(ph.ping, port, servo_id)
+        check(result, error)
+    assert numbers == {1: 12, 2: 12, 3: 12, 100: 2816}
+    _, result, _ = ph.ping(port, 42)               # nobody: the board times out too
+    assert result == dx.COMM_RX_TIMEOUT

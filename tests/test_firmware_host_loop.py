@@ -39,7 +39,7 @@ from bus_testutils import (
     start_sim_bus,
     stop_sim_bus,
 )
-from firmware_testutils import build
+from firmware_testutils import build, sdk_pings_the_scara_and_its_board
 
 BOARD_ID, BOARD_MODEL_NUMBER = 100, 2816                    # the project's board
 GOAL, PRESENT, MOVING = 30, 36, 46                          # servo and board alike
@@ -294,13 +294,7 @@ def test_the_dynamixel_sdk_pings_reads_and_sync_writes_through_the_board(
     assert port.openPort() and port.setBaudRate(1_000_000)
     ph = dx.PacketHandler(1.0)
     try:
-        numbers = {}
-        for servo_id in (*SCARA_IDS, BOARD_ID):
-            numbers[servo_id], result, error = retried(ph.ping, port, servo_id)
-            check(result, error)
-        assert numbers == {1: 12, 2: 12, 3: 12, BOARD_ID: BOARD_MODEL_NUMBER}
-        _, result, _ = ph.ping(port, 42)               # nobody: the board times out too
-        assert result == dx.COMM_RX_TIMEOUT
+        sdk_pings_the_scara_and_its_board(port, ph)
         for servo_id in (*SCARA_IDS, BOARD_ID):
             check(*retried(ph.write1ByteTxRx, port, servo_id, TORQUE_ENABLE, 1))
         goals = {1: 562, 2: 462, 3: 542, BOARD_ID: 500}    # the board's: 50 mm

@@ -30,7 +30,7 @@ from armlab.bus.sim.firmware import FirmwareBoard
 from armlab.model import load_model
 from armlab_testutils import run_cli
 from bus_testutils import DEADLINE, STARTUP, Recorder, poll, start_sim_bus, stop_sim_bus
-from firmware_testutils import build
+from firmware_testutils import build, sdk_pings_the_scara_and_its_board
 
 pytestmark = pytest.mark.slow      # simavr and the servos' server on ptys
 
@@ -174,13 +174,7 @@ def test_the_dynamixel_sdk_pings_the_servos_and_the_board_through_it(
     assert port.openPort() and port.setBaudRate(1_000_000)
     ph = dx.PacketHandler(1.0)
     try:
-        numbers = {}
-        for servo_id in (*SCARA_IDS, BOARD_ID):
-            numbers[servo_id], result, error = retried(ph.ping, port, servo_id)
-            check(result, error)
-        assert numbers == {1: 12, 2: 12, 3: 12, BOARD_ID: BOARD_MODEL_NUMBER}
-        _, result, _ = ph.ping(port, 42)               # nobody: the board times out too
-        assert result == dx.COMM_RX_TIMEOUT
+        sdk_pings_the_scara_and_its_board(port, ph)
         value, result, error = retried(ph.read1ByteTxRx, port, BOARD_ID, TORQUE_ENABLE)
         check(result, error)
         assert value == 0
