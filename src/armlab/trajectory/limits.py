@@ -36,8 +36,8 @@ from armlab.model.robot import Joint, frozen_array
 from armlab.trajectory.errors import EnvelopeError, JointRangeError, Quantity, SpeedLimitError
 
 __all__ = ["DEFAULT_ACCELERATION_TIME", "DEFAULT_PRISMATIC_SPEED", "DEFAULT_REVOLUTE_SPEED",
-           "LIMIT_NAMES", "RATE_TOLERANCE", "MotionLimits", "check_samples", "check_waypoints",
-           "motion_limits"]
+           "LIMIT_NAMES", "RATE_TOLERANCE", "MotionLimits", "check_envelope", "check_samples",
+           "check_waypoints", "motion_limits"]
 
 FloatArray = NDArray[np.float64]
 
