@@ -274,9 +274,10 @@ def test_the_legacy_mode_moves_the_revolute_joints(host_build: None) -> None:
             goal = np.array([0.3, -0.2, 0.020, 0.1])      # l5 stays (the old protocol)
             report = arm.move_to(goal, 0.8, settle=DEADLINE)
             assert report.arrived, report.summary()
-        sim: Any = servos
-        assert np.allclose(sim.joint_positions()[[0, 1, 3]], goal[[0, 1, 3]],
-                           atol=1.5 * AX_UNIT)
+        sim: Any = servos        # on the physics a servo may still swing in to its rest
+        q = poll(sim.joint_positions, lambda q: np.allclose(
+            q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT), "the servos at rest")
+        assert np.allclose(q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT)
         assert board.close() == 0, board.stderr
 
 
