@@ -396,3 +396,39 @@ def test_a_payload_makes_the_simulated_arm_sag() -> None:
         assert s.inputs.payload_kg == 0.25
     finally:
         s.close()
+
+
+def test_a_bench_call_runs_on_the_bus_thread_and_its_failure_is_the_message(
+        session: Session) -> None:
+    wait_for(lambda: session.connected)
+    results: list[tuple[object, str]] = []
+    assert session.on_arm("diagnose", lambda arm: arm.joints(),
+                          lambda q: results.append((q, threading.current_thread().name)))
+    wait_for(lambda: bool(results))
+    q, thread = results[0]
+    assert thread == session.worker.thread.name and np.shape(q) == (6,)
+
+    def fails(arm: object) -> None:
+        raise KinematicsError("J3 at 200° is outside its limit 180°")
+    assert session.on_arm("jog", fails)
+    wait_for(lambda: "J3 at 200°" in session.message.text)
+    assert session.message.kind == "error"
+    session.close_port()
+    wait_for(lambda: not session.connected)
+    assert not session.on_arm("diagnose", lambda arm: None)
+    assert "port is closed" in session.message.text
+
+
+def test_send_streams_a_motion_and_refuses_a_second_one_while_it_runs(
+        session: Session) -> None:
+    wait_for(lambda: session.connected and session.measured is not None)
+    robot = session.robot
+    start = session.measured
+    assert start is not None
+    goal = np.clip(start + 0.05, robot.lower, robot.upper)
+    motion = point_to_point(robot, start, goal, 1.0)
+    assert session.send(motion, "jog")
+    assert session.moving and not session.send(motion, "jog")
+    assert "a move is running" in session.message.text
+    wait_for(lambda: not session.moving)
+    assert session.last_report is not None and session.last_report.arrived

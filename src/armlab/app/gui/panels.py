@@ -75,6 +75,7 @@ class Panels:
             self._build_plots(gui)
         with self.plots_panel.add_tab("Tracking error", viser.Icon.WAVE_SINE):
             self._build_tracking(gui)
+        self.bench_panel: viser.PanelHandle | None = None    # made with its first tab
         names = session.offer.names
         self.robot = gui.add_dropdown("Robot", names, initial_value=session.robot.name,
                                       hint="switch arms: " + ", ".join(names))
@@ -99,6 +100,14 @@ class Panels:
                              "Drag the gizmo to preview a target.*")
         self.rebuild_joints(session)
         self.rebuild_plots(session)
+
+    def bench_tab(self, title: str, icon: viser.IconName) -> viser.GuiTabHandle:
+        """A new tab of the bench panel (jog, teach, programs, diagnostics), the panel
+        docked below the controls on the right."""
+        if self.bench_panel is None:
+            self.bench_panel = self.server.gui.add_panel()
+            self.bench_panel.dock_below(self.server.gui.main_panel)
+        return self.bench_panel.add_tab(title, icon)
 
     # --- building -----------------------------------------------------------------------
     def _build_status(self, gui: viser.GuiApi) -> None:

@@ -58,6 +58,7 @@ from armlab.app.gui.worker import (
     Moving,
     Stopped,
 )
+from armlab.bus import Arm
 from armlab.bus.arm import FollowReport
 from armlab.bus.transport import latency_warning
 from armlab.errors import ArmlabError
@@ -239,6 +240,39 @@ class Session:
     def _say(self, text: str, kind: str = "info") -> None:
         self.message = Message(text, kind)
         self._changed("message")
+
+    def say(self, text: str, kind: str = "info") -> None:
+        """Show ``text`` as the session's message (``kind``: info, warning or error): what
+        a bench tool (jog, teach, programs, diagnostics) tells the user."""
+        with self._lock:
+            self._say(text, kind)
+
+    def on_arm(self, kind: str, fn: Callable[[Arm], object],
+               done: Callable[[object], None] | None = None) -> bool:
+        """Run ``fn(arm)`` on the bus thread (:meth:`ArmWorker.call`); False (and a
+        message why) with the port closed. A failure becomes the message."""
+        with self._lock:
+            if not self.connected:
+                self._say("the port is closed: open it first", "error")
+                return False
+            self.worker.call(kind, fn, done)
+        return True
+
+    def send(self, motion: Motion, what: str = "move") -> bool:
+        """Stream ``motion`` (a jog step, a program's move) on the arm, as Move does:
+        False (and a message why) with the port closed or a move running. The driver
+        checks it again (limits, envelope, a start where the arm is)."""
+        with self._lock:
+            if not self.connected:
+                self._say(f"the port is closed: open it to {what}", "error")
+                return False
+            if self.moving:
+                self._say(f"a move is running: wait, or stop it ({what})", "error")
+                return False
+            self.moving = True
+        self._changed("moving")
+        self.worker.follow(motion)
+        return True
 
     # --- derived ------------------------------------------------------------------------
     @property

@@ -27,7 +27,7 @@ import threading
 import time
 import webbrowser
 from collections.abc import Callable, Iterator, Sequence
-from typing import Protocol, TypeVar
+from typing import ClassVar, Protocol, TypeVar
 
 import numpy as np
 import viser
@@ -52,7 +52,7 @@ from armlab.errors import ArmlabError
 from armlab.robot import Robot
 from armlab.trajectory import sample_workspace
 
-__all__ = ["WATCHING", "GuiApp", "serve_gui"]
+__all__ = ["BENCH", "WATCHING", "BenchTab", "GuiApp", "serve_gui"]
 
 WATCHING = "watching — another tab has control"
 CONTROLLING = "this tab controls the arm"
@@ -60,6 +60,25 @@ WORKSPACE_SAMPLES = 100_000
 PREVIEW_PERIOD = 0.15         # s between live IK previews while the gizmo is dragged
 READOUT_PERIOD = 0.2          # s between joint-table refreshes from measured joints
 
+
+
+class BenchTab(Protocol):
+    """A bench tool's tab (jog, teach, programs, diagnostics), built in its own module:
+    ``Tab(app, tab)`` adds its controls inside ``tab`` (a tab of the bench panel),
+    wiring them through :meth:`GuiApp.guard`; the app then calls :meth:`on_session`
+    with what the session says changed (its lock held, values assigned quietly) and
+    :meth:`rebuild` when the robot changes."""
+
+    TITLE: ClassVar[str]
+    ICON: ClassVar[viser.IconName]
+
+    def __init__(self, app: GuiApp, tab: viser.GuiTabHandle) -> None: ...
+    def on_session(self, what: str) -> None: ...
+    def rebuild(self) -> None: ...
+
+
+#: the bench tools' tabs, in the order shown
+BENCH: tuple[type[BenchTab], ...] = ()
 
 
 class _Event(Protocol):
@@ -129,6 +148,8 @@ class GuiApp:
                                   self._control(self._on_drag))
             self._drawn = session.robot
             self._wire()
+            self.bench: list[BenchTab] = [
+                tab(self, self.panels.bench_tab(tab.TITLE, tab.ICON)) for tab in BENCH]
         session.subscribe(self._on_session)
         with self._lock:
             self._rebuild()      # after subscribing: nothing the session says is missed
@@ -184,6 +205,22 @@ class GuiApp:
                     f"internal error ({type(exc).__name__}); the terminal has a line "
                     "about it", "error"))
         return callback
+
+    def guard(self, action: Callable[[E], object]) -> Callable[[E], None]:
+        """The callback to give a bench tab's control: ``action(event)`` for the
+        controlling tab only, after the control's check (:meth:`accepts`); a watching
+        tab's event is set back, a failure of ours is one line."""
+        return self._control(action)
+
+    def accepts(self, handle: object, check: widgets.Check) -> None:
+        """What ``handle`` may send (:mod:`.widgets`), checked before its action runs;
+        its present value is the one a refused value is set back to."""
+        self._checks[id(handle)] = check
+        self._remember(handle)
+
+    def quiet(self) -> contextlib.AbstractContextManager[None]:
+        """Inside, values assigned to controls show the session (no action runs)."""
+        return self._quiet()
 
     def _check(self, target: object) -> None:
         """InputError when ``target``'s new value is not one its control may send."""
@@ -397,6 +434,8 @@ class GuiApp:
             return
         p, s = self.panels, self.session
         with self._lock, self._quiet():
+            for tab in self.bench:
+                tab.on_session(what)
             if what == "robot":
                 self._rebuild()
             elif what in ("target", "payload"):
@@ -459,6 +498,8 @@ class GuiApp:
             self.scene.move_target(self._target_m())
             self._drawn_measured = None
             self.scene.draw_measured(None if s.measured is None else s.frames(s.measured))
+            for tab in getattr(self, "bench", ()):
+                tab.rebuild()
 
     def _draw_commanded(self) -> None:
         s = self.session

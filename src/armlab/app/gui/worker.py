@@ -19,7 +19,7 @@ import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypedDict
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -166,6 +166,14 @@ class ArmWorker:
     def torque(self, on: bool) -> None:
         self._jobs.put(_Job("torque", (on,)))
 
+    def call(self, kind: str, fn: Callable[[Arm], Any],
+             done: Callable[[Any], None] | None = None) -> None:
+        """Run ``fn(arm)`` on the bus thread in turn with the other jobs (a bench tool's
+        reads and writes: a servo's diagnostics, torque on some joints); ``done(result)``
+        then runs there too. A failure is a :class:`JobFailed` of ``kind``, as any job's;
+        with the port closed ``fn`` does not run."""
+        self._jobs.put(_Job("call", (kind, fn, done)))
+
     def stop(self) -> None:
         """Stop a running move now and drop the queued jobs; the arm holds."""
         dropped = []
@@ -214,11 +222,12 @@ class ArmWorker:
             except MoveStopped as exc:      # the user's STOP ended the move: no failure
                 self.listener(Stopped(str(exc)))
             except (ArmlabError, OSError) as exc:
-                self.listener(JobFailed(job.kind, str(exc)))
+                self.listener(JobFailed(_kind(job), str(exc)))
                 if isinstance(exc, BusError) and job.kind == "connect":
                     self._drop_arm(str(exc))
             except Exception as exc:  # a bug of ours must not kill the thread that owns the bus
-                self.listener(JobFailed(job.kind, f"internal error in {job.kind}: {exc!r}"))
+                self.listener(JobFailed(_kind(job), f"internal error in {_kind(job)}: "
+                                                    f"{exc!r}"))
             finally:
                 self._jobs.task_done()
 
@@ -244,6 +253,10 @@ class ArmWorker:
                 self._arm.torque(on)
             case "hold", _:
                 self._arm.stop()
+            case "call", (str(), fn, done) if callable(fn):
+                result = fn(self._arm)
+                if callable(done):
+                    done(result)
             case _:
                 raise TypeError(f"no such job: {job}")
 
@@ -266,3 +279,10 @@ class ArmWorker:
                 arm.close()
             finally:
                 self.listener(Disconnected(reason))
+
+
+def _kind(job: _Job) -> str:
+    """What a failure is reported as: a call's own kind, any other job's."""
+    if job.kind == "call" and job.args and isinstance(job.args[0], str):
+        return job.args[0]
+    return job.kind
