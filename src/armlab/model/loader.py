@@ -45,11 +45,13 @@ the board can reach and a supply voltage the servos can report (:mod:`armlab.mod
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+from numpy.typing import NDArray
 
 from armlab import spatial, units
 from armlab.errors import InputError, ModelError
@@ -69,7 +71,7 @@ from armlab.model.robot import (
 )
 from armlab.model.servos import ServoModel, servo_catalog
 
-__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path", "shipped_name"]
+__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path", "read_pose", "shipped_name"]
 
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 IK_FAMILIES = ("scara", "anthropomorphic", "puma", "numeric")
@@ -339,18 +341,23 @@ def _poses(f: Fields, joints: tuple[Joint, ...], u: _Units) -> MappingProxyType[
     if not f.has("home"):
         raise f.error("home", None, "required pose is missing")
     scales = np.array([u.length if j.prismatic else u.angle for j in joints])
-    limits = JointLimits.of("", joints)
-    poses = {}
-    for name in f.data:
-        f.check_label(name, name)
-        q = np.array(f.numbers(name, length=len(joints))) * scales
-        for j, value, scale, out in zip(joints, q, scales, limits.outside(q), strict=True):
-            if out:
-                raise f.error(name, f.data[name],
-                              f"joint {j.name} = {value / scale:g} is outside its limits "
-                              f"[{j.lower / scale:g}, {j.upper / scale:g}]")
-        poses[name] = frozen_array(limits.snap(q))
-    return MappingProxyType(poses)
+    return MappingProxyType({name: read_pose(f, name, joints, scales) for name in f.data})
+
+
+def read_pose(f: Fields, name: str, joints: Sequence[Joint],
+              scales: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The pose ``f[name]``: one value per joint in the file's units (``scales``: SI per
+    file unit, per joint), inside the joints' limits, in SI (frozen). A model's
+    ``[poses]`` and a project's poses are read by this one rule."""
+    f.check_label(name, name)
+    q = np.array(f.numbers(name, length=len(joints))) * scales
+    limits = JointLimits.of("", tuple(joints))
+    for j, value, scale, out in zip(joints, q, scales, limits.outside(q), strict=True):
+        if out:
+            raise f.error(name, f.data[name],
+                          f"joint {j.name} = {value / scale:g} is outside its limits "
+                          f"[{j.lower / scale:g}, {j.upper / scale:g}]")
+    return frozen_array(limits.snap(q))
 
 
 def _gripper(f: Fields, u: _Units, catalog: dict[str, ServoModel]) -> Gripper:
