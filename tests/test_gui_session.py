@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from armlab import load_robot
 from armlab.app.gui.session import Session
 from armlab.bus.sim import VirtualClock
-from armlab.errors import KinematicsError
+from armlab.errors import KinematicsError, ModelError
 from armlab.model import sampled_motion
 from armlab.trajectory import point_to_point
 from bus_testutils import DEADLINE, STARTUP, HeldClock, come_to_rest, scaled
@@ -432,3 +433,24 @@ def test_send_streams_a_motion_and_refuses_a_second_one_while_it_runs(
     assert "a move is running" in session.message.text
     wait_for(lambda: not session.moving)
     assert session.last_report is not None and session.last_report.arrived
+
+
+def test_the_session_keeps_the_arms_project_and_saves_it(tmp_path: Path) -> None:
+    path = tmp_path / "lab.project.toml"
+    s = Session("puma", connect=False, project=path)
+    try:
+        assert s.project.path == path and not s.project.poses
+        seen: list[str] = []
+        s.subscribe(seen.append)
+        assert s.save_project(s.project.with_pose("pick", s.robot.home))
+        assert "project" in seen and "pick = [" in path.read_text()
+        assert list(s.project.poses) == ["pick"]
+        far = s.project.with_pose("far", np.full(6, 3.0))
+        assert not s.save_project(far)
+        assert s.message.kind == "error" and "poses.far" in s.message.text
+        assert list(s.project.poses) == ["pick"]             # unchanged
+    finally:
+        s.close()
+    path.write_text('[project]\nrobot = "scara"\n')
+    with pytest.raises(ModelError, match="this project is for another arm"):
+        Session("puma", connect=False, project=path)

@@ -51,6 +51,9 @@ def register(sub: Subcommands) -> None:
                         "http://192.168.1.5:8080 (repeatable)")
     p.add_argument("--allow-remote-bus", action="store_true",
                    help="let a tab's port URL reach socket:// on another host")
+    p.add_argument("--project", default=None, metavar="FILE",
+                   help="the first arm's poses and programs (default: beside its model "
+                        "file; ROBOT.project.toml here for a shipped arm)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
 
 
@@ -65,7 +68,7 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
     origins = [check_origin(o) for o in args.allow_origin]
     robots = [load_robot(r) for r in args.robot]
     offer = Offer(robots, bus=args.bus, allow_remote_bus=args.allow_remote_bus)
-    session = Session(robots[0], args.bus, offer=offer)
+    session = Session(robots[0], args.bus, offer=offer, project=args.project)
     stop = threading.Event()
     try:
         app = serve_gui(session, host=args.host, port=args.http_port,

@@ -16,7 +16,8 @@ refusal is an error message, and nothing changes).
 
 The view (:mod:`armlab.app.gui.view`) calls the actions and listens to ``on_change(what)``
 with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``,
-``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``, ``"payload"``;
+``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``, ``"payload"``,
+``"project"`` (the arm's poses and programs, :attr:`Session.project`, saved);
 listeners run on the caller's thread, on the bus worker's or on the session's publisher.
 
 The simulated arm is physical (servos on the arm's dynamics): :meth:`Session.set_payload`
@@ -37,7 +38,8 @@ from __future__ import annotations
 import threading
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,6 +66,7 @@ from armlab.bus.transport import latency_warning
 from armlab.errors import ArmlabError
 from armlab.model import Motion, SampledMotion
 from armlab.model.geometry import LinkShapes, link_shapes
+from armlab.model.project import Project, load_project, project_path, save_project
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import point_to_point
 
@@ -154,7 +157,8 @@ class Session:
 
     def __init__(self, robot: str | Robot = "puma", bus: str | None = None, *,
                  offer: Offer | None = None, connect: bool = True,
-                 connect_options: ConnectOptions | None = None):
+                 connect_options: ConnectOptions | None = None,
+                 project: Path | str | None = None):
         self._lock = threading.RLock()
         self._measured_lock = threading.Lock()
         self._listeners: list[Listener] = []
@@ -174,6 +178,8 @@ class Session:
         #: set once the last opening of the port is over, connected or failed
         self.settled = threading.Event()
         first = load_robot(robot) if isinstance(robot, str) else robot
+        # the first arm's project file (its default path when None); ModelError at once
+        self._first_project = load_project(first.model, project)
         self.offer = Offer([first], bus=bus) if offer is None else offer
         self._start_thread(self._publish_measured, "armlab-measured")
         with self._lock:
@@ -190,6 +196,7 @@ class Session:
         """A new arm's state and its worker (under the lock); the previous worker's events
         are ignored from here on."""
         self.robot = robot
+        self.project = self._project_of(robot)
         self.solutions: list[operations.Solution] = []
         self.selected: int | None = None
         self.commanded: FloatArray = robot.home.copy()
@@ -211,6 +218,33 @@ class Session:
         # that now in the background, not when the user first presses Calculate
         target = list(self.inputs.target_mm)
         self._start_thread(lambda: self._warm_up(robot, target), "armlab-warm-up")
+
+    def _project_of(self, robot: Robot) -> Project:
+        """The arm's project: the one given at start for the first arm, else the file at
+        its default path (a malformed one is said, and the arm starts with none)."""
+        first = self._first_project
+        if robot.name == first.robot:
+            return first
+        try:
+            return load_project(robot.model)
+        except ArmlabError as exc:
+            self._say(f"project not loaded: {exc}", "error")
+            return Project(robot.name, project_path(robot.model))
+
+    def save_project(self, project: Project) -> bool:
+        """Write ``project`` (the arm's poses and programs) to its file and make it the
+        session's; False (and a message why: the file and the field) when it cannot be."""
+        with self._lock:
+            try:
+                path = save_project(self.robot.model, project)
+            except (ArmlabError, OSError) as exc:
+                self._say(f"project not saved: {exc}", "error")
+                return False
+            self.project = replace(project, path=path)
+            if self.robot.name == self._first_project.robot:
+                self._first_project = self.project
+            self._changed("project")
+        return True
 
     def _warm_up(self, robot: Robot, target: list[float]) -> None:
         steps: list[Callable[[], object]] = [
