@@ -8,15 +8,17 @@ per segment) and returns a frozen :class:`Trajectory`: a motion
 joints) that also evaluates at any time, samples at ``k·dt`` and the end, and exports the
 document's table. ``Trajectory.from_samples`` wraps samples computed elsewhere.
 ``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept; the
-line is a motion too); ``reach`` tests a pose exactly; ``sample_workspace`` maps the
-workspace (sections, volume, the document's radii); ``armlab.trajectory.plots`` draws
-motions and workspaces (matplotlib). Errors: :mod:`armlab.trajectory.errors`.
+line is a motion too); ``plan_program`` plans and checks a whole program (joint moves,
+lines, gripper steps, waits) before the arm moves; ``reach`` tests a pose exactly;
+``sample_workspace`` maps the workspace (sections, volume, the document's radii);
+``armlab.trajectory.plots`` draws motions and workspaces (matplotlib). Errors: :mod:`armlab.trajectory.errors`.
 """
 
 from armlab.trajectory.errors import (
     JointRangeError,
     LineError,
     PeriodTooShortError,
+    ProgramError,
     SpeedLimitError,
     TrajectoryError,
 )
@@ -38,6 +40,7 @@ from armlab.trajectory.line import (
     reach_trajectory,
 )
 from armlab.trajectory.planner import point_to_point
+from armlab.trajectory.program import PlannedStep, ProgramPlan, plan_program
 from armlab.trajectory.profiles import PROFILE_ALIASES, PROFILES
 from armlab.trajectory.trajectory import Trajectory, sample_times
 from armlab.trajectory.workspace import AnalyticRadii, Workspace, analytic_radii, sample_workspace
@@ -55,6 +58,9 @@ __all__ = [
     "MotionLimits",
     "PathReach",
     "PeriodTooShortError",
+    "PlannedStep",
+    "ProgramError",
+    "ProgramPlan",
     "ReachResult",
     "SpeedLimitError",
     "Trajectory",
@@ -64,6 +70,7 @@ __all__ = [
     "cartesian_line",
     "check_samples",
     "motion_limits",
+    "plan_program",
     "point_to_point",
     "reach",
     "reach_poses",

@@ -16,9 +16,11 @@
         │   │                              limit (joint, time, needed, limit, time stretch)
         │   └── PeriodTooShortError        a requested period is too short for a joint:
         │                                  needed speed, the limit, the shortest period
-        └── LineError                      a Cartesian line leaves the workspace, hits a
-                                           limit or a singularity at a named sample (the
-                                           IK error as ``cause``)
+        ├── LineError                      a Cartesian line leaves the workspace, hits a
+        │                                  limit or a singularity at a named sample (the
+        │                                  IK error as ``cause``)
+        └── ProgramError                   a program's step cannot be planned: the program,
+                                           the step's number and kind, the error as ``cause``
 
 Bad arguments (shapes, NaN, unknown profile names, a missing period) are
 :class:`armlab.errors.InputError`, as everywhere else in armlab. Every error carries its
@@ -39,7 +41,7 @@ from armlab.errors import ArmlabError, EnvelopeViolation, IKError, LimitViolatio
 from armlab.units import format_joint, format_length
 
 __all__ = ["EnvelopeError", "JointRangeError", "LineError", "PeriodTooShortError",
-           "SpeedLimitError", "TrajectoryError", "format_rate"]
+           "ProgramError", "SpeedLimitError", "TrajectoryError", "format_rate"]
 
 Quantity = Literal["speed", "acceleration"]
 
@@ -166,3 +168,25 @@ class LineError(TrajectoryError):
         where = ", ".join(format_length(float(v), 1) for v in position)
         super().__init__(f"{robot}: line sample {index} of {samples} (t = {time:.3f} s, "
                          f"tool at ({where})): {kind}: {detail}")
+
+
+class ProgramError(TrajectoryError):
+    """Step ``step`` (1-based, of ``steps``) of program ``program`` cannot be planned.
+
+    ``kind``: the step's kind ("move", "joints", "line", "gripper", "wait"); ``what``: the
+    step as people read it ("line to (300, 100, 150) mm"); ``cause``: the error of the
+    planner or the check that refused it (an :class:`~armlab.errors.ArmlabError`);
+    ``note``: what the caller adds ("nothing was sent").
+    """
+
+    def __init__(self, *, program: str, step: int, steps: int, kind: str, what: str,
+                 cause: ArmlabError, note: str = ""):
+        self.program, self.step, self.steps, self.kind = program, step, steps, kind
+        self.what, self.cause, self.note = what, cause, note
+        super().__init__(f"program {program!r}, step {step} of {steps} ({what}): {cause}"
+                         + (f"; {note}" if note else ""))
+
+    def noted(self, note: str) -> ProgramError:
+        """This error with ``note`` appended to its text."""
+        return ProgramError(program=self.program, step=self.step, steps=self.steps,
+                            kind=self.kind, what=self.what, cause=self.cause, note=note)
