@@ -202,6 +202,9 @@ EXPLICIT: list[list[str]] = [
     ["move", "puma", "--to", *Z6, "--gripper", "nan"],
     ["move", "puma", "--to", *Z6, "--baud", "x"],
     ["move", "puma", "--to", *Z6, "--bus", "nosuch://x"],
+    ["run"], ["run", MISSING], ["run", MISSING, "demo"], ["run", MISSING, "demo", "--check"],
+    ["run", MISSING, "demo", "--baud", "x"], ["run", "/etc/hostname", "demo"],
+    ["run", "/nonexistent-armlab-dir", "demo", "--bus", "nosuch://x"],
 ]
 
 

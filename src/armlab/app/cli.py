@@ -176,6 +176,8 @@ COMMANDS: dict[str, Command] = {
                     "inertials, DC-motor actuators, table; needs armlab[mujoco])"),
     "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
     "move": Command("cmd_bus", "move an arm to joint values (default: the simulated arm)"),
+    "run": Command("cmd_run", "run a program of a project file on an arm, planned and "
+                   "checked whole before anything is sent (default: the simulated arm)"),
     "sim-bus": Command("cmd_simbus", "serve a simulated arm's Dynamixel bus on a pty or "
                        "TCP; prints the device path or URL on its first line"),
     "gui": Command("cmd_gui", "the lab GUI in the browser: IK, FK, planning, moving the "

@@ -44,7 +44,7 @@ from armlab.model.project import GripperStep, Program
 from armlab.robot import Robot
 from armlab.trajectory import PlannedStep, ProgramError, ProgramPlan, plan_program
 
-__all__ = ["MIN_REMAINING", "ProgramRunner", "RunState", "StepProgress"]
+__all__ = ["MIN_REMAINING", "ProgramRunner", "RunState", "StepProgress", "start_pose"]
 
 FloatArray = NDArray[np.float64]
 RunState = Literal["ready", "running", "paused", "stopped", "done"]
@@ -108,8 +108,12 @@ class ProgramRunner:
         return self._next
 
     def check(self, q_start: FloatArray) -> ProgramPlan:
-        """The whole program planned from ``q_start (n,)`` (SI), checked; nothing sent."""
-        return plan_program(self.robot, self.program, q_start, self.dt)
+        """The whole program planned from ``q_start (n,)`` (SI), checked; nothing sent
+        (a refusal says so)."""
+        try:
+            return plan_program(self.robot, self.program, q_start, self.dt)
+        except ProgramError as exc:
+            raise exc.noted("nothing was sent") from exc.cause
 
     # --- any thread -------------------------------------------------------------------
     def pause(self) -> None:
@@ -144,7 +148,7 @@ class ProgramRunner:
                 self._next, self._remaining = 1, 1.0
             self._state, self._request = "running", None
         try:
-            plan = plan_program(self.robot, self.program, _here(arm), self.dt,
+            plan = plan_program(self.robot, self.program, start_pose(arm), self.dt,
                                 first=self._next, remaining=self._remaining)
         except ProgramError as exc:
             self._end("paused" if self._next > 1 else "ready")
@@ -229,7 +233,7 @@ class ProgramRunner:
                                           planned.what, state, planned.duration, report))
 
 
-def _here(arm: Arm) -> FloatArray:
+def start_pose(arm: Arm) -> FloatArray:
     """Where the arm is (an axis the link cannot read: where it was last sent, else its
     home), inside the limits: the plan's start."""
     q = arm.joints()

@@ -44,11 +44,12 @@ from numpy.typing import NDArray
 from armlab import units
 from armlab.errors import ModelError
 from armlab.model._fields import Fields, read_toml
-from armlab.model.loader import SHIPPED_ROBOTS, read_pose
+from armlab.model.loader import SHIPPED_ROBOTS, load_model, read_pose
 from armlab.model.robot import RobotModel
 
 __all__ = ["DEFAULT_PERIOD", "MAX_STEPS", "GripperStep", "JointMove", "LineMove", "Program",
-           "Project", "Step", "Wait", "load_project", "project_path", "save_project"]
+           "Project", "Step", "Wait", "load_project", "project_model", "project_path",
+           "save_project"]
 
 FloatArray = NDArray[np.float64]
 
@@ -138,6 +139,22 @@ def project_path(model: RobotModel) -> Path:
 
 def _in_package(path: Path) -> bool:
     return Path(__file__).resolve().parent in path.resolve().parents
+
+
+def project_model(path: Path | str) -> RobotModel:
+    """The model of the arm the project file ``path`` is for (its ``[project] robot``): a
+    shipped arm by name, else the model file beside it (``arm.project.toml`` →
+    ``arm.toml``). A missing file or field is a :class:`ModelError` naming it."""
+    path = Path(path)
+    head = Fields(read_toml(path), path).table("project")
+    robot = head.label("robot")
+    if robot.lower() in SHIPPED_ROBOTS:
+        return load_model(robot)
+    beside = path.with_name(path.name.removesuffix(".project.toml") + ".toml")
+    if not path.name.endswith(".project.toml") or not beside.is_file():
+        raise head.error("robot", robot, f"not a shipped arm ({', '.join(SHIPPED_ROBOTS)}) "
+                         f"and no model file beside the project ({beside.name})")
+    return load_model(beside)
 
 
 def load_project(model: RobotModel, path: Path | str | None = None) -> Project:

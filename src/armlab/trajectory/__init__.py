@@ -11,7 +11,8 @@ document's table. ``Trajectory.from_samples`` wraps samples computed elsewhere.
 line is a motion too); ``plan_program`` plans and checks a whole program (joint moves,
 lines, gripper steps, waits) before the arm moves; ``reach`` tests a pose exactly;
 ``sample_workspace`` maps the workspace (sections, volume, the document's radii);
-``armlab.trajectory.plots`` draws motions and workspaces (matplotlib). Errors: :mod:`armlab.trajectory.errors`.
+``armlab.trajectory.plots`` draws motions and workspaces (matplotlib). Errors:
+:mod:`armlab.trajectory.errors`.
 """
 
 from armlab.trajectory.errors import (
@@ -40,8 +41,8 @@ from armlab.trajectory.line import (
     reach_trajectory,
 )
 from armlab.trajectory.planner import point_to_point
-from armlab.trajectory.program import PlannedStep, ProgramPlan, plan_program
 from armlab.trajectory.profiles import PROFILE_ALIASES, PROFILES
+from armlab.trajectory.program import PlannedStep, ProgramPlan, plan_program
 from armlab.trajectory.trajectory import Trajectory, sample_times
 from armlab.trajectory.workspace import AnalyticRadii, Workspace, analytic_radii, sample_workspace
 
