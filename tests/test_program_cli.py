@@ -83,6 +83,7 @@ def test_an_unknown_program_names_the_known_ones(project: Path,
     assert "no program 'nope'; its programs: demo, down" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_check_plans_the_whole_program_in_a_subprocess(project: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "armlab", "run", str(project), "demo",
                            "--check"], capture_output=True, text=True, timeout=STARTUP)
