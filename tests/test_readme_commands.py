@@ -463,9 +463,12 @@ def _lines(blocks: list[Block]) -> Iterator[Line]:
         yield from block.lines
 
 
-def test_the_readme_marks_its_hardware_lines() -> None:
-    """A line that opens a real device (/dev/ttyUSB*, COMn) is marked; the rest run."""
+def test_the_readme_marks_its_hardware_lines_and_only_them() -> None:
+    """A line that opens a real device (/dev/ttyUSB*, COMn) is marked, and a marked line
+    opens one: the mark never hides a line that could run here."""
     real = re.compile(r"/dev/tty(USB|ACM|S)\d|\bCOM\d")
-    unmarked = [line.text for line in _lines(BLOCKS)
-                if real.search(line.text.split("#", 1)[0]) and HARDWARE not in comment(line.text)]
-    assert unmarked == []
+    lines = list(_lines(BLOCKS))
+    marked = [HARDWARE in comment(line.text) for line in lines]
+    opens = [real.search(line.text.split("#", 1)[0]) is not None for line in lines]
+    assert [line.text for line, m, o in zip(lines, marked, opens, strict=True) if m != o] == []
+    assert any(marked)
