@@ -21,6 +21,8 @@ and activated it. ``$ARMLAB_FIRMWARE`` points at the copy's ``firmware/``, so th
 - ``armlab jog`` reads keys from a terminal: it runs on a pseudo-terminal, gets its quit
   key ``q`` once it has printed a line, and must exit 0.
 - Every other line must exit 0. A failure names the block, the line and its output.
+- A here-document (``cat > f <<'EOF'`` to ``EOF``) is one command; in a ```console
+  block only the lines after a ``$ `` prompt are commands (the rest is their output).
 - A line that needs a firmware toolchain missing here (make, gcc, avr-gcc, simavr's
   headers) is skipped and the block is reported as skipped naming the tool, except under
   CI (``CI=true``: ``.ci/run`` installs them), where that is a failure.
@@ -70,6 +72,11 @@ class Line:
     number: int        # in README.md
     text: str          # the command as written (continuations joined)
 
+    @property
+    def head(self) -> str:
+        """Its first line (a here-document's body follows it)."""
+        return self.text.split("\n", 1)[0]
+
 
 @dataclass(frozen=True)
 class Block:
@@ -84,39 +91,54 @@ class Block:
 
 def shell_blocks(text: str) -> list[Block]:
     """The fenced shell blocks of a Markdown text, each under its last heading, with
-    their command lines (blank and comment-only lines dropped, a console's ``$ `` prompt
-    taken off, backslash continuations joined)."""
+    their command lines (:func:`commands`)."""
     blocks: list[Block] = []
-    heading, fence, lines = "", None, list[Line]()
-    pending: tuple[int, str] | None = None
+    heading, fence, body = "", None, list[tuple[int, str]]()
     for number, raw in enumerate(text.splitlines(), 1):
         if fence is None:
             if raw.startswith("#"):
                 heading = raw.lstrip("#").strip()
             elif raw.startswith("```"):
-                fence, lines = (raw[3:].strip() or "-", number), []
-            continue
-        if raw.startswith("```"):
+                fence, body = (raw[3:].strip() or "-", number), []
+        elif raw.startswith("```"):
             if fence[0] in SHELLS:
-                blocks.append(Block(heading, fence[1], tuple(lines)))
+                blocks.append(Block(heading, fence[1],
+                                    tuple(commands(body, fence[0] == "console"))))
             fence = None
-            continue
-        stripped = raw.strip().removeprefix("$ ")
-        start, before = pending or (number, "")
-        joined = f"{before} {stripped}".strip() if pending else stripped
-        if joined.endswith("\\"):
-            pending = (start, joined[:-1].rstrip())
-            continue
-        pending = None
-        if joined and not joined.startswith("#"):
-            lines.append(Line(start, joined))
+        else:
+            body.append((number, raw))
     return blocks
+
+
+HEREDOC = re.compile(r"<<-?\s*(['\"]?)(\w+)\1")
+
+
+def commands(body: list[tuple[int, str]], console: bool = False) -> Iterator[Line]:
+    """A block's commands: blank and comment-only lines dropped, backslash continuations
+    joined, a here-document kept whole; in a console, the lines after a ``$ `` prompt
+    (the others are what they print)."""
+    rows = iter(body)
+    for number, raw in rows:
+        if console and not raw.startswith("$ "):
+            continue
+        text = raw.strip().removeprefix("$ ")
+        while text.endswith("\\"):
+            text = text[:-1].rstrip() + " " + next(rows, (0, ""))[1].strip()
+        here = HEREDOC.search(text.split(" #", 1)[0])
+        if here:
+            for _, more in rows:
+                text += "\n" + more
+                if more.strip() == here.group(2):
+                    break
+        if text and not text.startswith("#"):
+            yield Line(number, text)
 
 
 def comment(text: str) -> str:
     """The line's comment, as the shell reads it: after a ``#`` that starts a word
     outside quotes; '' without one."""
     quote = ""
+    text = text.split("\n", 1)[0]            # a here-document's body is no comment
     for at, char in enumerate(text):
         if quote:
             quote = "" if char == quote else quote
@@ -430,6 +452,12 @@ print("not a shell block")
 ```
 ```console
 $ armlab info puma
+puma: 6 joints
+$ cat > arm.toml <<'EOF'   # a file
+# not a comment line of the block
+name = "x"
+EOF
+$ armlab info arm.toml
 ```
 """
 
@@ -439,7 +467,11 @@ def test_the_blocks_are_read_as_the_rules_say() -> None:
     assert quick.heading == "Quick start" and bus.heading == "Bus"
     assert [line.number for line in bus.lines] == [7, 8, 9]
     assert bus.lines[2].text == "armlab bus read socket://127.0.0.1:9000 1 present_position"
-    assert console.lines[0].text == "armlab info puma"
+    assert [line.head for line in console.lines] == [
+        "armlab info puma", "cat > arm.toml <<'EOF'   # a file", "armlab info arm.toml"]
+    assert console.lines[1].text.splitlines()[1:] == [
+        "# not a comment line of the block", 'name = "x"', "EOF"]
+    assert comment(console.lines[1].text) == "a file"
     assert HARDWARE in comment(bus.lines[0].text)
     assert comment("armlab info puma") == "" and comment("echo '#no' # yes") == "yes"
     assert [SERVER.match(line.text) is not None for line in bus.lines] == [False, True, False]
@@ -469,6 +501,6 @@ def test_the_readme_marks_its_hardware_lines_and_only_them() -> None:
     real = re.compile(r"/dev/tty(USB|ACM|S)\d|\bCOM\d")
     lines = list(_lines(BLOCKS))
     marked = [HARDWARE in comment(line.text) for line in lines]
-    opens = [real.search(line.text.split("#", 1)[0]) is not None for line in lines]
+    opens = [real.search(line.head.split("#", 1)[0]) is not None for line in lines]
     assert [line.text for line, m, o in zip(lines, marked, opens, strict=True) if m != o] == []
     assert any(marked)
