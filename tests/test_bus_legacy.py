@@ -501,6 +501,7 @@ LACKED = {
     Feature.MODEL_NUMBER: lambda link: link.model_number(1),
     Feature.TORQUE: lambda link: link.write(1, 24, b"\x01"),
     Feature.MOVING_FLAG: lambda link: link.read(1, 46, 1),
+    Feature.DIAGNOSTICS: lambda link: link.read_status(1, 11, 33),
 }
 
 

@@ -1,7 +1,9 @@
 """``armlab bus ...`` (talk to devices on a bus) and ``armlab move`` (drive an arm).
 
 ``bus scan URL``, ``bus ping URL ID``, ``bus read URL ID REGISTER [SIZE]``,
-``bus write URL ID REGISTER VALUE``, ``bus latency DEVICE [--set MS]``. REGISTER is a
+``bus write URL ID REGISTER VALUE``, ``bus status URL [--ids ...] [--robot R]`` (each
+servo's temperature, voltage, load, torque, error bits), ``bus clear URL ID`` (recover a
+servo's shutdown), ``bus latency DEVICE [--set MS]``. REGISTER is a
 control-table name (``present_position``) or an address; names are looked up in the
 table of the model the device reports. ``move ROBOT --to Q.. [--period S] [--bus URL]``
 moves an arm (default: the simulated arm, ``sim://ROBOT``); joint values in degrees, mm
@@ -22,18 +24,21 @@ import numpy as np
 
 from armlab.app.cli import Count, Number, Subcommands, add_command
 from armlab.app.results import OMIT_NONE
-from armlab.bus import Arm, Bus, control_table, open_bus
+from armlab.app.servo_status import BusStatus, ClearReport, clear_report, status_row, status_text
+from armlab.bus import Arm, Bus, control_table, diagnostics, open_bus
 from armlab.bus.client import IdChange
 from armlab.bus.control_table import BOARD_MODEL_NUMBER, ControlTable, Register, board_table
-from armlab.bus.conversions import gripper_degrees
+from armlab.bus.conversions import JointMap, gripper_degrees
 from armlab.bus.errors import (
     BusError,
     BusTimeoutError,
     MoveStopped,
+    PacketError,
     TransportError,
     UnsupportedError,
 )
 from armlab.bus.legacy import LEGACY_NOTICE
+from armlab.bus.registers import device_registers
 from armlab.bus.transport import latency_timer, latency_warning, set_latency_timer
 from armlab.checks import quote
 from armlab.errors import InputError
@@ -41,7 +46,7 @@ from armlab.robot import Robot, load_robot
 from armlab.units import format_joint, joints_from_user, joints_to_user, length_from_user
 
 __all__ = ["Found", "Latency", "MoveReport", "Ping", "RegisterRead", "RegisterWrite", "Scan",
-           "bus_read", "bus_scan", "bus_write", "move", "register"]
+           "bus_clear", "bus_read", "bus_scan", "bus_status", "bus_write", "move", "register"]
 
 
 @dataclass(frozen=True)
@@ -142,6 +147,18 @@ def register(sub: Subcommands) -> None:
     q.add_argument("value", type=Count(0), metavar="VALUE")
     q.add_argument("--force", action="store_true",
                    help="write an ID even when another device answers there")
+    q = add_command(bus_sub, "status", _status,
+                    "each servo's temperature, voltage, load, torque and error bits")
+    _url(q)
+    q.add_argument("--ids", default=None, metavar="IDS",
+                   help="IDs to read, e.g. 1-6,100 (default: the --robot's devices, else "
+                   "every ID that answers a ping, 0-253)")
+    q.add_argument("--robot", default=None, metavar="ROBOT",
+                   help="the arm on the bus: its devices and their models, from its model")
+    q = add_command(bus_sub, "clear", _clear,
+                    "clear a servo's shutdown: torque limit back to max torque, torque on")
+    _url(q)
+    q.add_argument("id", type=Count(0), metavar="ID")
     q = add_command(bus_sub, "latency", _latency,
                     "show or set a USB adapter's latency timer (Linux)")
     q.add_argument("device", metavar="DEVICE")
@@ -169,7 +186,7 @@ def _url(p: argparse.ArgumentParser) -> None:
 
 
 def _no_action(args: argparse.Namespace) -> tuple[Scan, str]:  # pragma: no cover
-    raise InputError("bus: give an action (scan, ping, read, write, latency)")
+    raise InputError("bus: give an action (scan, ping, read, write, status, clear, latency)")
 
 
 def _open(url: str, baud: int | None) -> Bus:
@@ -193,6 +210,44 @@ def _id_range(text: str) -> range:
     if not 0 <= lo <= hi <= 253:
         raise InputError(f"--ids {quote(text)}: IDs run 0..253")
     return range(lo, hi + 1)
+
+
+def _id_list(text: str) -> list[int]:
+    """``1-6,100``: IDs and ranges, comma-separated, each in 0..253."""
+    ids: dict[int, None] = {}
+    for part in text.split(","):
+        ids.update(dict.fromkeys(_id_range(part.strip())))
+    return list(ids)
+
+
+def bus_status(bus: Bus, ids: list[int] | None = None, robot: str | None = None
+               ) -> BusStatus:
+    """Each device's condition: ``robot``'s devices (their models from its model file,
+    one READ each), ``ids`` of them or of a bare bus, or every ID that answers a ping."""
+    if robot is not None:
+        regs = device_registers(JointMap.of(load_robot(robot).model))
+        tables = {sid: r.table for sid, r in regs.items() if ids is None or sid in ids}
+        rows = diagnostics.devices_status(bus, tables)
+        rows += diagnostics.bus_status(bus, [i for i in ids or () if i not in tables])
+    else:
+        if ids is None:
+            ids = [sid for sid in range(254) if _answers(bus, sid)]
+        rows = diagnostics.bus_status(bus, ids)
+    return BusStatus(bus.url, [status_row(r) for r in rows])
+
+
+def _answers(bus: Bus, servo_id: int) -> bool:
+    try:
+        bus.ping(servo_id, retries=0)
+    except (BusTimeoutError, PacketError):
+        return False
+    return True
+
+
+def bus_clear(bus: Bus, servo_id: int) -> ClearReport:
+    """Clear error on ``servo_id`` (:func:`armlab.bus.diagnostics.clear_error`)."""
+    table = diagnostics.device_table(bus, servo_id)
+    return clear_report(bus.url, diagnostics.clear_error(bus, servo_id, table))
 
 
 def bus_scan(bus: Bus, ids: range) -> Scan:
@@ -344,6 +399,21 @@ def _write(args: argparse.Namespace) -> tuple[RegisterWrite, str]:
         gone = "still answers" if change.old_answers else "no longer does"
         text += f": ID {change.new} answers, ID {change.old} {gone}"
     return data, text
+
+
+def _status(args: argparse.Namespace) -> tuple[BusStatus, str]:
+    ids = None if args.ids is None else _id_list(args.ids)
+    if args.robot is not None:
+        load_robot(args.robot)                   # a bad name before the port opens
+    with _open(args.url, args.baud) as bus:
+        data = bus_status(bus, ids, args.robot)
+    return data, status_text(data)
+
+
+def _clear(args: argparse.Namespace) -> tuple[ClearReport, str]:
+    with _open(args.url, args.baud) as bus:
+        data = bus_clear(bus, args.id)
+    return data, data.summary
 
 
 def _latency(args: argparse.Namespace) -> tuple[Latency, str]:

@@ -11,6 +11,8 @@
 - :mod:`~armlab.bus.client` — :class:`Bus`, transactions with timeouts and retries
 - :mod:`~armlab.bus.sim` — the simulated arm on a virtual bus, fault injection, servers
 - :mod:`~armlab.bus.legacy` — the original PIC board's byte protocol
+- :mod:`~armlab.bus.diagnostics` — each servo's condition (temperature, voltage, load,
+  torque, error bits) in one READ, and what clears a shutdown
 - :mod:`~armlab.bus.arm` — :class:`Arm`, the driver (with :mod:`~armlab.bus.goals`,
   :mod:`~armlab.bus.registers`, :mod:`~armlab.bus.scheduler`)
 """

@@ -23,6 +23,7 @@ from armlab.bus.errors import BusError, BusTimeoutError, PacketError, ServoError
 from armlab.bus.link import BusStats, Capabilities
 from armlab.bus.protocol import (
     BROADCAST_ID,
+    CONDITION_BITS,
     MAX_LENGTH,
     Decoder,
     ErrorBit,
@@ -180,11 +181,12 @@ class Bus:
         self.transport.reset_input()
 
     def exchange(self, tx: bytes, servo_id: int, instruction: Instruction,
-                 address: int | None, count: int = 0, *, retries: int | None = None
-                 ) -> Packet:
+                 address: int | None, count: int = 0, *, retries: int | None = None,
+                 ignore: int = 0) -> Packet:
         """Send ``tx`` and return the status packet of ``servo_id`` (``count`` data bytes),
         retrying a timeout or a corrupted exchange (``retries`` times, default the bus's);
-        servo error bits raise ServoError."""
+        servo error bits raise ServoError, except those in ``ignore`` (the caller reads
+        them in the packet's ``error``)."""
         rx = status_length(count)
         last: BusError | None = None
         timed_out = False
@@ -220,10 +222,10 @@ class Bus:
                                   instruction=instruction.name, address=address)
                 continue
             if len(packet.params) != count:
-                packet.raise_for_error(instruction.name, address)
+                packet.raise_for_error(instruction.name, address, ignore)
                 raise PacketError(f"servo {servo_id}: reply to {instruction.name} carries "
                                   f"{len(packet.params)} bytes, expected {count}")
-            packet.raise_for_error(instruction.name, address)
+            packet.raise_for_error(instruction.name, address, ignore)
             if timed_out:      # a corrupted reply was flushed; a timed-out one may come
                 self._drain(tx, rx)
             return packet
@@ -272,6 +274,15 @@ class Bus:
         if tx is None:        # streaming reads the same few registers over and over
             tx = self._reads[key] = encode_read(servo_id, address, count)
         return self.exchange(tx, servo_id, Instruction.READ, address, count).params
+
+    def read_status(self, servo_id: int, address: int, count: int) -> tuple[bytes, ErrorBit]:
+        """READ ``count`` bytes at ``address`` with the status's error bits: the servo's
+        conditions (:data:`~armlab.bus.protocol.CONDITION_BITS`: overload, overheating,
+        input voltage, angle limit) come back as bits beside the data a servo still sends
+        with them; a refused read (instruction, range) raises ServoError as ever."""
+        packet = self.exchange(encode_read(servo_id, address, count), servo_id,
+                               Instruction.READ, address, count, ignore=int(CONDITION_BITS))
+        return packet.params, packet.error
 
     def read_value(self, servo_id: int, address: int, size: int) -> int:
         """A 1- or 2-byte item as an unsigned integer."""

@@ -36,6 +36,7 @@ class Feature(enum.Enum):
     MODEL_NUMBER = "read model numbers"              # the driver identifies each device
     TORQUE = "switch the servos' torque"             # torque enable and torque limit
     MOVING_FLAG = "read the moving flag"             # the MOVING register of a device
+    DIAGNOSTICS = "read the servos' condition"       # temperature, voltage, load, errors
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,12 @@ class Link(Protocol):
     def ping(self, servo_id: int) -> ErrorBit: ...
 
     def read(self, servo_id: int, address: int, count: int) -> bytes: ...
+
+    def read_status(self, servo_id: int, address: int, count: int
+                    ) -> tuple[bytes, ErrorBit]:
+        """A read that returns the servo's condition bits (overload, overheating, input
+        voltage, angle limit) beside the data instead of raising them."""
+        ...
 
     def write(self, servo_id: int, address: int, data: bytes) -> None: ...
 

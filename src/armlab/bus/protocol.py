@@ -20,6 +20,7 @@ from armlab.bus.errors import PacketError, ServoError
 
 __all__ = [
     "BROADCAST_ID",
+    "CONDITION_BITS",
     "HEADER",
     "MAX_ID",
     "MAX_LENGTH",
@@ -88,15 +89,19 @@ class ErrorBit(enum.IntFlag):
     OVERLOAD = 1 << 5
     INSTRUCTION = 1 << 6
 
-    def describe(self) -> str:
-        """``"overload + overheating error"``; ``"no error"`` for 0."""
-        if not self:
-            return "no error"
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The set bits by name, bit 0 first: ``("overheating", "overload")``; ``()`` for
+        0; a bit beyond the seven as ``"unknown bit 0x80"``."""
         names = [_ERROR_TEXT[bit] for bit in ErrorBit if bit in self]
         unknown = int(self) & ~0x7F
         if unknown:
             names.append(f"unknown bit 0x{unknown:02X}")
-        return " + ".join(names) + " error"
+        return tuple(names)
+
+    def describe(self) -> str:
+        """``"overheating + overload error"``; ``"no error"`` for 0."""
+        return " + ".join(self.names) + " error" if self else "no error"
 
 
 _ERROR_TEXT = {
@@ -108,6 +113,13 @@ _ERROR_TEXT = {
     ErrorBit.OVERLOAD: "overload",
     ErrorBit.INSTRUCTION: "instruction",
 }
+
+
+#: the bits that say the servo's own condition (it carries them in every status while they
+#: last, a READ's data with them), not a complaint about the packet (instruction,
+#: checksum, range)
+CONDITION_BITS = (ErrorBit.INPUT_VOLTAGE | ErrorBit.ANGLE_LIMIT | ErrorBit.OVERHEATING
+                  | ErrorBit.OVERLOAD)
 
 
 def checksum(body: bytes | bytearray | memoryview) -> int:

@@ -93,7 +93,8 @@ class LegacyLink:
                Feature.MODEL_NUMBER: "its firmware reads present positions only",
                Feature.TORQUE: "its firmware has no torque command; its servos keep the "
                                "torque they have",
-               Feature.MOVING_FLAG: "its firmware reads present positions only"},
+               Feature.MOVING_FLAG: "its firmware reads present positions only",
+               Feature.DIAGNOSTICS: "its firmware reads present positions only"},
         # it forwards replies 8 bytes at a time: a status answering each write shifts them
         status_return_level=_REQUIRED_LEVEL)
 
@@ -185,6 +186,11 @@ class LegacyLink:
                 f"{POSITION_ADDRESS}, {POSITION_LENGTH} bytes) of a servo, not {count} "
                 f"byte(s) at address {address} of servo {servo_id}")
         return self._read_position(servo_id, "READ")[first:first + count]
+
+    def read_status(self, servo_id: int, address: int, count: int
+                    ) -> tuple[bytes, ErrorBit]:
+        """Refused: the board forwards no register but the present position."""
+        raise self.capabilities.refusal(Feature.DIAGNOSTICS, f"servo {servo_id}")
 
     def write(self, servo_id: int, address: int, data: bytes) -> None:
         """Goal position and/or moving speed (addresses 30..33) of servo 1..6, or the
