@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from armlab import units
 from armlab.app.gui import widgets
+from armlab.app.gui.diagnostics import DiagnosticsTab
 from armlab.app.gui.panels import (
     ORIENTATIONS,
     PERIOD_RANGE,
@@ -78,7 +79,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = ()
+BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab,)
 
 
 class _Event(Protocol):
@@ -155,6 +156,11 @@ class GuiApp:
             self._rebuild()      # after subscribing: nothing the session says is missed
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
+
+    @property
+    def stopped(self) -> bool:
+        """:meth:`stop` was called (a bench tab's own thread ends then)."""
+        return self._stopped
 
     def stop(self) -> None:
         """Stop serving (the session stays: the caller closes it)."""
