@@ -87,7 +87,8 @@ class DiagnosticsTab:
             self.servo = gui.add_dropdown("Servo", ("—",))
             self.clear = gui.add_button("Clear error", icon=viser.Icon.ERASER)
             self.reboot = gui.add_button("Reboot", icon=viser.Icon.REFRESH)
-        app.accepts(self.servo, widgets.choice(self.servo.label, lambda: self.servo.options))
+        self._options: tuple[str, ...] = ()  # the view's own record, never the control's
+        app.accepts(self.servo, widgets.choice(self.servo.label, lambda: self._options))
         self.servo.on_update(app.guard(lambda _: None))     # read by the buttons
         self.clear.on_click(app.guard(lambda _: self.clear_chosen()))
         self.reboot.on_click(app.guard(lambda _: self.reboot_chosen()))
@@ -101,6 +102,7 @@ class DiagnosticsTab:
         regs = device_registers(JointMap.of(self.session.robot.model))
         self._tables = {sid: regs[sid].table for sid in sorted(regs)}
         options = tuple(f"{sid} ({table.model})" for sid, table in self._tables.items())
+        self._options = options
         with self.app.quiet():
             self.servo.options = options
             assign(self.servo, options[0])
@@ -150,6 +152,8 @@ class DiagnosticsTab:
 
     def _show(self) -> None:
         s = self.session
+        if self.app.stopped:
+            return                    # a reading that arrives after the server stopped
         with self._lock:
             rows, error = list(self.rows), self._error
         if not s.connected:
