@@ -258,12 +258,14 @@ def start_server(bench: Bench, line: Line, command: str) -> Server:
 
 
 def ready_pattern(command: str) -> str:
-    """The regular expression a server's ready line matches, from its command."""
+    """The regular expression a server's ready line matches, from its command (with
+    ``--json``, a JSON object whose ``url`` is it)."""
     if command.startswith("armlab gui"):
         port = re.search(r"--http-port (\d+)", command)
         return rf".*http://127\.0\.0\.1:{port.group(1) if port else '8080'}\b.*"
     tcp = re.search(r"--tcp (\d+)", command)
-    return rf"socket://127\.0\.0\.1:{tcp.group(1)}" if tcp else r"/dev/pts/\d+"
+    url = rf"socket://127\.0\.0\.1:{tcp.group(1)}" if tcp else r"/dev/pts/\d+"
+    return rf'\{{.*"url": "{url}".*\}}' if "--json" in command.split("#", 1)[0] else url
 
 
 def claimed_pattern(claim: str) -> str:
@@ -326,8 +328,8 @@ def run_block(bench: Bench, block: Block) -> tuple[list[str], list[str]]:
                 server, failure = _serve(bench, block, line, commands[i])
                 if server is not None:
                     servers.append(server)
-                    if server.lines[0].startswith("/dev/pts/"):
-                        pty = server.lines[0]
+                    printed = re.search(r"/dev/pts/\d+", server.lines[0])
+                    pty = printed.group() if printed else pty
                 failures += failure
                 continue
             command = commands[i]
@@ -488,6 +490,8 @@ def test_a_server_gets_a_free_port_in_its_block() -> None:
     assert re.fullmatch(ready_pattern(lines[0]), f"socket://127.0.0.1:{port}")
     assert re.fullmatch(claimed_pattern("/dev/pts/N"), "/dev/pts/7")
     assert not re.fullmatch(ready_pattern("armlab sim-bus puma --pty"), "armlab: error")
+    assert re.fullmatch(ready_pattern("armlab sim-bus puma --json"),
+                        '{"robot": "puma", "transport": "pty", "url": "/dev/pts/3"}')
 
 
 def _lines(blocks: list[Block]) -> Iterator[Line]:
