@@ -100,3 +100,18 @@ def test_bad_input_is_one_line(capsys: pytest.CaptureFixture[str], argv: list[st
     err = _error(capsys, "bus", *argv)
     for word in words:
         assert word in err
+
+
+@pytest.mark.slow
+def test_scan_and_ping_name_a_servo_an_overload_shut_down(
+        capsys: pytest.CaptureFixture[str], tcp_puma: Tcp) -> None:
+    url = tcp_puma.url
+    assert run_cli(capsys, "bus", "write", url, "2", "torque_limit", "5")[0] == 0
+    poll(lambda: _json(capsys, "bus", "status", url, "--ids", "2")["devices"][0]["errors"],
+         lambda errors: errors == ["overload"], "no overload shown")
+    found = _json(capsys, "bus", "scan", url, "--ids", "1-3")["found"]
+    assert [(f["id"], f["model"]) for f in found] == [(1, "AX-12A"), (2, "RX-64"),
+                                                       (3, "RX-28")]
+    code, out, err = run_cli(capsys, "bus", "ping", url, "2")
+    assert (code, err) == (0, "")
+    assert out == "ID 2: model 64 (RX-64), overload error\n"

@@ -177,3 +177,10 @@ def test_error_bits_by_name_bit_0_first() -> None:
     assert ErrorBit(0x7F).names == ("input voltage", "angle limit", "overheating", "range",
                                     "checksum", "overload", "instruction")
     assert ErrorBit(0).names == () and ErrorBit(0).describe() == "no error"
+
+
+def test_a_scan_finds_a_servo_that_an_overload_shut_down() -> None:
+    bus, clock = _puma()
+    _overload_the_shoulder(bus, clock)
+    found = {f.servo_id: f.model_number for f in bus.scan(range(1, 7))}
+    assert found[SHOULDER_ID] == control_table("RX-64").number

@@ -351,7 +351,10 @@ class Bus:
 
     # --- conveniences -----------------------------------------------------------------
     def model_number(self, servo_id: int) -> int:
-        return self.read_value(servo_id, MODEL_NUMBER, 2)
+        """The device's model number, which a servo in an error condition (an overload
+        shutdown, overheating) still reports: its condition bits do not raise here."""
+        data, _ = self.read_status(servo_id, MODEL_NUMBER, 2)
+        return int.from_bytes(data, "little")
 
     def change_id(self, servo_id: int, new_id: int) -> IdChange:
         """WRITE ``new_id`` into the ID register (address 3) of ``servo_id``, then ping
@@ -383,7 +386,8 @@ class Bus:
         return level
 
     def scan(self, ids: Iterable[int] = range(0, 254)) -> list[Found]:
-        """Every ID that answers a PING, with its model number where it answers READ."""
+        """Every ID that answers a PING, with its model number where it answers READ
+        (a servo shut down by an overload too)."""
         found = []
         for servo_id in ids:
             try:
