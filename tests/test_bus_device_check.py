@@ -144,3 +144,15 @@ def test_wider_servo_limits_are_fine_and_the_model_s_limits_still_hold() -> None
         # at rest within the servos' compliance (the PUMA's shoulder holds its load short
         # of the goal, by margin + slope at most)
         assert np.all(np.abs(arm.joints() - upper) <= arm.sag_tolerance)
+
+
+def test_a_servo_an_overload_shut_down_is_refused_saying_how_to_clear_it() -> None:
+    """The shoulder's torque limit far below what holding the arm needs: its physical
+    servo trips, and the shutdown (torque limit 0) lasts until it is written again."""
+    with unchecked("puma") as arm:
+        arm.link.write(2, 34, (5).to_bytes(2, "little"))
+        arm.clock.sleep_until(arm.clock.now() + 1.0)
+        text = refusal(arm)
+        assert (f"servo 2 is in an error condition (overload error): clear it first "
+                f"(armlab bus clear {arm.link.url} 2") in text
+        assert "servo 1" not in text

@@ -27,8 +27,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from armlab.bus.control_table import BOARD_ID, Register
-from armlab.bus.errors import BusTimeoutError, PacketError, ServoSetupError
+from armlab.bus.errors import BusTimeoutError, PacketError, ServoError, ServoSetupError
 from armlab.bus.link import Feature, Link
+from armlab.bus.protocol import CONDITION_BITS
 from armlab.bus.registers import DeviceRegisters
 
 if TYPE_CHECKING:
@@ -97,6 +98,13 @@ def _setup(arm: Arm, sid: int, goals: tuple[int, int] | None) -> list[str]:
         return device_problems(arm.link, sid, arm.regs[sid], goals)
     except (BusTimeoutError, PacketError) as exc:
         return [str(exc)]
+    except ServoError as exc:
+        if exc.bits & ~CONDITION_BITS:
+            raise
+        # a shutdown lasts until its torque limit is written: the arm would not move
+        return [f"{_who(sid)} is in an error condition ({exc.bits.describe()}): clear it "
+                f"first (armlab bus clear {arm.link.url} {sid}: torque limit back to max "
+                "torque; or switch its power off and on)"]
 
 
 def _read(link: Link, sid: int, reg: Register) -> int:
