@@ -35,6 +35,7 @@ import queue
 import re
 import select
 import shlex
+import shutil
 import signal
 import socket
 import subprocess
@@ -171,16 +172,28 @@ def _shim(directory: Path, name: str, *argv: str) -> None:
     path.chmod(0o755)
 
 
+#: what a copy without git leaves out: what the checkout made, not what it holds
+UNTRACKED = shutil.ignore_patterns(".git", ".venv", "build", "__pycache__", "*.nbi", "*.nbc",
+                                   "*.egg-info", ".*_cache", "screenshots")
+
+
+def copy_repository(work: Path) -> None:
+    """The repository's tracked files (as they are in the work tree) into ``work``."""
+    listed = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z"], capture_output=True,
+                            check=False, timeout=scaled(60))
+    if listed.returncode != 0:            # not a git checkout here: all but what it made
+        shutil.copytree(ROOT, work, ignore=UNTRACKED)
+        return
+    for name in filter(None, listed.stdout.decode().split("\0")):
+        if (ROOT / name).is_file():
+            (work / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(ROOT / name, work / name)
+
+
 @pytest.fixture(scope="module")
 def bench(tmp_path_factory: pytest.TempPathFactory) -> Bench:
     work = tmp_path_factory.mktemp("readme") / "armlab"
-    listed = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z"], capture_output=True,
-                            check=True, timeout=scaled(60)).stdout.decode().split("\0")
-    for name in filter(None, listed):
-        source = ROOT / name
-        if source.is_file():
-            (work / name).parent.mkdir(parents=True, exist_ok=True)
-            (work / name).write_bytes(source.read_bytes())
+    copy_repository(work)
     shims = tmp_path_factory.mktemp("bin")
     _shim(shims, "armlab", sys.executable, "-m", "armlab")
     for name in ("python3", "python"):
