@@ -45,6 +45,7 @@ from armlab.app.gui.panels import (
     assign,
     solution_option,
 )
+from armlab.app.gui.program import ProgramTab
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.server import LOG, GuiServer, open_server
 from armlab.app.gui.session import PAYLOAD_RANGE, Message, Session
@@ -79,7 +80,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab,)
+BENCH: tuple[type[BenchTab], ...] = (ProgramTab, DiagnosticsTab)
 
 
 class _Event(Protocol):
