@@ -80,7 +80,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = (ProgramTab, DiagnosticsTab)
+BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab)
 
 
 class _Event(Protocol):
