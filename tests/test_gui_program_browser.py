@@ -22,7 +22,7 @@ from armlab.app.gui.session import Session
 from armlab.app.gui.view import GuiApp, serve_gui
 from armlab.bus import Arm
 from armlab_testutils import DEADLINE, STARTUP
-from test_gui_browser import (  # noqa: F401 (browser: a fixture)
+from test_gui_browser import (
     COMPILE_TIMEOUT,
     PAGE_TIMEOUT,
     browser,
@@ -30,6 +30,8 @@ from test_gui_browser import (  # noqa: F401 (browser: a fixture)
     keep_screenshot,
     new_page,
 )
+
+__all__ = ["browser"]           # the module-scoped fixture, shared
 
 pytestmark = pytest.mark.slow   # starts Chromium
 
