@@ -78,6 +78,8 @@ CASES: dict[tuple[str, str], tuple[Callable[[Arm, Any], object], set[str]]] = {
     ("home", "duration"): (lambda a, v: a.home(v), {"None"}),
     ("rest", "duration"): (lambda a, v: a.rest(v), {"None"}),
     ("torque", "on"): (lambda a, v: a.torque(v), {"bool"}),
+    ("limp", "joints"): (lambda a, v: a.limp(v), set()),
+    ("hold", "joints"): (lambda a, v: a.hold(v), {"None"}),
     ("gripper", "aperture"): (lambda a, v: a.gripper(v), set()),
 }
 CONNECT: dict[str, tuple[Callable[[Any], object], set[str]]] = {

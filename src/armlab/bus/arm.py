@@ -11,7 +11,10 @@ model (:mod:`armlab.bus.device_check`), and then:
   line, samples): one SYNC_WRITE of goal position + moving speed per sample, servos and
   the board's prismatic axis together, on absolute deadlines (late ticks counted),
   reading one device per tick to see servo errors;
-- gripper, home, rest, torque on/off, stop.
+- gripper, home, rest, torque on/off, stop;
+- :meth:`Arm.limp` and :meth:`Arm.hold`: torque off on chosen joints to teach by hand,
+  and back on where the arm is (:mod:`armlab.bus.torque`); no move is streamed while a
+  joint is limp.
 
 The driver talks to a :class:`~armlab.bus.link.Link` (the Dynamixel bus or the legacy
 board) and asks its capabilities what it can do; register addresses come from the
@@ -34,7 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -43,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from armlab import checks
 from armlab.bus import arguments as args
 from armlab.bus import conversions as cv
+from armlab.bus import torque as tq
 from armlab.bus.client import open_bus
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
@@ -100,6 +104,8 @@ class Arm:
                                                  *([BOARD_ID] if self.drives_axis else [])])
         self.last_goal: FloatArray | None = None
         self.torque_on = False       # as far as this driver knows
+        #: the joints this driver switched limp (:meth:`limp`, :meth:`torque` off)
+        self.limp_joints: frozenset[int] = frozenset()
         # the board (ID 100) until :meth:`check` finds it absent
         self.board_present = self.map.board_joint is not None or self.model.gripper is not None
 
@@ -234,6 +240,9 @@ class Arm:
         measure_period = checks.real("measure_period", measure_period, positive=True, hi=60.0,
                                    unit="s")
         samples = SampledMotion.of(trajectory, self.model)
+        refusal = tq.limp_refusal(self)
+        if refusal is not None:
+            raise refusal
         q = self.goals.check(samples.q, first_sample=0, name="the trajectory")
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
@@ -443,21 +452,37 @@ class Arm:
 
     def torque(self, on: bool) -> None:
         """Torque on or off for every servo (and the board's motor and gripper PWM). On
-        also restores each servo's full torque limit, which an overload drops to 0.
-        :meth:`follow` switches it on by itself when this driver has not."""
+        also restores each servo's full torque limit, which an overload drops to 0, and
+        first holds every joint whose torque is off where it is now (:meth:`hold`: its
+        goal set to its present position), so none jumps to an old goal; off makes every
+        joint limp (no move until it is on again). :meth:`follow` switches it on by
+        itself when this driver has not switched it either way."""
         on = checks.flag("on", on)
         self.can.require(Feature.TORQUE)
-        # one acknowledged WRITE each (retried by the client), not a SYNC_WRITE nobody
-        # answers: a lost torque-on would leave a servo limp for the whole move
+        if on:
+            self.hold()
         for sid in self.map.servo_ids:
-            limit = self.regs[sid].torque_limit
-            if on and limit is not None and limit.hi is not None:
-                # after an overload it stays 0 until written: its maximum, full torque
-                self.link.write(sid, limit.address, limit.encode(limit.hi))
-            self._write(sid, self.regs[sid].torque_enable, int(on))
+            tq.switch(self, sid, on)
         if self.board_present:
-            self._write(BOARD_ID, self.regs[BOARD_ID].torque_enable, int(on))
+            tq.switch(self, BOARD_ID, on)
         self.torque_on = on
+        driven = [*self.map.servo_joints, *([self.map.board_joint] if self.drives_axis
+                                            and self.map.board_joint is not None else [])]
+        self.limp_joints = frozenset() if on else frozenset(driven)
+
+    def limp(self, joints: Sequence[int | str]) -> tuple[int, ...]:
+        """Torque off on ``joints`` (0-based indices or names), to move them by hand; a
+        move is refused (:class:`~armlab.bus.errors.DriverError` naming them) until they
+        hold again. The board's axis takes the gripper's PWM with it. Returns their
+        indices (:mod:`armlab.bus.torque`)."""
+        return tq.limp(self, joints)
+
+    def hold(self, joints: Sequence[int | str] | None = None) -> FloatArray:
+        """Torque back on ``joints`` holding where they are: goal = present position
+        first, then torque on, so nothing jumps; the driver's last goal follows. None:
+        every joint that is limp (limped here, or read with its torque off). Returns the
+        pose held ``(n,)`` (rad, m)."""
+        return tq.hold(self, joints)
 
     def _write(self, sid: int, register: Register, value: int) -> None:
         self.link.write(sid, register.address, register.encode(value))

@@ -97,13 +97,16 @@ class Plant:
         (motor less friction) plus the input torque last given."""
         return self._tau.copy()
 
-    def set_state(self, q: ArrayLike, qd: ArrayLike | None = None) -> None:
+    def set_state(self, q: ArrayLike, qd: ArrayLike | None = None, *,
+                  reset_servos: bool = True) -> None:
         """Put the arm at ``q`` with velocity ``qd`` (rest by default); the servos are reset
-        to ``q`` (setpoints and goals there, integrals and timers cleared)."""
+        to ``q`` (setpoints and goals there, integrals and timers cleared), or with
+        ``reset_servos=False`` keep theirs (a hand moving the arm under them)."""
         new_q, new_qd = new_state(self.model, q, qd, self.stops, self.servos)
         self._q[:] = new_q
         self._qd[:] = new_qd
-        self.servos.reset(new_q)
+        if reset_servos:
+            self.servos.reset(new_q)
         self._run(0, self._input)
 
     def step(self, steps: int = 1, tau: ArrayLike | None = None) -> None:

@@ -124,6 +124,16 @@ class Board(Device):
         self._sample_k = None
         self._restart(t)
 
+    def moved_by_hand(self, q: float, t: float) -> None:
+        """A hand put the axis at ``q`` (m), still there; the registers are left alone (a
+        board whose torque is on drives it back to its goal)."""
+        if self.index is None:
+            return
+        self.motion.place(q / self._unit, t)
+        assert self._load is not None
+        self._load.jumped()
+        self._restart(t)
+
     def _restart(self, t: float) -> None:
         driving = bool(self.mem[TORQUE_ENABLE]) and self.index is not None
         speed = 0.0

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from armlab import checks
 from armlab.bus.clock import Clock, RealClock
 from armlab.bus.protocol import BROADCAST_ID, Decoder, Instruction, Packet
 from armlab.bus.sim.board import Board, board_axis
@@ -249,6 +250,22 @@ class SimBus:
             index = getattr(dev, "index", None)
             if isinstance(dev, ServoDevice | Board) and index is not None:
                 dev.place(float(arr[index]), t)
+
+    def move_by_hand(self, joint: int, value: float) -> None:
+        """A hand moves joint ``joint`` (0-based) to ``value`` (rad, m) and lets go there:
+        what a teacher does to a limp joint. The registers are left alone, so a servo
+        whose torque is on drives the joint back to its goal; on the physical arm a limp
+        joint then moves as the dynamics have it (one that bears a gravity torque falls)."""
+        j = checks.count("joint", joint)
+        if j >= self.model.n:
+            raise InputError(f"{self.model.name}: joint {j} does not exist (0..{self.model.n - 1})")
+        spec = self.model.joints[j]
+        x = checks.real(f"joint {spec.name}", value, lo=spec.lower, hi=spec.upper,
+                        unit="m" if spec.prismatic else "rad")
+        t = self.clock.now()
+        for dev in self.devices.values():
+            if isinstance(dev, ServoDevice | Board) and getattr(dev, "index", None) == j:
+                dev.moved_by_hand(x, t)
 
     def power_cycle(self) -> None:
         """Switch the arm off and on: RAM registers to defaults, EEPROM kept, pose kept."""

@@ -81,6 +81,9 @@ class PhysicalServo(ServoDevice):
         self._put(GOAL, 2, round(self._raw(q)))
         self._sync()
 
+    def moved_by_hand(self, q: float, t: float) -> None:
+        self._physics.move_joint(self.index, q, t)
+
     def _power_up(self, t: float) -> None:
         present = self._raw(self.joint_value(t))
         if self._physics.held:
@@ -202,6 +205,10 @@ class PhysicalBoard(Board):
             return
         self._put(bd.GOAL, 2, round(q / self._unit))
         self._restart(t)
+
+    def moved_by_hand(self, q: float, t: float) -> None:
+        if self.index is not None:
+            self._physics.move_joint(self.index, q, t)
 
     def _power_up(self, t: float) -> None:
         if self.index is not None:     # the base sets the goal from where the axis is

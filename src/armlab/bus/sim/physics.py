@@ -97,3 +97,12 @@ class ArmPhysics:
         self.advance(t)
         self.plant.set_state(q, np.zeros(self.model.n))
         self.q, self.qd = self.plant.q, self.plant.qd
+
+    def move_joint(self, index: int, value: float, t: float) -> None:
+        """A hand puts joint ``index`` at ``value`` (rad, m), still there; the others and
+        the servo models' registers and state are left as they are."""
+        self.advance(t)
+        q, qd = self.plant.q, self.plant.qd
+        q[index], qd[index] = value, 0.0
+        self.plant.set_state(q, qd, reset_servos=False)
+        self.q, self.qd = self.plant.q, self.plant.qd

@@ -113,6 +113,11 @@ class ServoDevice(Device):
         """Put the joint at ``q`` (rad), at rest, with goal = present (a power-up pose)."""
         raise NotImplementedError
 
+    def moved_by_hand(self, q: float, t: float) -> None:
+        """A hand put the joint at ``q`` (rad), still there; the registers are left alone
+        (a servo whose torque is on drives it back to its goal)."""
+        raise NotImplementedError
+
     def _overload(self, t: float) -> bool:
         """Whether the overload condition holds at ``t`` (its time already lasted)."""
         return False
@@ -213,6 +218,11 @@ class Servo(ServoDevice):
         self.motion.place(self._raw(q), t)
         self._load.jumped()
         self._put(GOAL, 2, round(self.motion.p1))
+        self._restart(t)
+
+    def moved_by_hand(self, q: float, t: float) -> None:
+        self.motion.place(self._raw(q), t)
+        self._load.jumped()
         self._restart(t)
 
     def _speed(self) -> float:
