@@ -49,6 +49,7 @@ from armlab.app.gui.program import ProgramTab
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.server import LOG, GuiServer, open_server
 from armlab.app.gui.session import PAYLOAD_RANGE, Message, Session
+from armlab.app.gui.teach import TeachTab
 from armlab.checks import quote
 from armlab.errors import ArmlabError
 from armlab.robot import Robot
@@ -80,7 +81,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab)
+BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab, TeachTab)
 
 
 class _Event(Protocol):
@@ -479,6 +480,9 @@ class GuiApp:
                 self._last_readout = now
                 self.panels.show_measured(s)
                 self.panels.show_tracking(s)
+                with self._quiet():
+                    for tab in self.bench:      # a tab's live readout (teach)
+                        tab.on_session("measured")
 
     def _rebuild(self) -> None:
         """Everything for the session's (new) robot."""
