@@ -95,6 +95,19 @@ def test_a_limp_shoulder_falls_on_the_physical_arm_and_holds_where_it_is_put_bac
         assert abs(arm.joints()[1] - held[1]) <= arm.sag_tolerance[1]
 
 
+def test_the_pose_to_save_is_a_limp_joint_where_it_is_and_a_held_one_at_its_goal() -> None:
+    """The shoulder holds gravity short of its goal (its sag); saved at the goal, a replay
+    rests where it rests now."""
+    with connect("puma", "physics") as arm:
+        arm.limp([0])
+        arm.link.simulator.move_by_hand(0, 0.5)
+        pose, here = arm.teach_pose(), arm.joints()
+        assert pose[0] == here[0] == pytest.approx(0.5, abs=unit(arm)[0])
+        goal = arm.link.read_value(2, GOAL, 2)
+        assert pose[1] == pytest.approx(arm.map.joints_from_raw({2: goal})[1], abs=1e-12)
+        assert abs(here[1] - pose[1]) > unit(arm)[1]                # it sags
+
+
 def test_no_move_is_streamed_while_a_joint_is_limp() -> None:
     with connect("puma", "ideal") as arm:
         arm.torque(True)

@@ -80,9 +80,13 @@ def test_limp_move_by_hand_save_and_go_back(teach: tuple[GuiApp, TeachTab, Waite
     assert "no saved pose chosen" in s.message.text
     assign(tab.name, "pick")
     assign(tab.save, True)
+    wait.until(lambda: "pick" in s.project.poses, "the pose saved")
     saved = load_project(s.robot.model, s.project.path).poses["pick"]
     for j, v in TAUGHT.items():
         assert saved[j] == pytest.approx(v, abs=unit)
+    # the shoulder held: saved at its goal (the power-up pose), not where it sags to
+    assert saved[1] == pytest.approx(s.robot.home[1], abs=1e-9)
+    assert s.measured is not None and abs(s.measured[1] - saved[1]) > unit
     assert tab.poses.value == "pick" and "**pick**" in tab.listing.content
     assign(tab.go, True)                 # still limp: refused
     assert "press Hold here first" in s.message.text and not s.moving
@@ -105,10 +109,10 @@ def test_limp_move_by_hand_save_and_go_back(teach: tuple[GuiApp, TeachTab, Waite
 ])
 def test_a_name_the_file_refuses_is_said_beside_the_field(
         teach: tuple[GuiApp, TeachTab, Waiter], name: str, why: str) -> None:
-    app, tab, _ = teach
+    app, tab, wait = teach
     assign(tab.name, name)
     assign(tab.save, True)
-    assert why in tab.name_note.content
+    wait.until(lambda: why in tab.name_note.content, "the reason beside the field")
     assert not app.session.project.poses
     assert not Path(str(app.session.project.path)).exists()
 
@@ -132,6 +136,7 @@ def test_a_pose_outside_the_limits_is_refused_beside_the_field(
     wait.until(lambda: near(s, sim_limit, 0.01), "the waist past its limit")
     assign(tab.name, "far")
     assign(tab.save, True)
+    wait.until(lambda: "project not saved" in s.message.text, "the refusal")
     assert "theta1" in tab.name_note.content and "limit" in tab.name_note.content
     assert "far" not in s.project.poses
     assert not np.isnan(s.measured).any()

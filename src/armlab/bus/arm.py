@@ -484,6 +484,13 @@ class Arm:
         pose held ``(n,)`` (rad, m)."""
         return tq.hold(self, joints)
 
+    def teach_pose(self) -> FloatArray:
+        """The pose to save while teaching ``(n,)`` (rad, m): a limp joint where it is, a
+        holding joint at its goal (a loaded servo rests short of it by its sag, and the
+        same goal brings it back to the same rest); NaN for an axis the link cannot read
+        (:mod:`armlab.bus.torque`)."""
+        return tq.teach_pose(self)
+
     def _write(self, sid: int, register: Register, value: int) -> None:
         self.link.write(sid, register.address, register.encode(value))
 

@@ -12,6 +12,11 @@ device's goal is first set to its present position (at top speed, one acknowledg
 each), then its torque goes on with its full torque limit, so nothing jumps, and the
 driver's last goal follows. A joint pushed past its limits by hand is held at the limit
 it passed (a goal outside them is never sent).
+
+:meth:`Arm.teach_pose <armlab.bus.Arm.teach_pose>` is the pose to save: a limp joint
+where the hand put it, a holding joint at its goal. A compliance servo that holds a load
+rests short of its goal by its sag, and sent the same goal it rests at the same place;
+saving its present position instead would make it sag once more at each replay.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armlab import checks
+from armlab.bus import conversions as cv
 from armlab.bus.control_table import BOARD_ID
 from armlab.bus.errors import DriverError
 from armlab.bus.link import Feature
@@ -32,7 +38,7 @@ from armlab.model import RobotModel
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
 
-__all__ = ["hold", "joint_indices", "limp", "limp_refusal", "switch"]
+__all__ = ["hold", "joint_indices", "limp", "limp_refusal", "switch", "teach_pose"]
 
 FloatArray = NDArray[np.float64]
 
@@ -148,3 +154,19 @@ def _present_goal(arm: Arm) -> FloatArray:
     fallback = arm.model.home if arm.last_goal is None else arm.last_goal
     here = np.where(np.isnan(here), fallback, here)
     return np.asarray(np.clip(here, arm.model.lower, arm.model.upper))
+
+
+def teach_pose(arm: Arm) -> FloatArray:
+    """The pose to save ``(n,)`` (rad, m; module docstring): a limp joint's present
+    position, a holding joint's goal, read from its device; NaN for an axis the link
+    cannot read."""
+    def read(sid: int, j: int) -> int:
+        reg = arm.regs[sid].present if j in arm.limp_joints else arm.regs[sid].goal
+        return int.from_bytes(arm.link.read(sid, reg.address, reg.size), "little")
+
+    raw = {sid: read(sid, j) for sid, j in zip(arm.map.servo_ids, arm.map.servo_joints,
+                                               strict=True)}
+    length = None
+    if arm.drives_axis and arm.map.board_joint is not None:
+        length = read(BOARD_ID, arm.map.board_joint) * cv.BOARD_LENGTH_UNIT
+    return arm.map.joints_from_raw(raw, length)

@@ -4,11 +4,12 @@ A checkbox per joint chooses which joints "Limp" switches the torque off on
 (:meth:`armlab.bus.Arm.limp`, on the bus thread through :meth:`Session.on_arm`); "Hold
 here" switches it back on where the arm is (:meth:`armlab.bus.Arm.hold`: goal = present
 first, nothing jumps). The live pose is the session's measured joints, in degrees and mm,
-as the hand moves the arm. "Save pose" writes the measured pose under the typed name into
-the arm's project file (:meth:`Session.save_project`; a name or a pose the file refuses
-is said beside the field). A saved pose is listed with "Go to", planned and moved as the
-FK panel's values are (:meth:`Session.set_joints`, then :meth:`Session.move`), and
-"Delete".
+as the hand moves the arm. "Save pose" writes the pose under the typed name into the
+arm's project file (:meth:`Session.save_project`; a name or a pose the file refuses is
+said beside the field): limp joints where they are, holding ones at their goals, which
+a loaded servo rests short of (:meth:`armlab.bus.Arm.teach_pose`). A saved pose is
+listed with "Go to pose", planned and moved as the FK panel's values are
+(:meth:`Session.set_joints`, then :meth:`Session.move`), and "Delete pose".
 """
 
 from __future__ import annotations
@@ -59,9 +60,9 @@ class TeachTab:
             self.save = gui.add_button("Save pose", icon=viser.Icon.DEVICE_FLOPPY,
                                        hint="the live pose, into the project file")
             self.poses = gui.add_dropdown("Saved poses", (NO_POSES,))
-            self.go = gui.add_button("Go to", icon=viser.Icon.PLAYER_PLAY,
+            self.go = gui.add_button("Go to pose", icon=viser.Icon.PLAYER_PLAY,
                                      hint="plan the move to the chosen pose and move there")
-            self.delete = gui.add_button("Delete", icon=viser.Icon.TRASH,
+            self.delete = gui.add_button("Delete pose", icon=viser.Icon.TRASH,
                                          hint="remove the chosen pose from the project file")
             self.listing = gui.add_markdown("")
         self._wire()
@@ -106,14 +107,20 @@ class TeachTab:
         self.session.say(f"holding here: {self._pose_text(q)}")
 
     def _on_save(self) -> None:
-        s, name = self.session, str(self.name.value).strip()
+        name = str(self.name.value).strip()
         if not name:
             self._note("name the pose first")
             return
-        q = s.measured
-        if q is None or not s.connected:
+        if not self.session.connected:
             self._note("no live pose: open the port first")
             return
+        self.session.on_arm("save pose", lambda arm: arm.teach_pose(),
+                            lambda q: self._save(name, np.asarray(q, dtype=float)))
+
+    def _save(self, name: str, q: np.ndarray) -> None:
+        """On the bus thread: the pose the driver read (:meth:`armlab.bus.Arm.teach_pose`:
+        limp joints where they are, holding ones at their goals) into the project."""
+        s = self.session
         if np.isnan(q).any():
             unread = [s.robot.joints[j].name for j in np.flatnonzero(np.isnan(q))]
             self._note(f"{', '.join(unread)} is not read on this port: no pose to save")
@@ -168,10 +175,9 @@ class TeachTab:
         s = self.session
         with self.group:
             self.boxes = [self.app.server.gui.add_checkbox(
-                label, False, hint=f"limp {j.name}" + (
+                j.name, False, hint=f"limp {j.name}" + (
                     " (the board's torque: the gripper lets go too)" if j.servo is None
-                    else "")) for label, j in zip(s.joint_labels, s.robot.joints,
-                                                  strict=True)]
+                    else "")) for j in s.robot.joints]
         for box in self.boxes:
             box.on_update(self.app.guard(lambda _: None))     # read by Limp
             self.app.accepts(box, widgets.flag(box.label))
