@@ -205,6 +205,10 @@ EXPLICIT: list[list[str]] = [
     ["run"], ["run", MISSING], ["run", MISSING, "demo"], ["run", MISSING, "demo", "--check"],
     ["run", MISSING, "demo", "--baud", "x"], ["run", "/etc/hostname", "demo"],
     ["run", "/nonexistent-armlab-dir", "demo", "--bus", "nosuch://x"],
+    ["teach"], ["teach", "robotx"], ["teach", "puma", "--limp"],
+    ["teach", "puma", "--limp", "0"], ["teach", "puma", "--limp", "elbow"],
+    ["teach", "puma", "--baud", "x"], ["teach", "puma", "--bus", "nosuch://x"],
+    ["teach", "puma", "--project", "/etc/hostname"],
 ]
 
 

@@ -178,6 +178,8 @@ COMMANDS: dict[str, Command] = {
     "move": Command("cmd_bus", "move an arm to joint values (default: the simulated arm)"),
     "run": Command("cmd_run", "run a program of a project file on an arm, planned and "
                    "checked whole before anything is sent (default: the simulated arm)"),
+    "teach": Command("cmd_teach", "teach poses by hand: limp joints, move the arm, save "
+                     "named poses into the project file; the arm holds at the end"),
     "sim-bus": Command("cmd_simbus", "serve a simulated arm's Dynamixel bus on a pty or "
                        "TCP; prints the device path or URL on its first line"),
     "gui": Command("cmd_gui", "the lab GUI in the browser: IK, FK, planning, moving the "

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from armlab.app.operations import Description, Forward, Inverse, Pose
+import math
+from collections.abc import Iterable
 
-__all__ = ["format_describe", "format_forward", "format_inverse", "format_pose"]
+from armlab import units
+from armlab.app.operations import Description, Forward, Inverse, Pose
+from armlab.model import Joint
+
+__all__ = ["format_describe", "format_forward", "format_inverse", "format_joints",
+           "format_pose"]
 
 
 def _num(v: float, width: int = 9, digits: int = 3) -> str:
@@ -20,6 +26,14 @@ def format_pose(pose: Pose) -> str:
     x, y, z = map(_fixed, pose.xyz)
     r, p, w = map(_fixed, pose.rpy)
     return f"x {x} mm, y {y} mm, z {z} mm; roll {r}°, pitch {p}°, yaw {w}°"
+
+
+def format_joints(joints: Iterable[Joint], q: Iterable[float]) -> str:
+    """Joint values ``q`` (SI) by name, in degrees or mm, one decimal ("theta1 12.3°,
+    l5 40.0 mm"); an unread one (NaN) as "—"."""
+    return ", ".join(f"{j.name} {units.format_joint(float(v), j.prismatic, 1)}"
+                     if math.isfinite(v) else f"{j.name} —"
+                     for j, v in zip(joints, q, strict=True))
 
 
 def format_describe(d: Description) -> str:

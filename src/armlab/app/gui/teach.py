@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 import viser
 
-from armlab import units
 from armlab.app import operations
 from armlab.app.gui import widgets
 from armlab.app.gui.panels import assign
+from armlab.app.text import format_joints
 
 if TYPE_CHECKING:
     from armlab.app.gui.view import GuiApp
@@ -209,10 +209,7 @@ class TeachTab:
         self.listing.content = "\n".join(lines) or "*No saved poses yet.*"
 
     def _pose_text(self, q: np.ndarray) -> str:
-        robot = self.session.robot
-        return ", ".join(
-            f"{j.name} {units.format_joint(float(v), j.prismatic, 1)}"
-            if np.isfinite(v) else f"{j.name} —" for j, v in zip(robot.joints, q, strict=True))
+        return format_joints(self.session.robot.joints, q)
 
     def _note(self, text: str) -> None:
         """Why the pose was not saved, beside the name field (empty: nothing to say)."""
