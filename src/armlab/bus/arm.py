@@ -453,13 +453,13 @@ class Arm:
     def torque(self, on: bool) -> None:
         """Torque on or off for every servo (and the board's motor and gripper PWM). On
         also restores each servo's full torque limit, which an overload drops to 0, and
-        first holds every joint whose torque is off where it is now (:meth:`hold`: its
-        goal set to its present position), so none jumps to an old goal; off makes every
+        first holds a joint this driver limped where it is now (:meth:`hold`: its goal
+        set to its present position), so none jumps to an old goal; off makes every
         joint limp (no move until it is on again). :meth:`follow` switches it on by
         itself when this driver has not switched it either way."""
         on = checks.flag("on", on)
         self.can.require(Feature.TORQUE)
-        if on:
+        if on and self.limp_joints:
             self.hold()
         for sid in self.map.servo_ids:
             tq.switch(self, sid, on)
@@ -480,8 +480,8 @@ class Arm:
     def hold(self, joints: Sequence[int | str] | None = None) -> FloatArray:
         """Torque back on ``joints`` holding where they are: goal = present position
         first, then torque on, so nothing jumps; the driver's last goal follows. None:
-        every joint that is limp (limped here, or read with its torque off). Returns the
-        pose held ``(n,)`` (rad, m)."""
+        the joints this driver limped, or every joint when it has limped none and never
+        switched the torque on. Returns the pose held ``(n,)`` (rad, m)."""
         return tq.hold(self, joints)
 
     def teach_pose(self) -> FloatArray:

@@ -111,39 +111,38 @@ def limp(arm: Arm, joints: object) -> tuple[int, ...]:
     return chosen
 
 
-def _torque_off(arm: Arm, sid: int) -> bool:
-    enable = arm.regs[sid].torque_enable
-    return not any(arm.link.read(sid, enable.address, enable.size))
+def _driven(arm: Arm) -> tuple[int, ...]:
+    """The joints the driver switches: its servos' and the board's axis where driven."""
+    axis = arm.map.board_joint if arm.drives_axis else None
+    return tuple(sorted([*arm.map.servo_joints, *([] if axis is None else [axis])]))
 
 
 def hold(arm: Arm, joints: object | None) -> FloatArray:
-    """Torque on where the arm is (module docstring) on ``joints``, or with None on every
-    joint the driver limped or whose device reads its torque off (and the board's gripper
-    PWM when it is off). Returns the pose held ``(n,)`` (rad, m)."""
+    """Torque on where the arm is (module docstring) on ``joints``; None: the joints the
+    driver limped, or every joint (and the board's gripper PWM) when it has limped none
+    and never switched the torque on. Returns the pose held ``(n,)`` (rad, m)."""
     arm.can.require(Feature.TORQUE)
-    every = joints is None
-    if joints is None:
-        axis = arm.map.board_joint if arm.drives_axis else None
-        candidates = [*arm.map.servo_joints, *([] if axis is None else [axis])]
-        chosen = tuple(j for j in sorted(candidates)
-                       if j in arm.limp_joints or _torque_off(arm, _device(arm, j)))
+    every = joints is None and not arm.limp_joints and not arm.torque_on
+    if every:
+        chosen = _driven(arm)
+    elif joints is None:
+        chosen = tuple(sorted(arm.limp_joints))
     else:
         chosen = joint_indices(arm.model, joints)
     devices = [_device(arm, j) for j in chosen]
     here = _present_goal(arm)
-    if devices:
-        payloads = arm.goals.payloads(here, arm.goals.top_speeds())
-        for sid in devices:
-            arm.link.write(sid, arm.regs[sid].goal.address, payloads[sid])
-            switch(arm, sid, True)
+    payloads = arm.goals.payloads(here, arm.goals.top_speeds())
+    for sid in devices:
+        # the goal alone (its 2 bytes), the moving speed left as it is: nothing moves
+        arm.link.write(sid, arm.regs[sid].goal.address, payloads[sid][:2])
+        switch(arm, sid, True)
+    if every and arm.board_present and BOARD_ID not in devices:
+        switch(arm, BOARD_ID, True)           # the gripper's PWM
     mask = np.isin(np.arange(arm.model.n), chosen)
     base = here if arm.last_goal is None else arm.last_goal
     arm.last_goal = np.where(mask, here, base)
-    if every and arm.board_present and BOARD_ID not in devices and _torque_off(arm, BOARD_ID):
-        switch(arm, BOARD_ID, True)           # the gripper's PWM
     arm.limp_joints = arm.limp_joints - frozenset(chosen)
-    if every:
-        arm.torque_on = True
+    arm.torque_on = arm.torque_on or every
     return here
 
 
