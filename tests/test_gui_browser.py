@@ -133,7 +133,7 @@ def page(browser: Any, gui_url: str) -> Iterator[Any]:
     from playwright.sync_api import expect
     page = new_page(browser)
     page.goto(gui_url)
-    expect(page.get_by_label("X (mm)", exact=True)).to_be_visible(timeout=PAGE_TIMEOUT)
+    expect(field(page, "X (mm)")).to_be_visible(timeout=PAGE_TIMEOUT)
     expect(page.get_by_text("this tab controls the arm")).to_be_visible()
     dismiss_notifications(page)
     yield page
@@ -148,12 +148,19 @@ def new_page(browser: Any) -> Any:
     return page
 
 
+def field(page: Any, label: str) -> Any:
+    """The typed field labelled ``label`` (viser's text inputs do not tie their label to
+    the input, so the label is found and the input beside it)."""
+    return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div"
+                        "[contains(@class,'mantine-Flex-root')][1]//input")
+
+
 def joints_table(page: Any) -> list[tuple[str, float, float | None]]:
-    """The joints table in the page: (joint, commanded, measured or None)."""
+    """The joints table in the page: (joint, target, measured or None)."""
     rows = page.locator("table", has_text="measured").locator("tbody tr").all_inner_texts()
     out = []
     for row in rows:
-        label, commanded, measured = (c.strip() for c in row.split("\t"))
+        label, commanded, _, measured = (c.strip() for c in row.split("\t"))
         out.append((label, float(commanded), None if measured == "—" else float(measured)))
     return out
 
@@ -166,7 +173,7 @@ def move_to(page: Any, xyz: tuple[float, float, float], tolerance: list[float],
     way."""
     from playwright.sync_api import expect
     for label, value in zip(("X (mm)", "Y (mm)", "Z (mm)"), xyz, strict=True):
-        box = page.get_by_label(label, exact=True)
+        box = field(page, label)
         box.fill(str(value))
         box.press("Enter")
     page.get_by_role("button", name="Calculate").click()
@@ -265,7 +272,7 @@ def test_a_second_tab_watches_until_it_takes_control(page: Any, browser: Any) ->
     try:
         other.goto(page.url)
         expect(other.get_by_text(WATCHING)).to_be_visible(timeout=PAGE_TIMEOUT)
-        x_here, x_there = (p.get_by_label("X (mm)", exact=True) for p in (page, other))
+        x_here, x_there = (field(p, "X (mm)") for p in (page, other))
         before = float(x_here.input_value())
         # the note closes itself after 4 s, which a loaded machine's typing can outlast:
         # the page records that it was shown, rather than the test racing its lifetime

@@ -298,12 +298,22 @@ def test_nan_inf_and_huge_values_are_refused_with_one_line(
     s, p = app.session, app.panels
     tab = controlling_tab(app)
     target, period, gripper = list(s.inputs.target_mm), s.inputs.period, p.gripper.value
-    cases = [(p.x, float("nan"), "X (mm)"), (p.z, float("inf"), "Z (mm)"),
-             (p.y, -1e308, "Y (mm)"), (p.period, float("inf"), "Period"),
-             (p.gripper, 1e308, "Gripper"), (p.joints[0], 1e308, p.joints[0].label),
-             (p.orientation, "sideways", "Orientation"), (p.url, "u" * 300, "URL")]
+    # typed fields (text: viser casts what a tab sends to a string): the note under the
+    # field says why, in one line; the session keeps its values
+    typed = [(p.x, float("nan"), "X = nan"), (p.z, float("inf"), "Z = inf"),
+             (p.y, -1e308, "Y = -1e+308 mm"), (p.period, float("inf"), "Period T = inf"),
+             (p.joints[0], 1e308, f"{s.robot.joints[0].name} = 1e+308°")]
+    cases = [(p.gripper, 1e308, "Gripper"), (p.orientation, "sideways", "Orientation"),
+             (p.url, "u" * 300, "URL")]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        for handle, value, label in typed:
+            note = p.notes[id(handle)]
+            tab.set(handle, value)
+            wait_for(lambda: note.visible and label in note.content,  # noqa: B023
+                     f"{label}'s refusal")
+            line = note.content.split("<details>")[0]
+            assert "\n" not in line and len(note.content) < 600
         for handle, value, label in cases:
             before = handle.value
             tab.set(handle, value)
@@ -328,8 +338,8 @@ def test_a_tabs_bad_message_logs_one_line_and_no_traceback(
     p = app.panels
     tab = controlling_tab(app)
     capfd.readouterr()
-    tab.set(p.x, "abc")                                  # viser cannot cast it
-    tab.send(viser_messages.GuiUpdateMessage(p.x._impl.uuid, {"no_such_prop": 1}))
+    tab.set(p.gripper, "abc")                            # viser cannot cast it
+    tab.send(viser_messages.GuiUpdateMessage(p.gripper._impl.uuid, {"no_such_prop": 1}))
     wait_for(lambda: len([r for r in caplog.records if "not handled" in r.getMessage()])
              >= 2, "both messages logged")
     tab.ws.send(b"\x01 not msgpack")                     # ends this tab's connection

@@ -27,7 +27,7 @@ from armlab.app.gui.session import Session
 from armlab.app.gui.view import WATCHING, GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
 from bus_testutils import DEADLINE as BUS_DEADLINE
-from bus_testutils import HeldClock, come_to_rest
+from bus_testutils import STARTUP, HeldClock, come_to_rest
 
 DEADLINE = 2 * BUS_DEADLINE     # s, for anything that involves the bus worker
 GOAL_TOL = 1.0      # degrees (mm for the prismatic joint): servo resolution is ~0.3°
@@ -96,7 +96,9 @@ def make_app() -> Iterator[Callable[..., tuple[GuiApp, Waiter]]]:
         app = serve_gui(session, port=0, open_browser=False)
         waiter = Waiter(session)     # after the view: it has shown what the waiter sees
         made.append((app, session))
-        waiter.until(lambda: session.connected, "the simulated arm to connect")
+        # ready: its kernels warm and the simulated arm connected (the controls enabled)
+        assert session.wait_ready(STARTUP), session.message.text
+        assert session.connected
         return app, waiter
 
     yield make
@@ -134,13 +136,13 @@ def at_goal(session: Session) -> bool:
 
 
 def readout_at(app: GuiApp, goal: list[float]) -> bool:
-    """The joints table shows the goal in its commanded column and the measured column
-    within the driver's sag tolerance of it (each within the table's rounding)."""
+    """The joints table shows the goal in its target and sent columns and the measured
+    column within the driver's sag tolerance of it (each within the table's rounding)."""
     for row, q, tol in zip(app.panels.readout.content.splitlines()[2:], goal,
                            sag(app.session), strict=True):
-        _, commanded, measured = (c.strip() for c in row.strip("|").split("|"))
-        if measured == "—" or abs(float(commanded) - q) > SHOWN \
-                or abs(float(measured) - q) > tol + SHOWN:
+        _, target, sent, measured = (c.strip() for c in row.strip("|").split("|"))
+        if "—" in (sent, measured) or abs(float(target) - q) > SHOWN \
+                or abs(float(sent) - q) > SHOWN or abs(float(measured) - q) > tol + SHOWN:
             return False
     return True
 
@@ -202,9 +204,15 @@ def test_manual_orientation_enables_roll_pitch_yaw(
     app, _ = make_app("anthropomorphic")
     s, p = app.session, app.panels
     assert p.roll.disabled and p.pitch.disabled and p.yaw.disabled     # automatic
+    # greyed, they show the orientation the arm reaches; manual starts from it
+    reached = s.tool_pose(s.commanded).rpy
+    assert [float(h.value) for h in (p.roll, p.pitch, p.yaw)] == pytest.approx(reached,
+                                                                              abs=1e-3)
     assign(p.orientation, "manual")
     assert not (p.roll.disabled or p.pitch.disabled or p.yaw.disabled)
-    assign(p.yaw, 30.0)
+    assert s.inputs.rpy_deg == pytest.approx(reached, abs=1e-3)
+    for handle, value in zip((p.roll, p.pitch, p.yaw), ("180", "0", "30"), strict=True):
+        assign(handle, value)
     calculate(app, (200.0, 100.0, 50.0))
     assert not s.inputs.automatic and s.inputs.rpy_deg == [180.0, 0.0, 30.0]
     assert s.solutions, s.message
@@ -235,7 +243,9 @@ def test_robot_switch_rebuilds_joints_plots_and_arm(
     assert [h.label for h in p.joints] == s.joint_labels
     assert len(p.joints) == 4 and sum("(mm)" in h.label for h in p.joints) == 1
     l5 = next(h for h in p.joints if "(mm)" in h.label)
-    assert l5.min == pytest.approx(20.0) and l5.max == pytest.approx(200.0)
+    assign(l5, "250")                   # its own limits, in mm, say what is wrong
+    assert "= 250 mm is outside its limits [20, 200] mm" in p.notes[id(l5)].content
+    assert s.wait_ready(STARTUP), s.message.text      # the SCARA's kernels warm
     assert len(app.scene.commanded.links) == 4 and len(p.plots) == 3
     assert "SCARA" in p.status.content
     wait.until(lambda: s.connected_url == "sim://scara", "the SCARA's simulated bus")
@@ -313,7 +323,7 @@ def test_gizmo_drag_previews_the_ik(make_app: Callable[..., tuple[GuiApp, Waiter
                    and s.solutions, "the dragged target's IK")
         assert s.tool_pose(s.commanded).xyz == pytest.approx([300.0, -100.0, 250.0],
                                                                 abs=1e-6)
-        wait.until(lambda: app.panels.x.value == pytest.approx(300.0)
+        wait.until(lambda: float(app.panels.x.value) == pytest.approx(300.0)
                    and not app.panels.move.disabled, "the preview shown, ready to move")
     finally:
         tab.close()
@@ -371,18 +381,18 @@ def test_only_the_controlling_tab_acts(make_app: Callable[..., tuple[GuiApp, Wai
         second_id = next(i for i in app.tabs if i != first_id)
         assert app.control_text(second_id).endswith(f"{WATCHING}**")
         assert "controls" in app.control_text(first_id)
-        second.set(x, 123.0)                              # a watcher types: ignored
+        second.set(x, "123")                              # a watcher types: ignored
         wait.until(lambda: app.refused == 1, "the watcher's event")
         assert app.session.inputs.target_mm[0] == 300.0
-        wait.until(lambda: x.value == 300.0, "the control set back")
+        wait.until(lambda: x.value == "300", "the control set back")
         second.set(app.panels.calculate, True)
         wait.until(lambda: app.refused == 2, "the watcher's click")
         assert not app.session.solutions
-        first.set(x, 250.0)                               # the controller types: obeyed
+        first.set(x, "250")                               # the controller types: obeyed
         wait.until(lambda: app.session.inputs.target_mm[0] == 250.0, "the controller")
         app.take_control(second_id)                       # its "Take control" button
         assert app.control_text(first_id).endswith(f"{WATCHING}**")
-        second.set(x, 260.0)
+        second.set(x, "260")
         wait.until(lambda: app.session.inputs.target_mm[0] == 260.0, "the new controller")
         second.close()
         wait.until(lambda: app.controller == first_id, "control back to the remaining tab")

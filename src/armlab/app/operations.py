@@ -25,7 +25,7 @@ from armlab.spatial import pose_from_transform, rotation_angle
 
 __all__ = ["DH", "Condition", "Description", "Forward", "Inverse", "JointInfo", "Pose",
            "Singularity", "Solution", "describe", "forward", "inverse", "joints_from_user",
-           "joints_to_user", "pose"]
+           "joints_to_user", "outside_limits", "pose"]
 
 
 @dataclass(frozen=True)
@@ -205,10 +205,16 @@ def forward(robot: Robot, values: Sequence[float]) -> Forward:
     """Forward kinematics of typed joint values."""
     q = joints_from_user(robot, values)
     report = robot.singularities(q)
-    outside = [j.name for j, out in zip(robot.joints, robot.model.limits.outside(q),
-                                        strict=True) if out]
-    return Forward(robot.name, joints_to_user(robot, q), pose(robot.fk(q)), outside,
-                   report.singular, _singularity(report))
+    return Forward(robot.name, joints_to_user(robot, q), pose(robot.fk(q)),
+                   outside_limits(robot, values), report.singular, _singularity(report))
+
+
+def outside_limits(robot: Robot, values: Sequence[float]) -> list[str]:
+    """The names of the joints whose typed values (degrees; mm for prismatic joints) are
+    outside their limits."""
+    q = joints_from_user(robot, values)
+    return [j.name for j, out in zip(robot.joints, robot.model.limits.outside(q),
+                                     strict=True) if out]
 
 
 def inverse(robot: Robot, xyz_user: Sequence[float], rpy_user: Sequence[float] | None = None,

@@ -131,7 +131,7 @@ def _periods(period: float | Sequence[float] | None, segments: int) -> FloatArra
     bad = ~(np.isfinite(arr) & (arr > 0))
     if np.any(bad):
         raise InputError(f"period {int(np.argmax(bad)) + 1} must be a positive number of "
-                         f"seconds; got {arr[int(np.argmax(bad))]!r}")
+                         f"seconds; got {float(arr[int(np.argmax(bad))]):g} s")
     return arr
 
 

@@ -17,7 +17,9 @@ refusal is an error message, and nothing changes).
 The view (:mod:`armlab.app.gui.view`) calls the actions and listens to ``on_change(what)``
 with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``,
 ``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``, ``"payload"``,
-``"project"`` (the arm's poses and programs, :attr:`Session.project`, saved);
+``"project"`` (the arm's poses and programs, :attr:`Session.project`, saved), ``"ready"``
+(:attr:`Session.ready` changed), ``"busy"`` (:attr:`Session.busy_with` changed),
+``"sent"`` (:attr:`Session.sent`, the goal of the last motion sent to the arm);
 listeners run on the caller's thread, on the bus worker's or on the session's publisher.
 
 The simulated arm is physical (servos on the arm's dynamics): :meth:`Session.set_payload`
@@ -31,13 +33,23 @@ state, and reads fields without taking it. The measured pose alone has a lock of
 the bus thread drops it off during a move and must never wait for an IK. The session
 starts a publisher thread (the measured pose, off the bus thread) and a warm-up thread per
 arm; :meth:`Session.close` stops them and the worker, and waits for them.
+
+Ready. numba compiles the kernels an arm's IK, planning and the driver's checks use on
+their first call (tens of seconds in a fresh checkout, before its on-disk cache exists),
+so each arm is warmed up in the background: until that is done and the port's opening has
+settled (connected or failed) the session is not :attr:`~Session.ready` and
+:attr:`~Session.starting` says why. An action given to :meth:`Session.when_ready` then
+waits in turn and runs once the session is ready (on a thread of its own), so no click of
+a starting GUI is lost. While an action runs :attr:`~Session.busy_with` says what it does
+("calculating").
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -177,6 +189,15 @@ class Session:
         self.port_error: str | None = None
         #: set once the last opening of the port is over, connected or failed
         self.settled = threading.Event()
+        self._opening = False           # an opening of the port not yet settled
+        self._warmed = 0                # the generation whose warm-up is done
+        self._was_ready = False
+        self._ready_event = threading.Event()
+        self._pending: deque[tuple[str, Callable[[], object]]] = deque()
+        self._draining = False
+        self._busy: list[str] = []
+        #: the goal of the last motion sent to the arm (SI; None: nothing sent yet)
+        self.sent: FloatArray | None = None
         first = load_robot(robot) if isinstance(robot, str) else robot
         # the first arm's project file (its default path when None); ModelError at once
         self._first_project = load_project(first.model, project)
@@ -200,6 +221,7 @@ class Session:
         self.solutions: list[operations.Solution] = []
         self.selected: int | None = None
         self.commanded: FloatArray = robot.home.copy()
+        self.sent = None
         self._plan_note: Message | None = None
         with self._measured_lock:
             self.measured: FloatArray | None = None
@@ -217,7 +239,8 @@ class Session:
         # numba compiles each kernel on its first call (seconds, in a fresh checkout): do
         # that now in the background, not when the user first presses Calculate
         target = list(self.inputs.target_mm)
-        self._start_thread(lambda: self._warm_up(robot, target), "armlab-warm-up")
+        self._start_thread(lambda: self._warm_up(robot, target, generation), "armlab-warm-up")
+        self._ready_changed()
 
     def _project_of(self, robot: Robot) -> Project:
         """The arm's project: the one given at start for the first arm, else the file at
@@ -246,17 +269,109 @@ class Session:
             self._changed("project")
         return True
 
-    def _warm_up(self, robot: Robot, target: list[float]) -> None:
+    def _warm_up(self, robot: Robot, target: list[float], generation: int) -> None:
+        """Call once what Calculate and Move call (compiled on their first call), then
+        mark the arm's generation warm."""
+        samples = np.tile(robot.home, (3, 1))
+        frozen = samples.copy()
+        frozen.setflags(write=False)
         steps: list[Callable[[], object]] = [
-            lambda: operations.inverse(robot, target, None, True),
-            lambda: point_to_point(robot, robot.home, robot.home, 1.0, profile="quartic-blend")]
-        for step in steps:
-            if self._closed.is_set():
-                return
+            lambda: operations.inverse(robot, target, None, True, self._user(robot.home)),
+            lambda: point_to_point(robot, robot.home, robot.home, 1.0,
+                                   profile="quartic-blend", fit=True),
+            # the driver checks a motion's samples, read-only and writable: numba compiles
+            # the frames kernel once for each
+            lambda: robot.fk(frozen, frames=True), lambda: robot.fk(samples, frames=True)]
+        try:
+            for step in steps:
+                if self._closed.is_set():
+                    return
+                with contextlib.suppress(ArmlabError):   # e.g. an unreachable start target
+                    step()
+        finally:
+            with self._lock:
+                if generation == self._generation:
+                    self._warmed = generation
+                    self._ready_changed()
+
+    # --- ready, queued and busy ---------------------------------------------------------
+    @property
+    def ready(self) -> bool:
+        """The session can answer: its arm's kernels are compiled and the port's opening
+        has settled."""
+        return self._warmed == self._generation and not self._opening
+
+    @property
+    def starting(self) -> str | None:
+        """Why the session is not ready (None: it is)."""
+        if self._warmed != self._generation:
+            return "starting (compiling the arm's kernels)"
+        if self._opening:
+            return "starting (opening the port)"
+        return None
+
+    def wait_ready(self, timeout: float | None = None) -> bool:
+        """Wait until the session is ready (False: ``timeout`` s passed first)."""
+        return self._ready_event.wait(timeout)
+
+    def _ready_changed(self) -> None:
+        """Tell the listeners when readiness changed (under the lock), and run what waited
+        for it."""
+        ready = self.ready
+        if ready == self._was_ready:
+            return
+        self._was_ready = ready
+        (self._ready_event.set if ready else self._ready_event.clear)()
+        self._changed("ready")
+        if ready and self._pending and not self._draining:
+            self._draining = True
+            self._start_thread(self._drain, "armlab-queued")
+
+    def when_ready(self, what: str, action: Callable[[], object]) -> bool:
+        """Run ``action`` now when the session is ready and nothing waits before it (True),
+        else queue it to run once ready, saying so (False). ``what`` names it ("Calculate")."""
+        with self._lock:
+            if self.ready and not self._pending and not self._draining:
+                run_now = True
+            else:
+                run_now = False
+                self._pending.append((what, action))
+                self._say(f"{self.starting or 'busy'}: {what} runs once the arm is ready")
+        if run_now:
+            action()
+        return run_now
+
+    def _drain(self) -> None:
+        """Run the queued actions in turn while the session stays ready."""
+        while True:
+            with self._lock:
+                if not (self.ready and self._pending) or self._closed.is_set():
+                    self._draining = False
+                    return
+                _, action = self._pending.popleft()
             try:
-                step()
-            except ArmlabError:
-                return         # a model whose start target is unreachable: nothing to warm
+                action()
+            except ArmlabError as exc:
+                self.say(str(exc), "error")
+
+    @contextlib.contextmanager
+    def busy(self, what: str) -> Iterator[None]:
+        """Inside, :attr:`busy_with` says ``what`` the session does ("calculating")."""
+        with self._lock:
+            self._busy.append(what)
+            self._changed("busy")
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._busy.remove(what)
+                self._changed("busy")
+
+    @property
+    def busy_with(self) -> str | None:
+        """What the session does now ("calculating"), None when idle."""
+        busy = self._busy
+        return busy[-1] if busy else None
 
     # --- listeners ----------------------------------------------------------------------
     def subscribe(self, listener: Listener) -> None:
@@ -303,8 +418,10 @@ class Session:
             if self.moving:
                 self._say(f"a move is running: wait, or stop it ({what})", "error")
                 return False
+            goal = np.array(np.asarray(motion.q, dtype=float)[-1])
             self.moving = True
-        self._changed("moving")
+            self.sent = goal
+        self._changed("moving", "sent")
         self.worker.follow(motion)
         return True
 
@@ -340,6 +457,10 @@ class Session:
 
     def _user(self, q: FloatArray) -> list[float]:
         return operations.joints_to_user(self.robot, q)
+
+    def outside_limits(self, values_user: Sequence[float]) -> list[str]:
+        """The joints of ``values_user`` (degrees, mm) outside their limits, by name."""
+        return operations.outside_limits(self.robot, values_user)
 
     # --- actions: robot and port --------------------------------------------------------
     def set_robot(self, name: str) -> bool:
@@ -378,6 +499,8 @@ class Session:
             url = self._port_url()
             self.port_error = None
             self.settled.clear()
+            self._opening = True
+            self._ready_changed()
             self._say(f"opening {url or self.offer.sim_url(self.robot.name)} …")
             self.worker.connect(url)
         return True
@@ -464,7 +587,7 @@ class Session:
     def calculate(self) -> bool:
         """IK of the typed target: every solution, the nearest in-limits one selected, and
         the move to it planned. False (and a message saying why) when there is none."""
-        with self._lock:
+        with self._lock, self.busy("calculating"):
             rpy = None if self.inputs.automatic else self.inputs.rpy_deg
             try:
                 result = operations.inverse(self.robot, self.inputs.target_mm, rpy, True,
@@ -517,7 +640,7 @@ class Session:
 
     def set_joints(self, values_user: Sequence[float]) -> bool:
         """The forward-kinematics panel: the arm at these joint values (degrees, mm)."""
-        with self._lock:
+        with self._lock, self.busy("computing the pose"):
             try:
                 report = operations.forward(self.robot, list(values_user))
             except ArmlabError as exc:
@@ -608,7 +731,8 @@ class Session:
                 return False
             self.moving = True
             plan = self.plan
-        self._changed("moving")
+            self.sent = np.array(plan.q[-1])
+        self._changed("moving", "sent")
         self.worker.follow(plan)
         return True
 
@@ -726,7 +850,9 @@ class Session:
             case Connected(url=url):
                 self.connected_url = url
                 self._reopening = False
+                self._opening = False
                 self.settled.set()
+                self._ready_changed()
                 self._changed("connection")
                 note = latency_warning(url)     # a 16 ms FTDI latency timer: say so
                 if note:
@@ -736,7 +862,9 @@ class Session:
             case Disconnected(reason=reason):
                 self.connected_url = None
                 self.moving = False
-                self._changed("connection", "moving")
+                with self._measured_lock:
+                    self.measured = None        # nothing is read from a closed port
+                self._changed("connection", "moving", "measured")
                 if reason is None and self._reopening:
                     return                      # closed to open again: "opening …" stands
                 self._say("port closed" + (f": {reason}" if reason else ""),
@@ -762,8 +890,10 @@ class Session:
                     self._changed("moving")
                 if job == "connect":        # the port is not connected: say why, once
                     self._reopening = False
+                    self._opening = False
                     self.port_error = text
                     self.settled.set()
+                    self._ready_changed()
                     self._changed("connection")
                 self._say(text, "error")
 

@@ -14,6 +14,13 @@ the message says why, in one line. A failure of ours is logged in one line on
 ``armlab.gui`` (:mod:`.server` guards the web server itself: same-origin websockets, no
 share tunnel).
 
+A typed number (:func:`.widgets.typed`) that is empty, not a number or out of range is
+not sent on: the note under its field says why in one line, and Calculate or Apply FK
+says which field to fix. Until the session is ready (its arm's kernels compiled, the
+port's opening settled) every control is disabled and the status says "starting"; an
+action that arrives meanwhile (viser delivers events from disabled controls too) is
+checked at once and queued until the session is ready (:meth:`Session.when_ready`).
+
 One tab controls, the others watch: the first browser tab to connect, or the one that
 presses "Take control", is the controller; an event from any other tab is ignored and its
 control set back, and that tab reads "watching — another tab has control".
@@ -27,7 +34,7 @@ import threading
 import time
 import webbrowser
 from collections.abc import Callable, Iterator, Sequence
-from typing import ClassVar, Protocol, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 import viser
@@ -99,6 +106,12 @@ E = TypeVar("E", bound=_Event)
 T = TypeVar("T")
 
 
+def _name(control: object) -> str:
+    """A control's label without its unit ("X (mm)" -> "X")."""
+    label = str(getattr(control, "label", None) or type(control).__name__)
+    return label.split(" (")[0]
+
+
 def serve_gui(session: Session, *, host: str = "127.0.0.1", port: int = 8080,
               open_browser: bool = True, allow_origins: Sequence[str] = ()) -> GuiApp:
     """Serve the GUI for ``session`` on ``host:port`` (0: any free port, then
@@ -130,6 +143,8 @@ class GuiApp:
         self._local = threading.local()
         self._accepted: dict[int, object] = {}       # id(handle) -> last value obeyed
         self._checks: dict[int, widgets.Check] = {}  # id(handle) -> what it may send
+        self._fields: dict[int, widgets.Check] = {}  # id(typed field) -> its number's check
+        self._field_errors: dict[int, str] = {}      # id(typed field) -> what is wrong
         self._tabs: dict[int, tuple[viser.GuiMarkdownHandle, viser.GuiButtonHandle]] = {}
         self._warned: dict[int, float] = {}
         self._dragging = False
@@ -189,30 +204,91 @@ class GuiApp:
             target = event.target
             if getattr(self._local, "quiet", False):
                 self._remember(target)
+                self._field_errors.pop(id(target), None)    # the session's value
                 return
-            if getattr(target, "disabled", False):    # viser delivers clicks on them too
-                self._refuse(event, notify=False)
-                return
+            self._connecting(event)
             if event.client_id is not None and event.client_id != self.controller:
                 self.refused += 1
                 self._refuse(event)
                 return
-            try:
-                self._check(target)
-            except ArmlabError as exc:      # no control of ours sends that: set it back
-                self._refuse(event, notify=False)
-                self.panels.show_message(Message(str(exc), "error"))
+            starting = not self.session.ready
+            if getattr(target, "disabled", False) and not starting:   # viser delivers
+                self._refuse(event, notify=False)                      # their clicks too
                 return
-            self._remember(target)
-            try:
-                action(event)
-            except Exception as exc:    # a bug must not leave the user without a word
-                LOG.error("armlab gui: internal error: %s: %s", type(exc).__name__,
-                          quote(str(exc)))
-                self.panels.show_message(Message(
-                    f"internal error ({type(exc).__name__}); the terminal has a line "
-                    "about it", "error"))
+            if not self._accept(event):
+                return
+            if starting:
+                self.session.when_ready(_name(target), lambda: self._perform(action, event))
+                return
+            self._perform(action, event)
         return callback
+
+    def _connecting(self, event: _Event) -> None:
+        """A tab's event can come before viser has run our connect callback for it: its
+        connection is handled first (or the tab would be taken for a watcher)."""
+        client = event.client
+        if client is not None and client.client_id not in self._tabs:
+            self._on_connect(client)
+
+    def _accept(self, event: _Event) -> bool:
+        """Check what ``event``'s control sent: a typed field's error is its note, any
+        other control's refusal sets it back and says why."""
+        target = event.target
+        field = self._fields.get(id(target))
+        if field is not None:
+            value = getattr(target, "value", None)
+            try:
+                field(value)
+            except ArmlabError as exc:
+                if not isinstance(value, str):     # no field of ours sends that: set back
+                    self._refuse(event, notify=False)
+                    self.panels.show_message(Message(str(exc), "error"))
+                    return False
+                self._field_errors[id(target)] = str(exc)
+                with self._lock:
+                    self.panels.show_field(target, str(exc), self._keeps(target))
+                return False
+            self._field_errors.pop(id(target), None)
+            with self._lock:
+                self.panels.show_field(target, None)
+        try:
+            self._check(target)
+        except ArmlabError as exc:      # no control of ours sends that: set it back
+            self._refuse(event, notify=False)
+            self.panels.show_message(Message(str(exc), "error"))
+            return False
+        self._remember(target)
+        return True
+
+    def _keeps(self, field: object) -> str:
+        kept = self._accepted.get(id(field))
+        return ("" if kept is None else
+                f"{_name(field)} keeps its last valid value, {kept}, until this is fixed")
+
+    def _perform(self, action: Callable[[E], object], event: E) -> None:
+        try:
+            action(event)
+        except Exception as exc:    # a bug must not leave the user without a word
+            LOG.error("armlab gui: internal error: %s: %s", type(exc).__name__,
+                      quote(str(exc)))
+            self.panels.show_message(Message(
+                f"internal error ({type(exc).__name__}); the terminal has a line "
+                "about it", "error"))
+
+    def field_error(self, *fields: object) -> str | None:
+        """The first of ``fields`` whose entry is wrong: what is wrong (None: none is)."""
+        for field in fields:
+            error = self._field_errors.get(id(field))
+            if error is not None:
+                return error
+        return None
+
+    def _fields_ok(self, action: str, *fields: object) -> bool:
+        """False (and the message says which field to fix) when one of ``fields`` is wrong."""
+        error = self.field_error(*fields)
+        if error is not None:
+            self.session.say(f"{action} not done: {error}", "error")
+        return error is None
 
     def guard(self, action: Callable[[E], object]) -> Callable[[E], None]:
         """The callback to give a bench tab's control: ``action(event)`` for the
@@ -268,8 +344,9 @@ class GuiApp:
     # --- tabs ---------------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
         with self._lock:
-            if client.client_id not in self.server.get_clients():
-                return                                   # closed already
+            if client.client_id not in self.server.get_clients() \
+                    or client.client_id in self._tabs:
+                return                                   # closed already, or handled
             if self.controller is None:
                 self.controller = client.client_id
             with self.panels.status_tab:
@@ -326,8 +403,7 @@ class GuiApp:
         p.calculate.on_click(self._control(lambda _: self._calculate()))
         p.clear.on_click(self._control(lambda _: s.clear()))
         p.solution.on_update(self._control(self._on_solution))
-        p.apply_fk.on_click(self._control(
-            lambda _: s.set_joints([self._number(h) for h in self.panels.joints])))
+        p.apply_fk.on_click(self._control(lambda _: self._apply_fk()))
         p.period.on_update(self._control(lambda _: s.set_period(self._number(p.period))))
         p.gripper.on_update(self._control(self._on_gripper))
         p.payload.on_update(self._control(lambda _: s.set_payload(self._number(p.payload))))
@@ -347,13 +423,13 @@ class GuiApp:
         """What each fixed control may send (the joints' and the gripper's follow the
         robot: :meth:`_rebuild`)."""
         p, s, c = self.panels, self.session, self._checks
-        far, turn = widgets.TARGET_LIMIT_MM, widgets.ANGLE_LIMIT_DEG
+        far, turn, f = widgets.TARGET_LIMIT_MM, widgets.ANGLE_LIMIT_DEG, self._fields
         for handle in (p.x, p.y, p.z):
-            c[id(handle)] = widgets.number(handle.label, -far, far)
+            f[id(handle)] = widgets.typed(_name(handle), "mm", -far, far)
         for handle in (p.roll, p.pitch, p.yaw):
-            c[id(handle)] = widgets.number(handle.label, -turn, turn)
-        c[id(p.period)] = widgets.number(p.period.label, *PERIOD_RANGE)
-        c[id(p.payload)] = widgets.number(p.payload.label, *PAYLOAD_RANGE)
+            f[id(handle)] = widgets.typed(_name(handle), "°", -turn, turn)
+        f[id(p.period)] = widgets.typed(_name(p.period), "s", *PERIOD_RANGE)
+        f[id(p.payload)] = widgets.typed(_name(p.payload), "kg", *PAYLOAD_RANGE)
         c[id(p.robot)] = widgets.choice("Robot", lambda: s.offer.names)
         c[id(p.orientation)] = widgets.choice("Orientation", lambda: ORIENTATIONS)
         c[id(p.solution)] = widgets.choice("Solution", lambda: p.solution_choices)
@@ -364,7 +440,7 @@ class GuiApp:
             c[id(box)] = widgets.flag(box.label)
         c[id(self.scene.gizmo)] = widgets.position("the target", far / 1000.0)
 
-    def _number(self, handle: viser.GuiInputHandle[float]) -> float:
+    def _number(self, handle: viser.GuiInputHandle[Any]) -> float:
         return float(self._value(handle))          # checked on the way in: finite
 
     def _on_port(self, event: _Event) -> None:
@@ -375,13 +451,23 @@ class GuiApp:
 
     def _set_target(self) -> None:
         p = self.panels
+        if self.field_error(p.x, p.y, p.z, p.roll, p.pitch, p.yaw) is not None:
+            return                   # the field's note says why; Calculate refuses
         self.session.set_target([self._number(h) for h in (p.x, p.y, p.z)],
                                 [self._number(h) for h in (p.roll, p.pitch, p.yaw)],
                                 automatic=self._value(p.orientation) == ORIENTATIONS[0])
 
     def _calculate(self) -> None:
+        p = self.panels
+        if not self._fields_ok("Calculate", p.x, p.y, p.z, p.roll, p.pitch, p.yaw):
+            return
         self._set_target()        # the typed values, even if their own events are late
         self.session.calculate()
+
+    def _apply_fk(self) -> None:
+        joints = self.panels.joints
+        if self._fields_ok("Apply FK", *joints):
+            self.session.set_joints([self._number(h) for h in joints])
 
     def _on_solution(self, event: _Event) -> None:
         for i, s in enumerate(self.session.solutions):
@@ -440,6 +526,10 @@ class GuiApp:
         if what == "measured":
             self._on_measured()
             return
+        if what == "sent":
+            with self._lock:
+                self.panels.show_measured(self.session)
+            return
         p, s = self.panels, self.session
         with self._lock, self._quiet():
             for tab in self.bench:
@@ -465,11 +555,20 @@ class GuiApp:
                     self.scene.draw_measured(None)
             elif what == "message":
                 p.show_message(s.message)
+            elif what == "ready":
+                p.show_ready(s)
+            elif what == "busy":
+                p.show_busy(s)
 
     def _on_measured(self) -> None:
         s, q = self.session, self.session.measured
         with self._lock:
-            if q is None or len(q) != s.robot.n:
+            if q is None:                        # the port closed: nothing measured
+                self._drawn_measured = None
+                self.scene.draw_measured(None)
+                self.panels.show_measured(s)
+                return
+            if len(q) != s.robot.n:
                 return
             drawn = self._drawn_measured
             if drawn is None or not np.array_equal(q, drawn):    # idle reads repeat
@@ -497,8 +596,10 @@ class GuiApp:
                 self.scene.rebuild(s.link_shapes())
                 self._drawn, self._cloud_robot = robot, None
             p.rebuild_joints(s)
-            for handle, (lo, hi) in zip(p.joints, p.joint_ranges(s), strict=True):
-                self._checks[id(handle)] = widgets.number(handle.label, lo, hi)
+            for handle, joint, (lo, hi) in zip(p.joints, s.robot.joints, p.joint_ranges(s),
+                                               strict=True):
+                self._fields[id(handle)] = widgets.typed(
+                    joint.name, "mm" if joint.prismatic else "°", lo, hi, "limits")
                 handle.on_update(self._control(lambda _: None))    # read by Apply FK
                 self._remember(handle)
             self._checks[id(p.gripper)] = widgets.number(p.gripper.label, 0.0,
