@@ -243,6 +243,9 @@ def select_robot(page: Any, name: str) -> None:
     expect(page.get_by_text(f"port open: sim://{name}").first).to_be_visible(
         timeout=PAGE_TIMEOUT)
     expect(page.get_by_text("armlab — " + TITLES[name])).to_be_visible()
+    # a new arm starts again: its kernels compile (the first time) before it answers
+    expect(page.get_by_role("button", name="Calculate")).to_be_enabled(
+        timeout=COMPILE_TIMEOUT)
 
 
 def test_puma_moves_to_a_typed_target(page: Any, tmp_path: Path,
