@@ -180,6 +180,8 @@ COMMANDS: dict[str, Command] = {
                    "checked whole before anything is sent (default: the simulated arm)"),
     "teach": Command("cmd_teach", "teach poses by hand: limp joints, move the arm, save "
                      "named poses into the project file; the arm holds at the end"),
+    "jog": Command("cmd_jog", "jog an arm from the keyboard: a joint, or the tool in the "
+                   "base or tool frame, step by step (default: the simulated arm)"),
     "sim-bus": Command("cmd_simbus", "serve a simulated arm's Dynamixel bus on a pty or "
                        "TCP; prints the device path or URL on its first line"),
     "gui": Command("cmd_gui", "the lab GUI in the browser: IK, FK, planning, moving the "

@@ -190,6 +190,19 @@ class Arm:
                     raise
         raise AssertionError("unreachable")  # pragma: no cover
 
+    def holding(self) -> FloatArray:
+        """Where a motion planned now starts ``(n,)`` (rad, m), inside the joints' limits:
+        per joint, the last goal sent while the joint rests within :attr:`sag_tolerance` of
+        it (a loaded servo rests short of its goal: a step planned from the reading would
+        let the arm creep down by its sag at every step), else the joint read now (an
+        unread axis: its last goal). :meth:`follow` accepts a motion starting there."""
+        here = self._joints_retrying()
+        if self.last_goal is not None:
+            resting = ~(np.abs(here - self.last_goal) > self.sag_tolerance)   # NaN: resting
+            here = np.where(resting, self.last_goal, here)
+        here = np.where(np.isnan(here), self.model.home, here)
+        return np.asarray(np.clip(here, self.model.lower, self.model.upper))
+
     def moving(self) -> bool:
         """Whether any servo (or the board's axis) still moves."""
         if not self.can.supports(Feature.MOVING_FLAG):   # compare with the goal instead
