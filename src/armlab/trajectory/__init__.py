@@ -9,10 +9,11 @@ joints) that also evaluates at any time, samples at ``k·dt`` and the end, and e
 document's table. ``Trajectory.from_samples`` wraps samples computed elsewhere.
 ``cartesian_line`` moves the tool on a straight line (IK per sample, branch kept; the
 line is a motion too); ``plan_program`` plans and checks a whole program (joint moves,
-lines, gripper steps, waits) before the arm moves; ``reach`` tests a pose exactly;
-``sample_workspace`` maps the workspace (sections, volume, the document's radii);
-``armlab.trajectory.plots`` draws motions and workspaces (matplotlib). Errors:
-:mod:`armlab.trajectory.errors`.
+lines, gripper steps, waits) before the arm moves; ``joint_step`` and ``cartesian_step``
+plan one checked jog step (a joint, or the tool along or about an axis of the base or
+tool frame); ``reach`` tests a pose exactly; ``sample_workspace`` maps the workspace
+(sections, volume, the document's radii); ``armlab.trajectory.plots`` draws motions and
+workspaces (matplotlib). Errors: :mod:`armlab.trajectory.errors`.
 """
 
 from armlab.trajectory.errors import (
@@ -23,6 +24,7 @@ from armlab.trajectory.errors import (
     SpeedLimitError,
     TrajectoryError,
 )
+from armlab.trajectory.jog import cartesian_step, joint_step
 from armlab.trajectory.limits import (
     DEFAULT_ACCELERATION_TIME,
     DEFAULT_PRISMATIC_SPEED,
@@ -69,7 +71,9 @@ __all__ = [
     "Workspace",
     "analytic_radii",
     "cartesian_line",
+    "cartesian_step",
     "check_samples",
+    "joint_step",
     "motion_limits",
     "plan_program",
     "point_to_point",

@@ -22,7 +22,6 @@ step raises one of them, and nothing is planned to send.
 from __future__ import annotations
 
 import warnings
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,10 +38,9 @@ from armlab.trajectory.planner import point_to_point
 from armlab.trajectory.trajectory import Trajectory
 from armlab.units import format_angle, format_joint
 
-__all__ = ["AXES", "FRAMES", "JOG_DT", "cartesian_step", "joint_step"]
+__all__ = ["AXES", "FRAMES", "JOG_DT", "cartesian_step", "joint_step", "step_pose"]
 
 FloatArray = NDArray[np.float64]
-Frame = Literal["base", "tool"]
 
 #: the tool's axes a Cartesian step moves along (x, y, z) or about (roll, pitch, yaw)
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 from armlab import units
 from armlab.app.gui import widgets
 from armlab.app.gui.diagnostics import DiagnosticsTab
+from armlab.app.gui.jog import JogTab
 from armlab.app.gui.panels import (
     ORIENTATIONS,
     PERIOD_RANGE,
@@ -88,7 +89,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab, TeachTab)
+BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab, TeachTab, JogTab)
 
 
 class _Event(Protocol):
