@@ -20,6 +20,8 @@ import pytest
 
 from armlab_testutils import DEADLINE, STARTUP, stop_process
 
+pytestmark = pytest.mark.slow   # starts armlab jog in subprocesses
+
 ROOT = Path(__file__).resolve().parents[1]
 IDEAL = "sim://puma?servo=ideal"
 
