@@ -107,9 +107,12 @@ def apply_key(robot: Robot, jog: Jog, key: str | int) -> tuple[Jog, int | None, 
 
 
 def jog_loop(arm: Arm, jog: Jog, next_key: Callable[[], str | int | None],
-             say: Callable[[str], None]) -> JogReport:
+             say: Callable[[str], None],
+             stepping: Callable[[], contextlib.AbstractContextManager[None]]
+             = contextlib.nullcontext) -> JogReport:
     """Read keys with ``next_key`` (None: the input ended) until ``q``; each step
-    planned, checked and followed on ``arm``, the pose said after it."""
+    planned, checked and followed on ``arm`` (inside ``stepping()``), the pose said
+    after it."""
     robot = arm.robot
     steps = refused = 0
     say(KEYS)
@@ -128,7 +131,8 @@ def jog_loop(arm: Arm, jog: Jog, next_key: Callable[[], str | int | None],
             refused += 1
             say(f"refused: {exc}")
             continue
-        report = arm.follow(motion)
+        with stepping():
+            report = arm.follow(motion)
         steps += 1
         say(("" if report.arrived else "did not arrive: ") + pose_text(robot, report.final))
     final = [float(v) for v in joints_to_user(arm.joints(), robot.model.prismatic)]
@@ -136,24 +140,29 @@ def jog_loop(arm: Arm, jog: Jog, next_key: Callable[[], str | int | None],
 
 
 class _Keyboard:
-    """Keys from terminal ``fd`` one at a time; ``reading`` while it waits for one."""
+    """Keys from terminal ``fd`` one at a time; ``stepping`` while a step streams (set by
+    :func:`jog_loop` through :meth:`step`)."""
 
     def __init__(self, fd: int):
         self.fd = fd
-        self.reading = False
+        self.stepping = False
         self._pending: list[str | int] = []
 
     def next_key(self) -> str | int | None:
         while not self._pending:
-            self.reading = True
-            try:
-                data = os.read(self.fd, 32)
-            finally:
-                self.reading = False
+            data = os.read(self.fd, 32)
             if not data:
                 return None
             self._pending.extend(read_keys(data))
         return self._pending.pop(0)
+
+    @contextlib.contextmanager
+    def step(self) -> Iterator[None]:
+        self.stepping = True
+        try:
+            yield
+        finally:
+            self.stepping = False
 
 
 @contextlib.contextmanager
@@ -174,16 +183,17 @@ def _terminal(fd: int) -> Iterator[_Keyboard]:
 @contextlib.contextmanager
 def _ctrl_c_holds(arm: Arm, keyboard: _Keyboard) -> Iterator[None]:
     """Ctrl-C during a step asks it to stop at its next tick (the driver holds the arm
-    and raises MoveStopped, never in the middle of a bus exchange); while waiting for a
-    key it holds the arm and interrupts the jog."""
+    and raises MoveStopped, never in the middle of a bus exchange); at any other time it
+    holds the arm and interrupts the jog."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def interrupt(signum: int, frame: object) -> None:
-        arm.request_stop()
-        if keyboard.reading:
-            raise KeyboardInterrupt
+        if keyboard.stepping:
+            arm.request_stop()
+            return
+        raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGINT, interrupt)
     try:
@@ -206,7 +216,7 @@ def _jog(args: argparse.Namespace) -> tuple[JogReport, str]:
 
     with Arm.connect(robot, args.bus, baud=args.baud) as arm, _terminal(fd) as keyboard, \
             _ctrl_c_holds(arm, keyboard):
-        report = jog_loop(arm, jog, keyboard.next_key, say)
+        report = jog_loop(arm, jog, keyboard.next_key, say, keyboard.step)
     fmt = ", ".join(f"{v:.1f}" for v in report.final)
     return report, (f"{robot.name} on {report.bus}: {report.steps} step(s), "
                     f"{report.refused} refused; final joints: {fmt}")

@@ -195,7 +195,8 @@ class Arm:
         per joint, the last goal sent while the joint rests within :attr:`sag_tolerance` of
         it (a loaded servo rests short of its goal: a step planned from the reading would
         let the arm creep down by its sag at every step), else the joint read now (an
-        unread axis: its last goal). :meth:`follow` accepts a motion starting there."""
+        unread axis: its last goal, or its home before any). :meth:`follow` accepts a
+        motion starting there."""
         here = self._joints_retrying()
         if self.last_goal is not None:
             resting = ~(np.abs(here - self.last_goal) > self.sag_tolerance)   # NaN: resting
