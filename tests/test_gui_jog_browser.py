@@ -81,7 +81,7 @@ def simulated(session: Session) -> np.ndarray:
 def settled(session: Session, app: GuiApp) -> np.ndarray:
     """The simulator's joints once no step is planned, runs or waits."""
     wait_for(lambda: not app.bench[0].busy and not session.moving
-             and session.worker.wait_idle(0.05), MOVE, lambda: session.message.text)
+             and not session.worker.busy, MOVE, lambda: session.message.text)
     return simulated(session)
 
 
