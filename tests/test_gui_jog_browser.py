@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from armlab.app.gui.jog import row_label
+from armlab.app.gui.jog import JogTab, row_label
 from armlab.app.gui.session import Session
 from armlab.app.gui.view import GuiApp, serve_gui
 from armlab_testutils import DEADLINE, STARTUP, scaled
@@ -57,9 +57,13 @@ def page(browser: Any, gui: tuple[Session, GuiApp]) -> Iterator[Any]:  # noqa: F
     step.press("Enter")
     wait_for(lambda: session.connected and session.measured is not None, STARTUP,
              lambda: session.message.text)
-    wait_for(lambda: app.bench[0].jog.step == STEP_DEG, DEADLINE, lambda: "step not taken")
+    wait_for(lambda: jog_tab(app).jog.step == STEP_DEG, DEADLINE, lambda: "step not taken")
     yield page
     page.close()
+
+
+def jog_tab(app: GuiApp) -> JogTab:
+    return next(tab for tab in app.bench if isinstance(tab, JogTab))
 
 
 def wait_for(ok: Any, timeout: float, why: Any = lambda: "") -> None:
@@ -80,7 +84,7 @@ def simulated(session: Session) -> np.ndarray:
 
 def settled(session: Session, app: GuiApp) -> np.ndarray:
     """The simulator's joints once no step is planned, runs or waits."""
-    wait_for(lambda: not app.bench[0].busy and not session.moving
+    wait_for(lambda: not jog_tab(app).busy and not session.moving
              and not session.worker.busy, MOVE, lambda: session.message.text)
     return simulated(session)
 
@@ -154,7 +158,7 @@ def test_a_step_past_the_limit_is_refused_and_nothing_moves(page, gui):
     step = page.get_by_label("Step (° or mm)", exact=True)
     step.fill("60")
     step.press("Enter")
-    wait_for(lambda: app.bench[0].jog.step == 60.0, DEADLINE)
+    wait_for(lambda: jog_tab(app).jog.step == 60.0, DEADLINE)
     for _ in range(4):            # theta3 runs -90..90°: the second or third 60° is past it
         session.say("")
         before = settled(session, app)
