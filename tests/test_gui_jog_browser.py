@@ -145,11 +145,11 @@ def test_a_held_button_repeats_steps_until_released(page, gui):
     finally:
         page.mouse.up()
     after = settled(session, app)
-    steps = (after[0] - before[0]) / step
-    assert steps >= 2
+    steps = (after[0] - before[0]) / step     # whole steps, each within the servo's rest
+    assert round(steps) >= 2
     assert steps == pytest.approx(round(steps), abs=tolerance(session, 0) / step)
-    assert np.array_equal(settled(session, app), after) or np.allclose(
-        settled(session, app), after, atol=session.worker.tolerance.max())     # it stopped
+    assert np.allclose(settled(session, app), after,
+                       atol=session.worker.tolerance.max())      # released: it stopped
 
 
 def test_a_step_past_the_limit_is_refused_and_nothing_moves(page, gui):
