@@ -209,6 +209,9 @@ EXPLICIT: list[list[str]] = [
     ["teach", "puma", "--limp", "0"], ["teach", "puma", "--limp", "elbow"],
     ["teach", "puma", "--baud", "x"], ["teach", "puma", "--bus", "nosuch://x"],
     ["teach", "puma", "--project", "/etc/hostname"],
+    ["jog"], ["jog", "robotx"], ["jog", "puma", "--step", "x"], ["jog", "puma", "--step", "-1"],
+    ["jog", "puma", "--speed", "nan"], ["jog", "puma", "--baud", "x"],
+    ["jog", "puma", "--bus", "nosuch://x"],
 ]
 
 

@@ -206,10 +206,19 @@ def _ctrl_c_holds(arm: Arm, keyboard: _Keyboard) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+def _stdin_fd() -> int:
+    """The standard input's descriptor, -1 when it has none (closed, or a stream of the
+    host program's): :func:`_terminal` refuses that as it refuses a pipe."""
+    try:
+        return sys.stdin.fileno()
+    except (AttributeError, OSError, ValueError):    # io.UnsupportedOperation is both
+        return -1
+
+
 def _jog(args: argparse.Namespace) -> tuple[JogReport, str]:
     robot = load_robot(args.robot)
     jog = Jog(step=min(args.step, STEP_RANGE[1]), speed=min(args.speed, SPEED_RANGE[1]))
-    fd = sys.stdin.fileno()
+    fd = _stdin_fd()
 
     def say(text: str) -> None:
         print(text, flush=True)
