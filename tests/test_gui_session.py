@@ -454,3 +454,23 @@ def test_the_session_keeps_the_arms_project_and_saves_it(tmp_path: Path) -> None
     path.write_text('[project]\nrobot = "scara"\n')
     with pytest.raises(ModelError, match="this project is for another arm"):
         Session("puma", connect=False, project=path)
+
+
+def test_a_bench_job_that_moves_the_arm_holds_the_moving_state_until_it_ends(
+        session: Session) -> None:
+    wait_for(lambda: session.connected)
+    release = threading.Event()
+    assert session.on_arm_moving("program", lambda arm: release.wait(STARTUP))
+    assert session.moving and not session.can_move
+    assert not session.send(point_to_point(session.robot, session.robot.home,
+                                           session.robot.home, 1.0), "jog")
+    assert "a move is running" in session.message.text
+    assert not session.on_arm_moving("program", lambda arm: None)
+    release.set()
+    wait_for(lambda: not session.moving)
+
+    def fails(arm: object) -> None:
+        raise KinematicsError("step 2 is out of reach")
+    assert session.on_arm_moving("program", fails)
+    wait_for(lambda: not session.moving)
+    assert "step 2 is out of reach" in session.message.text

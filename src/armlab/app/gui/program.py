@@ -309,16 +309,13 @@ class ProgramTab:
         if program is None or not program.steps:
             _refuse(s, "no steps to run: add one first")
             return
-        if s.moving:
-            _refuse(s, "a move is running: wait, or stop it")
-            return
         runner = self._runner
         if runner is None or runner.program != program or (fresh and runner.state != "paused"):
             runner = ProgramRunner(s.robot, program, on_progress=self._on_progress)
         elif fresh:                                       # Run while paused: from the start
             runner.stop()
         self._runner, self._queued = runner, True
-        if not s.on_arm("program", lambda arm: self._run(runner, arm, single)):
+        if not s.on_arm_moving("program", lambda arm: self._run(runner, arm, single)):
             self._queued = False
         self._show()
 

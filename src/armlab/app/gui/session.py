@@ -179,6 +179,7 @@ class Session:
         self.inputs = _Inputs()
         self.message = Message("")
         self.moving = False
+        self._moving_job: str | None = None     # the on_arm_moving job that moves the arm
         self.last_report: FollowReport | None = None
         self._measured_ready = threading.Event()
         self._closed = threading.Event()
@@ -406,6 +407,31 @@ class Session:
                 return False
             self.worker.call(kind, fn, done)
         return True
+
+    def on_arm_moving(self, kind: str, fn: Callable[[Arm], object]) -> bool:
+        """Run ``fn(arm)`` on the bus thread as a move of its own (a program: its steps
+        streamed by ``fn``): the session is moving until it returns or fails, so Move and
+        the other moves are refused meanwhile, and STOP reaches it. False (and a message
+        why) with the port closed or a move running."""
+        with self._lock:
+            if not self.connected:
+                self._say(f"the port is closed: open it to run the {kind}", "error")
+                return False
+            if self.moving:
+                self._say(f"a move is running: wait, or stop it ({kind})", "error")
+                return False
+            self.moving, self._moving_job = True, kind
+            generation = self._generation
+            self.worker.call(kind, fn, lambda _: self._moved(generation))
+        self._changed("moving")
+        return True
+
+    def _moved(self, generation: int) -> None:
+        """The end of an :meth:`on_arm_moving` job (on the bus thread)."""
+        with self._lock:
+            if generation == self._generation and self._moving_job is not None:
+                self.moving, self._moving_job = False, None
+                self._changed("moving")
 
     def send(self, motion: Motion, what: str = "move") -> bool:
         """Stream ``motion`` (a jog step, a program's move) on the arm, as Move does:
@@ -861,7 +887,7 @@ class Session:
                     self._say(f"port open: {url}")
             case Disconnected(reason=reason):
                 self.connected_url = None
-                self.moving = False
+                self.moving, self._moving_job = False, None
                 with self._measured_lock:
                     self.measured = None        # nothing is read from a closed port
                 self._changed("connection", "moving", "measured")
@@ -885,8 +911,9 @@ class Session:
                 self._changed("moving")
                 self._say(text, "warning")
             case JobFailed(job=job, text=text):
-                if job == "follow":          # other jobs' errors leave a running move alone
-                    self.moving = False
+                # other jobs' errors leave a running move alone
+                if job == "follow" or (job == self._moving_job and job is not None):
+                    self.moving, self._moving_job = False, None
                     self._changed("moving")
                 if job == "connect":        # the port is not connected: say why, once
                     self._reopening = False
