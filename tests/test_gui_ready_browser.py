@@ -18,31 +18,15 @@ from typing import Any
 
 import pytest
 
-from armlab.app import operations
 from armlab.app.gui.session import Session
 from armlab.app.gui.view import GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
 from armlab_testutils import STARTUP
 from test_gui_browser import COMPILE_TIMEOUT, PAGE_TIMEOUT, field, new_page, screenshot
 from test_gui_browser import browser as browser  # the fixture: Chromium, or a skip
+from test_gui_ready import held as held  # the fixture: the warm-up held at its first step
 
 pytestmark = pytest.mark.slow   # starts Chromium
-
-
-@pytest.fixture
-def held(monkeypatch: pytest.MonkeyPatch) -> Iterator[threading.Event]:
-    """The warm-up waits at its first step until the event is set."""
-    gate = threading.Event()
-    real = operations.inverse
-
-    def inverse(*args: Any, **kwargs: Any) -> operations.Inverse:
-        if threading.current_thread().name == "armlab-warm-up":
-            gate.wait(STARTUP)          # hang guard: the test sets it
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(operations, "inverse", inverse)
-    yield gate
-    gate.set()
 
 
 @pytest.fixture

@@ -22,7 +22,9 @@ import importlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Collection, Iterator, Sequence
 from dataclasses import dataclass
@@ -36,7 +38,7 @@ from armlab.errors import ArmlabError
 
 __all__ = ["COMMANDS", "EXIT_STATUS", "INTERNAL_ERROR", "INTERRUPTED", "MAX_MAGNITUDE",
            "Command", "Count", "Handler", "Number", "Parser", "Subcommands", "add_command",
-           "exit_status", "main"]
+           "exit_status", "main", "on_ctrl_c"]
 
 #: the exit status of an error, by the first of its classes (most specific first, along
 #: its MRO) listed here; named, not imported, so that no command loads another's layer
@@ -311,3 +313,19 @@ def _internal_error(prog: str, exc: Exception) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
+
+
+@contextlib.contextmanager
+def on_ctrl_c(handler: Callable[[], None]) -> Iterator[None]:
+    """Inside, Ctrl-C (SIGINT) calls ``handler()`` (ask a move to stop at its next tick,
+    where the driver holds the arm) instead of raising KeyboardInterrupt wherever the main
+    thread is, a bus exchange included; off the main thread, which may not handle
+    signals, nothing changes. The previous handler is back on the way out."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: handler())
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

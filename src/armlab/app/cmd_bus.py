@@ -13,16 +13,12 @@ for a prismatic joint. URLs: see :mod:`armlab.bus.transport`.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
-import threading
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from armlab.app.cli import Count, Number, Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command, on_ctrl_c
 from armlab.app.results import OMIT_NONE
 from armlab.app.servo_status import BusStatus, ClearReport, clear_report, status_row, status_text
 from armlab.bus import Arm, Bus, control_table, diagnostics, open_bus
@@ -442,7 +438,7 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
     warning = None if url is None else latency_warning(url)
     if warning:
         print(f"armlab: note: {warning}", file=sys.stderr)
-    with Arm.connect(robot, url, baud=baud) as arm, _ctrl_c_stops(arm):
+    with Arm.connect(robot, url, baud=baud) as arm, on_ctrl_c(arm.request_stop):
         start = arm.joints()
         try:
             report = arm.move_to(goal, period)
@@ -457,20 +453,6 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
                       user(report.final), report.arrived, report.duration, report.samples,
                       report.sent, report.ticks.skipped, report.ticks.late, report.summary(),
                       gripper_mm)
-
-
-@contextlib.contextmanager
-def _ctrl_c_stops(arm: Arm) -> Iterator[None]:
-    """Ctrl-C (SIGINT) asks the move to stop at its next tick, where the driver holds the
-    arm, instead of raising KeyboardInterrupt in the middle of a bus exchange."""
-    if threading.current_thread() is not threading.main_thread():
-        yield                   # only the main thread may handle signals
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: arm.request_stop())
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _stopped_by_the_user(robot: Robot, exc: MoveStopped) -> MoveStopped:

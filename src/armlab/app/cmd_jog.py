@@ -16,15 +16,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import signal
 import sys
 import termios
-import threading
 import tty
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 
-from armlab.app.cli import Count, Number, Subcommands, add_command
+from armlab.app.cli import Count, Number, Subcommands, add_command, on_ctrl_c
 from armlab.app.jogging import AXES, SPEED_RANGE, STEP_RANGE, Jog, plan_step, pose_text
 from armlab.bus import Arm
 from armlab.errors import ArmlabError, InputError
@@ -185,25 +183,19 @@ def _ctrl_c_holds(arm: Arm, keyboard: _Keyboard) -> Iterator[None]:
     """Ctrl-C during a step asks it to stop at its next tick (the driver holds the arm
     and raises MoveStopped, never in the middle of a bus exchange); at any other time it
     holds the arm and interrupts the jog."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum: int, frame: object) -> None:
+    def interrupt() -> None:
         if keyboard.stepping:
             arm.request_stop()
             return
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGINT, interrupt)
     try:
-        yield
+        with on_ctrl_c(interrupt):
+            yield
     except KeyboardInterrupt:
         with contextlib.suppress(ArmlabError):
             arm.stop()          # the arm holds where it is
         raise
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _stdin_fd() -> int:

@@ -13,16 +13,12 @@ Ctrl-C stops the running step; the arm holds (exit 130).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
-import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from armlab.app.cli import Count, Subcommands, add_command
+from armlab.app.cli import Count, Subcommands, add_command, on_ctrl_c
 from armlab.app.programs import ProgramRunner, StepProgress, start_pose
 from armlab.bus import Arm, MoveStopped
 from armlab.bus.transport import latency_warning
@@ -103,26 +99,12 @@ def run_program(file: str | Path, name: str, url: str | None = None, *,
             steps = [StepRun(s.index, s.kind, s.what, s.duration, "planned")
                      for s in plan.steps]
             return RunReport(robot.name, bus, name, True, "checked", steps)
-        with _ctrl_c_stops(runner):
+        with on_ctrl_c(runner.stop):
             state = runner.run(arm)
     if state == "stopped":
         raise MoveStopped(robot=robot.name, sample=0, time=0.0, reason="by the user "
                           f"(Ctrl-C) in step {runner.current} of program {name!r}")
     return RunReport(robot.name, bus, name, False, state, steps)
-
-
-@contextlib.contextmanager
-def _ctrl_c_stops(runner: ProgramRunner) -> Iterator[None]:
-    """Ctrl-C (SIGINT) stops the running step at its next tick, the arm holding, instead
-    of raising KeyboardInterrupt in the middle of a bus exchange."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: runner.stop())
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _run(args: argparse.Namespace) -> tuple[RunReport, str]:
