@@ -17,11 +17,13 @@ import pytest
 from armlab.app.gui.jog import JogTab, row_label
 from armlab.app.gui.session import Session
 from armlab.app.gui.view import GuiApp, serve_gui
+from armlab.app.jogging import Jog
 from armlab_testutils import DEADLINE, STARTUP, scaled
 from test_gui_browser import (
     PAGE_TIMEOUT,
     browser,  # noqa: F401  (a fixture)
     dismiss_notifications,
+    field,
     new_page,
     screenshot,
 )
@@ -52,9 +54,14 @@ def page(browser: Any, gui: tuple[Session, GuiApp]) -> Iterator[Any]:  # noqa: F
     expect(page.get_by_text("this tab controls the arm")).to_be_visible(timeout=PAGE_TIMEOUT)
     dismiss_notifications(page)
     page.get_by_role("tab", name="Jog").click()
-    step = page.get_by_label("Step (° or mm)", exact=True)
+    step = field(page, "Step (° or mm)")
+    step.fill("")                               # an empty step says so beside the field
+    step.press("Enter")
+    expect(page.get_by_text("Step is empty: type a number (° or mm)")).to_be_visible()
+    assert jog_tab(app).jog.step == Jog.step    # and the last valid step stands
     step.fill(str(STEP_DEG))
     step.press("Enter")
+    expect(page.get_by_text("Step is empty")).to_be_hidden()
     wait_for(lambda: session.connected and session.measured is not None, STARTUP,
              lambda: session.message.text)
     wait_for(lambda: jog_tab(app).jog.step == STEP_DEG, DEADLINE, lambda: "step not taken")
@@ -155,7 +162,7 @@ def test_a_held_button_repeats_steps_until_released(page, gui):
 def test_a_step_past_the_limit_is_refused_and_nothing_moves(page, gui):
     from playwright.sync_api import expect
     session, app = gui
-    step = page.get_by_label("Step (° or mm)", exact=True)
+    step = field(page, "Step (° or mm)")
     step.fill("60")
     step.press("Enter")
     wait_for(lambda: jog_tab(app).jog.step == 60.0, DEADLINE)

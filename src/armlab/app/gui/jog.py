@@ -114,10 +114,9 @@ class JogTab:
         self.busy = False       # this tab's step is being planned or runs
         gui = app.server.gui
         with tab:
-            self.step = gui.add_number("Step (° or mm)", Jog.step, min=STEP_RANGE[0],
-                                       max=STEP_RANGE[1], step=0.5)
-            self.speed = gui.add_number("Speed (°/s, mm/s)", Jog.speed, min=SPEED_RANGE[0],
-                                        max=SPEED_RANGE[1], step=1.0)
+            self.step = app.typed("Step (° or mm)", Jog.step, "° or mm", *STEP_RANGE)
+            self.speed = app.typed("Speed (°/s, mm/s)", Jog.speed, "°/s or mm/s",
+                                   *SPEED_RANGE)
             self.frame = gui.add_dropdown("Jog frame", FRAMES, initial_value=Jog.frame)
             self.keys = gui.add_html("")
             self.joints = gui.add_folder("Joints")
@@ -125,11 +124,9 @@ class JogTab:
                 for axis in AXES:
                     self._row(axis, Jog(axis=axis))
         self._rows: list[viser.GuiButtonGroupHandle] = []
-        app.accepts(self.step, widgets.number(self.step.label, *STEP_RANGE))
-        app.accepts(self.speed, widgets.number(self.speed.label, *SPEED_RANGE))
         app.accepts(self.frame, widgets.choice(self.frame.label, lambda: FRAMES))
-        self.step.on_update(app.guard(lambda _: self._set(step=float(self.step.value))))
-        self.speed.on_update(app.guard(lambda _: self._set(speed=float(self.speed.value))))
+        self.step.on_update(app.guard(lambda _: self._set(step=app.number(self.step))))
+        self.speed.on_update(app.guard(lambda _: self._set(speed=app.number(self.speed))))
         self.frame.on_update(app.guard(lambda _: self._set(frame=str(self.frame.value))))
         self.rebuild()
 

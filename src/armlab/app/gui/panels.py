@@ -138,7 +138,7 @@ class Panels:
         return self.bench_panel.add_tab(title, icon)
 
     # --- building -----------------------------------------------------------------------
-    def _field(self, label: str, value: float, hint: str) -> viser.GuiTextHandle:
+    def field(self, label: str, value: float, hint: str = "") -> viser.GuiTextHandle:
         """A typed number and, under it, the note that says what is wrong with it."""
         handle = self.server.gui.add_text(label, field_text(value), hint=hint)
         self.notes[id(handle)] = self.server.gui.add_html("", visible=False)
@@ -189,17 +189,17 @@ class Panels:
     def _build_ik(self, gui: viser.GuiApi, session: Session) -> None:
         x, y, z = session.inputs.target_mm
         far, turn = TARGET_LIMIT_MM, ANGLE_LIMIT_DEG
-        self.x = self._field("X (mm)", x, f"the target's x, ±{far:g} mm")
-        self.y = self._field("Y (mm)", y, f"the target's y, ±{far:g} mm")
-        self.z = self._field("Z (mm)", z, f"the target's z, ±{far:g} mm")
+        self.x = self.field("X (mm)", x, f"the target's x, ±{far:g} mm")
+        self.y = self.field("Y (mm)", y, f"the target's y, ±{far:g} mm")
+        self.z = self.field("Z (mm)", z, f"the target's z, ±{far:g} mm")
         self.orientation = gui.add_dropdown(
             "Orientation", ORIENTATIONS,
             hint="automatic: the arm's own orientation (as the CLI); manual: roll, pitch, yaw")
         roll, pitch, yaw = session.inputs.rpy_deg
         reached = "; greyed in automatic mode: the orientation the arm reaches"
-        self.roll = self._field("Roll (°)", roll, f"±{turn:g}°{reached}")
-        self.pitch = self._field("Pitch (°)", pitch, f"±{turn:g}°{reached}")
-        self.yaw = self._field("Yaw (°)", yaw, f"±{turn:g}°{reached}")
+        self.roll = self.field("Roll (°)", roll, f"±{turn:g}°{reached}")
+        self.pitch = self.field("Pitch (°)", pitch, f"±{turn:g}°{reached}")
+        self.yaw = self.field("Yaw (°)", yaw, f"±{turn:g}°{reached}")
         self.calculate = gui.add_button("Calculate", icon=viser.Icon.CALCULATOR,
                                         hint="every IK solution, and the move planned")
         self.clear = gui.add_button("Clear", color="gray", icon=viser.Icon.ERASER)
@@ -210,12 +210,12 @@ class Panels:
 
     def _build_move(self, gui: viser.GuiApi, session: Session) -> None:
         lo, hi = PERIOD_RANGE
-        self.period = self._field("Period T (s)", session.inputs.period,
+        self.period = self.field("Period T (s)", session.inputs.period,
                                   f"the move's duration, {lo:g} to {hi:g} s")
         self.gripper = gui.add_slider("Gripper (mm)", 0.0, 100.0, 1.0, 0.0,
                                       hint="aperture: 0 mm = closed")
         lo, hi = PAYLOAD_RANGE
-        self.payload = self._field("Payload (kg)", session.inputs.payload_kg,
+        self.payload = self.field("Payload (kg)", session.inputs.payload_kg,
                                    f"a point mass at the simulated arm's tool, {lo:g} to "
                                    f"{hi:g} kg")
         self.move = gui.add_button("Move", color="green", icon=viser.Icon.PLAYER_PLAY,
@@ -248,7 +248,7 @@ class Panels:
         values = session.commanded_user()
         with self.joints_group:
             self.joints = [
-                self._field(label, value, f"{lo:g} to {hi:g}")
+                self.field(label, value, f"{lo:g} to {hi:g}")
                 for label, value, (lo, hi) in zip(session.joint_labels, values,
                                                   self.joint_ranges(session), strict=True)]
         self._enable(self.gripper, session.robot.model.gripper is not None)

@@ -121,19 +121,15 @@ class ProgramTab:
         self.pose = gui.add_dropdown("Pose", (NONE,), hint="a saved pose, or home / rest")
         x, y, z = s.inputs.target_mm
         self.target = gui.add_vector3("Line to (mm)", (x, y, z), step=1.0)
-        self.period = gui.add_number("Period (s)", DEFAULT_PERIOD, min=0.05, max=MAX_PERIOD,
-                                     step=0.1, hint="a move's or a line's duration; the "
-                                     "servos' limits may stretch it")
-        self.gripper = gui.add_number("Gripper (mm)", 20.0, min=0.0, max=1000.0, step=1.0)
-        self.wait = gui.add_number("Wait (s)", 0.5, min=0.0, max=MAX_WAIT, step=0.1)
-        self._checks: dict[str, Callable[[object], object]] = {
-            "target": _mm_target, "period": widgets.number("Period", 0.05, MAX_PERIOD),
-            "gripper": widgets.number("Gripper", 0.0, 1000.0),
-            "wait": widgets.number("Wait", 0.0, MAX_WAIT)}
-        for name, check in self._checks.items():
-            handle = getattr(self, name)
-            self.app.accepts(handle, check)       # a bad value is set back, with its message
-            handle.on_update(self.app.guard(lambda _: None))
+        app = self.app
+        self.period = app.typed("Period (s)", DEFAULT_PERIOD, "s", 0.05, MAX_PERIOD,
+                                hint="a move's or a line's duration; the servos' limits "
+                                "may stretch it")
+        self.gripper = app.typed("Gripper (mm)", 20.0, "mm", 0.0, 1000.0)
+        self.wait = app.typed("Wait (s)", 0.5, "s", 0.0, MAX_WAIT)
+        app.accepts(self.target, _mm_target)     # a bad value is set back, with its message
+        for handle in (self.target, self.period, self.gripper, self.wait):
+            handle.on_update(app.guard(lambda _: None))
         self.add = gui.add_button("Add step", icon=viser.Icon.ROW_INSERT_BOTTOM)
         self.add.on_click(self.app.guard(lambda _: self._add()))
 
@@ -253,8 +249,12 @@ class ProgramTab:
         self.session.say(f"{program.name}: added {describe_step(self.session.robot, step)}")
 
     def _value(self, name: str) -> float:
-        """A number input's value, checked (in its own unit)."""
-        return float(self._checks[name](getattr(self, name).value))  # type: ignore[arg-type]
+        """A typed field's value (its own unit): InputError when its entry is wrong."""
+        handle = getattr(self, name)
+        error = self.app.field_error(handle)
+        if error is not None:
+            raise InputError(error)
+        return self.app.number(handle)
 
     def _new_step(self) -> Step:
         s, kind = self.session, self.kind.value
@@ -267,7 +267,7 @@ class ProgramTab:
                 raise InputError("the arm's joints are not read: open the port first")
             return JointMove(np.array(s.measured), period)
         if kind == "line to target":
-            mm = self._checks["target"](self.target.value)
+            mm = _mm_target(self.target.value)
             return LineMove(units.length_from_user(np.asarray(mm, dtype=float)), period)
         if kind == "gripper":
             aperture = float(units.length_from_user(self._value("gripper")))

@@ -297,6 +297,21 @@ class GuiApp:
         tab's event is set back, a failure of ours is one line."""
         return self._control(action)
 
+    def typed(self, label: str, value: float, unit: str, lo: float, hi: float,
+              hint: str = "") -> viser.GuiTextHandle:
+        """A typed number for a bench tab (made inside its ``with tab:``), as the main
+        panels' are: a text field whose entry, when empty, not a number or outside
+        ``lo..hi`` (user units, ``unit``), says so in a note under it and is not obeyed;
+        :meth:`number` reads its last valid value, :meth:`field_error` what is wrong."""
+        handle = self.panels.field(label, value, hint)
+        self._fields[id(handle)] = widgets.typed(_name(handle), unit, lo, hi)
+        self._remember(handle)
+        return handle
+
+    def number(self, handle: viser.GuiInputHandle[Any]) -> float:
+        """A typed field's last valid value (user units)."""
+        return self._number(handle)
+
     def accepts(self, handle: object, check: widgets.Check) -> None:
         """What ``handle`` may send (:mod:`.widgets`), checked before its action runs;
         its present value is the one a refused value is set back to."""
