@@ -28,6 +28,7 @@ from test_gui_browser import (
     PAGE_TIMEOUT,
     browser,  # noqa: F401  (the module's Chromium, a fixture)
     dismiss_notifications,
+    field,
     new_page,
     screenshot,
 )
@@ -78,7 +79,7 @@ def test_teach_limp_move_by_hand_save_and_replay(
     page = new_page(browser)
     try:
         page.goto(served.url)
-        expect(page.get_by_label("X (mm)", exact=True)).to_be_visible(timeout=PAGE_TIMEOUT)
+        expect(field(page, "X (mm)")).to_be_visible(timeout=PAGE_TIMEOUT)
         dismiss_notifications(page)
         message = page.locator(".armlab-message")
         page.get_by_role("tab", name="Teach").click()

@@ -56,7 +56,7 @@ from armlab.app.gui.panels import (
 from armlab.app.gui.program import ProgramTab
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.server import LOG, GuiServer, open_server
-from armlab.app.gui.session import PAYLOAD_RANGE, Message, Session
+from armlab.app.gui.session import PAYLOAD_RANGE, Session
 from armlab.app.gui.teach import TeachTab
 from armlab.checks import quote
 from armlab.errors import ArmlabError
@@ -243,7 +243,7 @@ class GuiApp:
             except ArmlabError as exc:
                 if not isinstance(value, str):     # no field of ours sends that: set back
                     self._refuse(event, notify=False)
-                    self.panels.show_message(Message(str(exc), "error"))
+                    self.session.say(str(exc), "error")
                     return False
                 self._field_errors[id(target)] = str(exc)
                 with self._lock:
@@ -256,7 +256,7 @@ class GuiApp:
             self._check(target)
         except ArmlabError as exc:      # no control of ours sends that: set it back
             self._refuse(event, notify=False)
-            self.panels.show_message(Message(str(exc), "error"))
+            self.session.say(str(exc), "error")
             return False
         self._remember(target)
         return True
@@ -272,9 +272,8 @@ class GuiApp:
         except Exception as exc:    # a bug must not leave the user without a word
             LOG.error("armlab gui: internal error: %s: %s", type(exc).__name__,
                       quote(str(exc)))
-            self.panels.show_message(Message(
-                f"internal error ({type(exc).__name__}); the terminal has a line "
-                "about it", "error"))
+            self.session.say(f"internal error ({type(exc).__name__}); the terminal has a "
+                             "line about it", "error")
 
     def field_error(self, *fields: object) -> str | None:
         """The first of ``fields`` whose entry is wrong: what is wrong (None: none is)."""
@@ -515,7 +514,7 @@ class GuiApp:
                 self.scene.show_workspace(None, on)
             return
         self._sampling = True
-        self.panels.show_message(Message(f"sampling the {robot.name}'s workspace …"))
+        self.session.say(f"sampling the {robot.name}'s workspace …")
         threading.Thread(target=self._sample_workspace, args=(robot,), daemon=True,
                          name="armlab-workspace").start()
 
@@ -523,7 +522,7 @@ class GuiApp:
         try:
             points = sample_workspace(robot, WORKSPACE_SAMPLES).points
         except ArmlabError as exc:
-            self.panels.show_message(Message(str(exc), "error"))
+            self.session.say(str(exc), "error")
             return
         finally:
             self._sampling = False
@@ -532,8 +531,7 @@ class GuiApp:
                 return                       # switched arms meanwhile
             self._cloud_robot = robot.name
             self.scene.show_workspace(points, bool(self._value(self.panels.show_workspace)))
-            self.panels.show_message(Message(f"workspace: {len(points):,} reachable tool "
-                                             "positions"))
+        self.session.say(f"workspace: {len(points):,} reachable tool positions")
 
     # --- session -> view ----------------------------------------------------------------
     def _on_session(self, what: str) -> None:
