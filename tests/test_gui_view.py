@@ -442,3 +442,16 @@ def test_the_tracking_plot_follows_a_move(
     wait.until(lambda: p.tracking is not None and p.tracking.visible
                and len(p.tracking.data[0]) > 10, "the tracking plot")
     assert len(p.tracking.data) == s.robot.n + 1 and not p.tracking_note.visible
+
+
+def test_a_value_no_control_sends_is_refused_with_its_reason_on_a_disabled_control_too(
+        make_app: Callable[..., tuple[GuiApp, Waiter]]) -> None:
+    # the robot selector is disabled for an instant as the GUI turns ready; a tab's file
+    # path sent then is refused with the reason, never silently
+    app, _ = make_app()
+    p = app.panels
+    p.robot.disabled = True
+    p.robot.value = "/etc/passwd"
+    assert p.robot.value == app.session.robot.name
+    assert "Robot takes one of" in app.session.message.text
+    assert "Robot takes one of" in p.message.content

@@ -214,7 +214,7 @@ class GuiApp:
                 return
             starting = not self.session.ready
             if getattr(target, "disabled", False) and not starting:   # viser delivers
-                self._refuse(event, notify=False)                      # their clicks too
+                self._refuse_disabled(event)                           # their clicks too
                 return
             if not self._accept(event):
                 return
@@ -223,6 +223,17 @@ class GuiApp:
                 return
             self._perform(action, event)
         return callback
+
+    def _refuse_disabled(self, event: _Event) -> None:
+        """An event of a disabled control is set back; a value no control of ours sends
+        (a tab's own message) says why, as it would on an enabled control."""
+        try:
+            self._check(event.target)
+        except ArmlabError as exc:
+            self._refuse(event, notify=False)
+            self.session.say(str(exc), "error")
+            return
+        self._refuse(event, notify=False)
 
     def _connecting(self, event: _Event) -> None:
         """A tab's event can come before viser has run our connect callback for it: its
