@@ -208,7 +208,9 @@ def moves_and_arrives(board: FirmwareBoard, recorder: Recorder) -> None:
         poll(lambda: arm.link.read_value(BOARD_ID, MOVING, 1), lambda v: v == 0,
              "the board's moving flag")            # the PI loop settles within ±1 mm
         assert abs(arm.joints()[2] - 0.080) <= 1e-3
-    q = recorder.sim.joint_positions()
+    # on the physics a servo may still swing in to its rest (CI: 2 units past, just then)
+    q = poll(recorder.sim.joint_positions, lambda q: np.allclose(
+        q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT), "the servos at rest")
     assert np.allclose(q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT)
 
 

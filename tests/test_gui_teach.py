@@ -94,10 +94,11 @@ def test_limp_move_by_hand_save_and_go_back(teach: tuple[GuiApp, TeachTab, Waite
     wait.until(lambda: not tab.limp_joints and "holding here" in s.message.text, "the hold")
     s.named_pose("home")                 # elsewhere
     wait.until(lambda: not s.moving and near(s, {0: 0.0, 5: 0.0}, unit), "the arm at home")
+    before = s.last_report               # the move home's
     assign(tab.go, True)
-    wait.until(lambda: s.moving or "arrived" in s.message.text, "the move to start")
-    wait.until(lambda: not s.moving and near(s, TAUGHT, unit), "the arm back at the pose")
-    assert "arrived" in s.message.text
+    wait.until(lambda: s.last_report is not before and not s.moving, "the move's end")
+    assert "arrived" in s.message.text   # said before the session's moving falls
+    assert near(s, TAUGHT, unit)
     assign(tab.delete, True)
     assert "pick" not in load_project(s.robot.model, s.project.path).poses
     assert tab.poses.value == NO_POSES

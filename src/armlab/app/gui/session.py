@@ -895,22 +895,22 @@ class Session:
                     return                      # closed to open again: "opening …" stands
                 self._say("port closed" + (f": {reason}" if reason else ""),
                           "error" if reason else "info")
+            # a move's end: its result is the message before ``moving`` falls, so a
+            # reader that sees the arm stopped reads why
             case Done(report=report):
-                self.moving = False
                 self.last_report = report
-                self._changed("moving")
                 self._say(("arrived: " if report.arrived else "did not arrive: ")
                           + report.summary(), "info" if report.arrived else "warning")
+                self._stopped()
             case Cancelled():
-                self.moving = False
-                self._changed("moving")
                 self._say("stopped before the move started: the arm holds where it is",
                           "warning")
+                self._stopped()
             case Stopped(text=text):         # the move that STOP ended: no failure
-                self.moving = False
-                self._changed("moving")
                 self._say(text, "warning")
+                self._stopped()
             case JobFailed(job=job, text=text):
+                self._say(text, "error")
                 # other jobs' errors leave a running move alone
                 if job == "follow" or (job == self._moving_job and job is not None):
                     self.moving, self._moving_job = False, None
@@ -922,7 +922,10 @@ class Session:
                     self.settled.set()
                     self._ready_changed()
                     self._changed("connection")
-                self._say(text, "error")
+
+    def _stopped(self) -> None:
+        self.moving = False
+        self._changed("moving")
 
 
 def _fmt(values: Sequence[float]) -> str:
