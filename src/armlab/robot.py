@@ -47,8 +47,8 @@ class Robot:
     def __init__(self, model: RobotModel):
         self.model = model
         self._kin = _fk.packed(model)
-        if model.ik_family is not None:
-            _ik.closed_form_solver(model)   # checks the DH shape: ModelError naming the field
+        # finds the closed-form family; a forced one checks the DH shape (ModelError)
+        self.ik_family = _ik.family_of(model)
 
     def __repr__(self) -> str:
         return f"Robot({self.model.name!r}, n={self.n})"
@@ -129,7 +129,7 @@ class Robot:
         """Inverse kinematics. ``method="closed-form"`` (default where the model has a
         family): see :func:`armlab.kinematics.solve_ik`. ``method="numeric"``: one target,
         ``q_near`` as the first start; returns ``(n,)`` or raises NumericIKError."""
-        if method == "numeric" or (method == "closed-form" and self.model.ik_family is None
+        if method == "numeric" or (method == "closed-form" and self.ik_family is None
                                    and not all):
             return _num.solve_numeric_or_raise(self.model, T_world_tool, q_near)
         if method != "closed-form":

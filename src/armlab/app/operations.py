@@ -194,7 +194,7 @@ def describe(robot: Robot) -> Description:
     """The arm's description: joints, limits, servos, links, poses, reach."""
     m = robot.model
     return Description(
-        m.name, m.title, m.n, m.ik_family or "numeric", str(m.source) if m.source else None,
+        m.name, m.title, m.n, robot.ik_family or "numeric", str(m.source) if m.source else None,
         [_joint(j) for j in m.joints],
         {name: joints_to_user(robot, q) for name, q in m.poses.items()},
         {p: float(units.length_to_user(m.parameters[p])) for p in m.placeholders},

@@ -21,12 +21,14 @@ from armlab.kinematics._ik_common import (
     SINGULAR_TOL,
     chain_rotation,
     drive,
+    match_template,
     planar_2r,
     reach_status,
     rotation_angle_of,
     rotz_t_times,
 )
 from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
+from armlab.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 HALF_PI = 0.5 * math.pi
@@ -38,25 +40,33 @@ TEMPLATE = ((None, 0.0, HALF_PI), (0.0, None, 0.0), (0.0, None, 0.0), (0.0, 0.0,
 POINT = "wrist point"
 
 
-def reach(P: FloatArray) -> tuple[float, float]:
+def geometry(model: RobotModel) -> FloatArray:
+    """The family's geometry for the kernel; raises ShapeError unless the DH table is of
+    this family's shape (here: exactly :data:`TEMPLATE`)."""
+    match_template(model.joints, TEMPLATE)
+    return np.zeros(1)
+
+
+def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
     l2, l3 = P[A, 1], P[A, 2]
     return abs(l2 - l3), l2 + l3
 
 
 @kernel(cache=True)
-def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
+def solve(T: FloatArray, P: FloatArray, G: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
           q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
           singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
           dist: FloatArray, best: NDArray[np.int64]) -> None:
     """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
     with this family's branches."""
-    drive(_branches, np.empty((4, 5)), T, P, Binv, Tinv, lower, upper, tol, q_near, q_out,
+    drive(_branches, np.empty((4, 5)), T, P, G, Binv, Tinv, lower, upper, tol, q_near, q_out,
           ok, within, singular, ori, status, dist, best)
 
 
 @kernel(cache=True, inline="always")
-def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: FloatArray,
+              phi: FloatArray,
               ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
               W: FloatArray) -> tuple[int, float]:
     """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
@@ -137,4 +147,4 @@ def _project_approach(M: FloatArray, phi1_near: float
     return azimuth, ax / norm, ay / norm, az / norm, False
 
 
-__all__ = ["BRANCHES", "POINT", "TEMPLATE", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "TEMPLATE", "geometry", "reach", "solve"]

@@ -14,7 +14,7 @@ family's solver depends only on the shape of its DH table (d, a, α), not on off
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,8 @@ from armlab.kinematics.kernels import (
     kernel,
     sincos,
 )
+from armlab.model import Joint
+from armlab.units import angle_to_user, format_angle
 
 FloatArray = NDArray[np.float64]
 
@@ -41,21 +43,70 @@ REACH_TOL = 1e-10
 SINGULAR_TOL = 1e-10
 
 __all__ = [
-    "BEYOND_REACH", "INSIDE_INNER", "INVALID_TARGET", "REACHABLE", "REACH_TOL", "SINGULAR_TOL",
-    "chain_rotation", "chain_target", "drive", "finish_target", "is_plain", "planar_2r",
-    "reach_status", "rotation_angle_of", "rotz_t_times",
+    "BEYOND_REACH",
+    "INSIDE_INNER",
+    "INVALID_TARGET",
+    "REACHABLE",
+    "REACH_TOL",
+    "SINGULAR_TOL",
+    "ShapeError",
+    "chain_rotation",
+    "chain_target",
+    "drive",
+    "finish_target",
+    "is_plain",
+    "match_template",
+    "planar_2r",
+    "reach_status",
+    "rotation_angle_of",
+    "rotz_t_times",
 ]
+
+
+class ShapeError(Exception):
+    """A model's DH table is not of a family's shape: ``field`` (e.g. ``joints[2].dh.alpha``)
+    holds ``value`` and ``why`` says what the family needs."""
+
+    def __init__(self, field: str, value: object, why: str):
+        super().__init__(f"{field} = {value!r}: {why}")
+        self.field, self.value, self.why = field, value, why
+
+
+def match_template(joints: Sequence[Joint], template: Sequence[tuple[float | None, ...]],
+                   prismatic: Sequence[bool] | None = None) -> None:
+    """Raise :class:`ShapeError` unless the DH rows are exactly ``template``: per row
+    ``(d, a, α)``, m and rad, None = any nonzero length; ``prismatic`` per row (default
+    all revolute; a prismatic row's d is its variable and is not compared)."""
+    pris = tuple(prismatic) if prismatic is not None else (False,) * len(template)
+    if len(joints) != len(template):
+        raise ShapeError("joints", len(joints), f"{len(joints)} joints, expected "
+                       f"{len(template)}")
+    for i, (joint, (d, a, alpha), p) in enumerate(zip(joints, template, pris, strict=True)):
+        if joint.prismatic != p:
+            raise ShapeError(f"joints[{i}].type", joint.kind.value,
+                           f"expected {'prismatic' if p else 'revolute'}")
+        for key, want, got in (("d", d, joint.dh.d), ("a", a, joint.dh.a)):
+            if key == "d" and p:
+                continue
+            if want is None and abs(got) < 1e-12:
+                raise ShapeError(f"joints[{i}].dh.{key}", got, "must be nonzero")
+            if want is not None and abs(got - want) > 1e-12:
+                raise ShapeError(f"joints[{i}].dh.{key}", got, f"must be {want}")
+        if alpha is not None and abs(joint.dh.alpha - alpha) > 1e-12:
+            raise ShapeError(f"joints[{i}].dh.alpha", float(angle_to_user(joint.dh.alpha)),
+                           f"must be {format_angle(alpha, 1)}")
 
 
 @kernel(cache=True, inline="always")
 def drive(branches: Callable[..., tuple[int, float]], phi: FloatArray, T: FloatArray,
-          P: FloatArray, Binv: FloatArray, Tinv: FloatArray, lower: FloatArray,
+          P: FloatArray, G: FloatArray, Binv: FloatArray, Tinv: FloatArray, lower: FloatArray,
           upper: FloatArray, tol: float, q_near: FloatArray, q_out: FloatArray,
           ok: NDArray[np.bool_], within: NDArray[np.bool_], singular: NDArray[np.bool_],
           ori: FloatArray, status: NDArray[np.int64], dist: FloatArray,
           best: NDArray[np.int64]) -> None:
     """Solve every target ``T (N, 4, 4)`` into the outputs (shapes as
-    ``ClosedFormSolver.run``): ``branches(M, P, finite, qn, phi, ok, singular, ori, W)``
+    ``ClosedFormSolver.run``; ``G`` the family's geometry, see :mod:`armlab.kinematics.ik`):
+    ``branches(M, P, G, finite, qn, phi, ok, singular, ori, W)``
     fills one target's branches into the scratch ``phi (K, n)`` and returns (status,
     distance). The family allocates ``phi`` with its constant shape, which lets LLVM
     unroll the per-branch loops."""
@@ -67,7 +118,7 @@ def drive(branches: Callable[..., tuple[int, float]], phi: FloatArray, T: FloatA
     for k in range(T.shape[0]):
         qn = q_near[k if q_near.shape[0] > 1 else 0]
         finite = chain_target(T, k, Binv, Tinv, plain, M, tmp)
-        st, dk = branches(M, P, finite, qn, phi, ok[k], singular[k], ori[k], W)
+        st, dk = branches(M, P, G, finite, qn, phi, ok[k], singular[k], ori[k], W)
         status[k] = st
         dist[k] = dk
         if st != REACHABLE:

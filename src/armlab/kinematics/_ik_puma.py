@@ -18,9 +18,11 @@ from armlab.kinematics._ik_common import (
     REACHABLE,
     SINGULAR_TOL,
     drive,
+    match_template,
     reach_status,
 )
 from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
+from armlab.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 HALF_PI = 0.5 * math.pi
@@ -34,26 +36,34 @@ TEMPLATE = ((None, 0.0, -HALF_PI), (0.0, None, 0.0), (0.0, 0.0, HALF_PI), (None,
 POINT = "wrist centre"
 
 
-def reach(P: FloatArray) -> tuple[float, float]:
+def geometry(model: RobotModel) -> FloatArray:
+    """The family's geometry for the kernel; raises ShapeError unless the DH table is of
+    this family's shape (here: exactly :data:`TEMPLATE`)."""
+    match_template(model.joints, TEMPLATE)
+    return np.zeros(1)
+
+
+def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
     """(inner, outer) distance of the wrist centre from the shoulder, m."""
     l2, l3 = P[A, 1], P[D, 3]
     return abs(l2 - l3), l2 + l3
 
 
 @kernel(cache=True)
-def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
+def solve(T: FloatArray, P: FloatArray, G: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
           q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
           singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
           dist: FloatArray, best: NDArray[np.int64]) -> None:
     """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
     with this family's branches."""
-    drive(_branches, np.empty((8, 6)), T, P, Binv, Tinv, lower, upper, tol, q_near, q_out,
+    drive(_branches, np.empty((8, 6)), T, P, G, Binv, Tinv, lower, upper, tol, q_near, q_out,
           ok, within, singular, ori, status, dist, best)
 
 
 @kernel(cache=True, inline="always")
-def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: FloatArray,
+              phi: FloatArray,
               ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
               W: FloatArray) -> tuple[int, float]:
     """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
@@ -147,4 +157,4 @@ def _wrist(r00: float, r01: float, r02: float, r10: float, r11: float, r12: floa
     return singular
 
 
-__all__ = ["BRANCHES", "POINT", "TEMPLATE", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "TEMPLATE", "geometry", "reach", "solve"]

@@ -17,12 +17,14 @@ from numpy.typing import NDArray
 from armlab.kinematics._ik_common import (
     REACHABLE,
     drive,
+    match_template,
     planar_2r,
     reach_status,
     rotation_angle_of,
     rotz_t_times,
 )
 from armlab.kinematics.kernels import THETA, A, D, kernel
+from armlab.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 
@@ -33,25 +35,33 @@ PRISMATIC = (False, False, True, False)
 POINT = "tool axis"
 
 
-def reach(P: FloatArray) -> tuple[float, float]:
+def geometry(model: RobotModel) -> FloatArray:
+    """The family's geometry for the kernel; raises ShapeError unless the DH table is of
+    this family's shape (here: exactly :data:`TEMPLATE`)."""
+    match_template(model.joints, TEMPLATE, PRISMATIC)
+    return np.zeros(1)
+
+
+def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
     l3, l4 = P[A, 0], P[A, 1]
     return abs(l3 - l4), l3 + l4
 
 
 @kernel(cache=True)
-def solve(T: FloatArray, P: FloatArray, Binv: FloatArray, Tinv: FloatArray,
+def solve(T: FloatArray, P: FloatArray, G: FloatArray, Binv: FloatArray, Tinv: FloatArray,
           lower: FloatArray, upper: FloatArray, tol: float, q_near: FloatArray,
           q_out: FloatArray, ok: NDArray[np.bool_], within: NDArray[np.bool_],
           singular: NDArray[np.bool_], ori: FloatArray, status: NDArray[np.int64],
           dist: FloatArray, best: NDArray[np.int64]) -> None:
     """The closed-form IK of every target: :func:`~armlab.kinematics._ik_common.drive`
     with this family's branches."""
-    drive(_branches, np.empty((2, 4)), T, P, Binv, Tinv, lower, upper, tol, q_near, q_out,
+    drive(_branches, np.empty((2, 4)), T, P, G, Binv, Tinv, lower, upper, tol, q_near, q_out,
           ok, within, singular, ori, status, dist, best)
 
 
 @kernel(cache=True, inline="always")
-def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: FloatArray,
+def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: FloatArray,
+              phi: FloatArray,
               ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
               W: FloatArray) -> tuple[int, float]:
     """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
@@ -81,4 +91,4 @@ def _branches(M: FloatArray, P: FloatArray, finite: bool, qn: FloatArray, phi: F
     return REACHABLE, dist
 
 
-__all__ = ["BRANCHES", "POINT", "PRISMATIC", "TEMPLATE", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "PRISMATIC", "TEMPLATE", "geometry", "reach", "solve"]

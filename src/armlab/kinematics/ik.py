@@ -5,8 +5,17 @@
 the ``home`` pose), distance normalised by each joint's range, or raises a typed
 :class:`~armlab.errors.IKError` that says why there is none.
 
-Families (``[robot] ik`` in the model file), each checked against the DH table's shape
-when a solver is built: ``scara`` (2 branches), ``anthropomorphic`` (4), ``puma`` (8).
+Families: a module per family (:data:`FAMILIES`) that knows a DH table of its shape.
+The model file's ``[robot] ik`` is ``"auto"`` (the default: the first family, in the order
+of :data:`FAMILIES`, whose shape the table has, else none), a family's name (forced: a
+table not of its shape is a :class:`~armlab.errors.ModelError` naming the row), or
+``"numeric"`` (none). :func:`family_of` says which one a model gets.
+
+A family module provides ``BRANCHES`` (the labels of its solutions), ``POINT`` (what
+its reach is measured at), ``geometry(model)`` (the float64 array its kernel reads,
+or :class:`~armlab.kinematics._ik_common.ShapeError` naming the row that does not fit),
+``reach(P, G)`` (inner, outer distance) and the compiled ``solve`` kernel
+(:func:`~armlab.kinematics._ik_common.drive` with its branches).
 """
 
 from __future__ import annotations
@@ -29,23 +38,26 @@ from armlab.errors import (
     OutOfReachError,
 )
 from armlab.kinematics import _ik_anthropomorphic, _ik_puma, _ik_scara
-from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET
+from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET, ShapeError
 from armlab.kinematics.fk import joint_array
 from armlab.kinematics.kernels import Packed, packed
 from armlab.model import RobotModel
-from armlab.units import angle_to_user, format_angle
+from armlab.units import format_angle
 
 __all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
-           "closed_form_solver", "limit_error", "solve_ik"]
+           "closed_form_solver", "family_of", "has_closed_form", "limit_error", "solve_ik"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
+#: every family, in the order ``ik = "auto"`` tries them
 FAMILIES: dict[str, ModuleType] = {
     "scara": _ik_scara,
     "anthropomorphic": _ik_anthropomorphic,
     "puma": _ik_puma,
 }
+#: the model file's ``ik`` values beside the families' names
+AUTO, NUMERIC = "auto", "numeric"
 
 #: orientation errors above this (rad) are reported as not honoured
 ORIENTATION_TOL = 1e-9
@@ -104,6 +116,7 @@ class ClosedFormSolver:
     family: str
     kernel: ModuleType
     packed: Packed
+    geometry: FloatArray    # the family's parameters for its kernel
     lower: FloatArray
     upper: FloatArray
     inner_reach: float
@@ -126,63 +139,76 @@ class ClosedFormSolver:
         dist = np.empty(N)
         best = np.empty(N, dtype=np.int64)
         p = self.packed
-        self.kernel.solve(T, p.params, p.base_inv, p.tool_inv, self.lower, self.upper,
-                          self.model.limits.tolerance, q_near, q, ok, within, singular, ori,
-                          status, dist, best)
+        self.kernel.solve(T, p.params, self.geometry, p.base_inv, p.tool_inv, self.lower,
+                          self.upper, self.model.limits.tolerance, q_near, q, ok, within,
+                          singular, ori, status, dist, best)
         return KernelOutput(q, ok, within, singular, ori, status, dist, best)
 
 
-_SOLVERS: weakref.WeakKeyDictionary[RobotModel, ClosedFormSolver] = (
+_SOLVERS: weakref.WeakKeyDictionary[RobotModel, ClosedFormSolver | None] = (
     weakref.WeakKeyDictionary())
 
 
-def closed_form_solver(model: RobotModel) -> ClosedFormSolver:
-    """The model's closed-form solver (checked against its DH shape, cached)."""
-    found = _SOLVERS.get(model)
-    if found is not None:
-        return found
-    if model.ik_family is None:
-        raise InputError(f"{model.name} has no closed-form IK (its file says ik = "
-                         f"\"numeric\"); use the numeric solver")
-    module = FAMILIES[model.ik_family]
-    check_structure(model, model.ik_family, module)
-    p = packed(model)
-    inner, outer = module.reach(p.params)
-    found = ClosedFormSolver(model, model.ik_family, module, p,
-                             np.ascontiguousarray(model.lower),
-                             np.ascontiguousarray(model.upper), inner, outer,
-                             np.ascontiguousarray(model.home.reshape(1, -1)))
+def _solver(model: RobotModel) -> ClosedFormSolver | None:
+    """The model's closed-form solver, None when it has none (cached)."""
+    if model in _SOLVERS:
+        return _SOLVERS[model]
+    found = None
+    wanted = model.ik_family
+    if wanted == AUTO:
+        for family in FAMILIES:
+            try:
+                found = _build(model, family)
+            except ShapeError:
+                continue
+            break
+    elif wanted is not None and wanted != NUMERIC:
+        try:
+            found = _build(model, wanted)
+        except ShapeError as exc:
+            raise ModelError(model.source, exc.field, exc.value,
+                             f"{exc.why}; the DH table is not of the closed-form "
+                             f"{wanted!r} family's shape (set [robot] ik = \"auto\" to "
+                             "find one, or \"numeric\")") from None
     _SOLVERS[model] = found
     return found
 
 
-def check_structure(model: RobotModel, family: str, module: ModuleType) -> None:
-    """Raise ModelError unless the DH table has the shape the family's solver assumes."""
-    template = module.TEMPLATE
-    prismatic = getattr(module, "PRISMATIC", (False,) * len(template))
+def _build(model: RobotModel, family: str) -> ClosedFormSolver:
+    if family not in FAMILIES:
+        raise ModelError(model.source, "robot.ik", family,
+                         f"no such closed-form family ({', '.join(FAMILIES)})")
+    module = FAMILIES[family]
+    geometry = np.ascontiguousarray(module.geometry(model), dtype=np.float64)
+    p = packed(model)
+    inner, outer = module.reach(p.params, geometry)
+    return ClosedFormSolver(model, family, module, p, geometry,
+                            np.ascontiguousarray(model.lower),
+                            np.ascontiguousarray(model.upper), inner, outer,
+                            np.ascontiguousarray(model.home.reshape(1, -1)))
 
-    def fail(field: str, value: object, why: str) -> ModelError:
-        return ModelError(model.source, field, value,
-                          f"{why}; the closed-form {family!r} solver needs the DH shape of "
-                          f"the shipped {family} model (or set [robot] ik = \"numeric\")")
 
-    if model.n != len(template):
-        raise fail("joints", model.n, f"{model.n} joints, expected {len(template)}")
-    for i, (joint, (d, a, alpha), pris) in enumerate(
-            zip(model.joints, template, prismatic, strict=True)):
-        if joint.prismatic != pris:
-            raise fail(f"joints[{i}].type", joint.kind.value,
-                       f"expected {'prismatic' if pris else 'revolute'}")
-        for key, want, got in (("d", d, joint.dh.d), ("a", a, joint.dh.a)):
-            if key == "d" and pris:
-                continue
-            if want is None and abs(got) < 1e-12:
-                raise fail(f"joints[{i}].dh.{key}", got, "must be nonzero")
-            if want is not None and abs(got - want) > 1e-12:
-                raise fail(f"joints[{i}].dh.{key}", got, f"must be {want}")
-        if abs(joint.dh.alpha - alpha) > 1e-12:
-            raise fail(f"joints[{i}].dh.alpha", float(angle_to_user(joint.dh.alpha)),
-                       f"must be {format_angle(alpha, 1)}")
+def family_of(model: RobotModel) -> str | None:
+    """The closed-form family the model gets (see the module doc), or None (numeric IK
+    only). A family the file forces on a table not of its shape raises ModelError."""
+    solver = _solver(model)
+    return None if solver is None else solver.family
+
+
+def has_closed_form(model: RobotModel) -> bool:
+    return _solver(model) is not None
+
+
+def closed_form_solver(model: RobotModel) -> ClosedFormSolver:
+    """The model's closed-form solver (found from its DH table, cached); InputError when
+    it has none."""
+    found = _solver(model)
+    if found is None:
+        why = ("its file says ik = \"numeric\"" if model.ik_family in (None, NUMERIC)
+               else "its DH table is of no closed-form family's shape")
+        raise InputError(f"{model.name} has no closed-form IK ({why}); use the numeric "
+                         "solver")
+    return found
 
 
 def _targets(model: RobotModel, T: ArrayLike) -> tuple[FloatArray, bool]:

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
 from armlab.kinematics.fk import fk_packed, packed
+from armlab.kinematics.ik import family_of
 from armlab.kinematics.jacobian import jacobian_from_frames
 from armlab.model import RobotModel
 from armlab.spatial import invert_transform
@@ -91,7 +92,7 @@ def _named(model: RobotModel, q: FloatArray, frames: FloatArray
     def add(name: str, measure: float, unit: str, meaning: str) -> None:
         out.append(SingularityCondition(name, measure, unit, measure < NAMED_TOL, meaning))
 
-    family = model.ik_family
+    family = family_of(model)
     if family == "scara":
         add("elbow", abs(math.sin(phi[1])), "|sin θ2|",
             "links 1 and 2 aligned: no radial motion")

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab.errors import InputError
-from armlab.kinematics.ik import closed_form_solver, limit_error, solve_ik
+from armlab.kinematics.ik import closed_form_solver, family_of, limit_error, solve_ik
 from armlab.model import RobotModel
 from armlab.spatial import transform_from_pose
 
@@ -29,7 +29,7 @@ def automatic_orientation(model: RobotModel, position: ArrayLike) -> FloatArray:
     if p.shape[-1:] != (3,):
         raise InputError(f"position must have shape (..., 3), got {p.shape}")
     R = np.zeros((*p.shape[:-1], 3, 3))
-    if model.ik_family == "scara":
+    if family_of(model) == "scara":
         R[...] = model.base[:3, :3]
         return R
     azimuth = np.arctan2(p[..., 1], p[..., 0])
@@ -66,7 +66,7 @@ def solve_automatic(model: RobotModel, xyz: ArrayLike, q_near: ArrayLike | None 
     Raises the closed-form solver's typed errors, like :func:`~armlab.kinematics.solve_ik`.
     """
     T = target_pose(model, xyz)
-    if model.ik_family == "scara" or not roll_is_last_joint(model):
+    if family_of(model) == "scara" or not roll_is_last_joint(model):
         return np.asarray(solve_ik(model, T, q_near=q_near))
     near = model.home if q_near is None else np.asarray(q_near, dtype=float)
     solutions = solve_ik(model, T, all=True)

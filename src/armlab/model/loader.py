@@ -74,7 +74,9 @@ from armlab.model.servos import ServoModel, servo_catalog
 __all__ = ["SHIPPED_ROBOTS", "load_model", "model_path", "read_pose", "shipped_name"]
 
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
-IK_FAMILIES = ("scara", "anthropomorphic", "puma", "numeric")
+#: ``[robot] ik``: "auto" (the default: the closed-form family the DH table's shape has,
+#: if any), a family's name (forced), or "numeric"; the families are armlab.kinematics'
+IK_FAMILIES = ("auto", "scara", "anthropomorphic", "puma", "numeric")
 _DH_KEYS = ("d", "theta", "a", "alpha")
 
 # Sane bounds, SI: far beyond any servo-built arm, near enough to catch a slipped unit or
@@ -162,7 +164,7 @@ def load_model(name_or_path: str | Path) -> RobotModel:
 
 
 def _ik_family(robot: Fields) -> str | None:
-    family = robot.string("ik", default="numeric", choices=IK_FAMILIES)
+    family = robot.string("ik", default="auto", choices=IK_FAMILIES)
     return None if family == "numeric" else family
 
 

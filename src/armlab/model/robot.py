@@ -166,7 +166,7 @@ class RobotModel:
     tool: FloatArray                 # (4, 4) T_n_tool
     poses: Mapping[str, FloatArray]  # name -> (n,)
     gripper: Gripper | None
-    ik_family: str | None            # closed-form solver, None = numeric only
+    ik_family: str | None            # the file's ik: "auto", a family's name; None = numeric
     supply_voltage: float            # V
     parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     placeholders: tuple[str, ...] = ()

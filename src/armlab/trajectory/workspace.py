@@ -393,7 +393,7 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
     cx, cy, cz = (float(v) for v in _centre(robot))
     centre = (cx, cy, cz)
     dh = m.dh_table
-    if m.ik_family == "scara":
+    if robot.ik_family == "scara":
         l3, l4 = float(dh.a[0]), float(dh.a[1])
         theta2 = max((dh.sign[1] * lo[1] + dh.offset[1], dh.sign[1] * hi[1] + dh.offset[1]),
                      key=abs)
@@ -406,9 +406,9 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
         return AnalyticRadii("annulus", r_min, l3 + l4, centre, span, (z[0], z[1]),
                              "r_max = l3 + l4; r_min = |OB| (θ2 at its limit)", circles)
     tool = float(m.tool[2, 3])
-    if m.ik_family == "anthropomorphic":
+    if robot.ik_family == "anthropomorphic":
         u, f, w = float(dh.a[1]), float(dh.a[2]), float(dh.d[4]) + tool
-    elif m.ik_family == "puma":
+    elif robot.ik_family == "puma":
         u, f, w = float(dh.a[1]), float(dh.d[3]), float(dh.d[5]) + tool
     else:
         return None
