@@ -82,5 +82,5 @@ def torque_limits(plant: Plantlike) -> FloatArray:
         if bank.kind[i] != ACT_NONE:
             out[i] = bank.params[i, P_STALL] * bank.regs[i, R_TORQUE_LIMIT]
         elif joint.servo is not None:
-            out[i] = joint.servo.model.rating_at(model.supply_voltage).stall_torque
+            out[i] = joint.servo.model.rating_at(model.servo_supply).stall_torque
     return out

@@ -237,7 +237,7 @@ def _effort_velocity(model: RobotModel, joint: Joint) -> tuple[float, float, str
         unit = ("N, m/s" if joint.prismatic else "N m, rad/s")
         return (PLACEHOLDER_EFFORT[joint.kind], PLACEHOLDER_VELOCITY[joint.kind],
                 f"effort and velocity are PLACEHOLDERS ({unit}), not data: {reason}")
-    rating = servo.model.rating_at(model.supply_voltage)
+    rating = servo.model.rating_at(model.servo_supply)
     note = (f"effort = stall torque, velocity = no-load speed of the {servo.model.model} "
             f"at {model.supply_voltage:g} V ({rating.source})")
     if rating.extrapolated:

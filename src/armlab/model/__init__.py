@@ -4,7 +4,13 @@ and the motion (a robot's joint values over time) with its CSV and JSON files.""
 from armlab.model.envelope import Envelope, KeepOutBox, KeepOutCylinder
 from armlab.model.geometry import LINK_RADIUS, Box, Capsule, LinkShapes, link_shapes
 from armlab.model.limits import TOLERANCE, JointLimits
-from armlab.model.loader import SHIPPED_ROBOTS, load_model, model_path, shipped_name
+from armlab.model.loader import (
+    SHIPPED_ROBOTS,
+    load_model,
+    model_from_text,
+    model_path,
+    shipped_name,
+)
 from armlab.model.motion import MOTION_FIELDS, Motion, SampledMotion, sampled_motion
 from armlab.model.motion_files import (
     motion_columns,
@@ -16,6 +22,7 @@ from armlab.model.motion_files import (
     write_motion_json,
 )
 from armlab.model.robot import (
+    Actuator,
     DHRow,
     DHTable,
     Gripper,
@@ -26,12 +33,14 @@ from armlab.model.robot import (
     ServoBinding,
 )
 from armlab.model.servos import MotorConstants, Rating, ServoModel, get_servo, servo_catalog
+from armlab.model.toolbox import from_toolbox, to_toolbox
 
 __all__ = [
     "LINK_RADIUS",
     "MOTION_FIELDS",
     "SHIPPED_ROBOTS",
     "TOLERANCE",
+    "Actuator",
     "Box",
     "Capsule",
     "DHRow",
@@ -52,9 +61,11 @@ __all__ = [
     "SampledMotion",
     "ServoBinding",
     "ServoModel",
+    "from_toolbox",
     "get_servo",
     "link_shapes",
     "load_model",
+    "model_from_text",
     "model_path",
     "motion_columns",
     "motion_from_record",
@@ -64,6 +75,7 @@ __all__ = [
     "sampled_motion",
     "servo_catalog",
     "shipped_name",
+    "to_toolbox",
     "write_motion_csv",
     "write_motion_json",
 ]

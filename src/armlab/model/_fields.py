@@ -46,17 +46,26 @@ _SEPARATORS = re.compile(r"[=,\n\[\]{}]")
 def read_toml(path: Path) -> dict[str, Any]:
     """Parse a TOML file; every failure (unreadable, too large, not UTF-8, nested too
     deeply, a syntax error with the parser's location) is a ModelError on ``<file>``."""
-    text = _decode(path, _read_bounded(path))
+    return parse_toml(_decode(path, _read_bounded(path)), path)
+
+
+def parse_toml(text: str, path: Path | None) -> dict[str, Any]:
+    """Parse TOML text (read from ``path``, or None for text made in memory); nested too
+    deeply or a syntax error is a ModelError on ``<file>``."""
+    name = "<text>" if path is None else path.name
+    if len(text) > MAX_FILE_BYTES:
+        raise ModelError(path, "<file>", name, f"longer than {MAX_FILE_BYTES} characters; "
+                         "a model file is a few kilobytes of text")
     depth = nesting_depth(text)
     if depth > MAX_NESTING:
-        raise ModelError(path, "<file>", path.name,
+        raise ModelError(path, "<file>", name,
                          f"nested {depth} levels deep; at most {MAX_NESTING} are read")
     try:
         return tomllib.loads(text)
     except ValueError as exc:   # TOMLDecodeError, or an integer too long to convert
-        raise ModelError(path, "<file>", path.name, f"not valid TOML: {exc}") from exc
+        raise ModelError(path, "<file>", name, f"not valid TOML: {exc}") from exc
     except RecursionError as exc:   # a nesting the scan did not see: the parser unwound
-        raise ModelError(path, "<file>", path.name, "nested too deeply to read") from exc
+        raise ModelError(path, "<file>", name, "nested too deeply to read") from exc
 
 
 def _read_bounded(path: Path) -> bytes:

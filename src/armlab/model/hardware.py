@@ -10,11 +10,13 @@
   0.1 mm): a board-driven prismatic joint's limits lie inside :data:`BOARD_AXIS_RANGE`.
   A prismatic joint given a rotary servo has no transmission in the model, so there is no
   raw range to check its limits against.
-- **The supply voltage.** Every device reports it as one byte of 0.1 V (present voltage,
-  address 42), so a supply outside :data:`SUPPLY_VOLTAGE_RANGE` (0.1..25.5 V) cannot be
-  represented: an error. Outside a servo's rated ``voltage_range`` the file still loads,
-  with a :class:`~armlab.errors.ModelWarning` naming the servo (its torque and speed
-  figures are then extrapolated).
+- **The supply voltage.** Required when a joint has a Dynamixel servo or the board,
+  which report it; a file whose joints all have generic actuators may leave it out.
+  Every device reports it as one byte of 0.1 V (present voltage, address 42), so a
+  supply outside :data:`SUPPLY_VOLTAGE_RANGE` (0.1..25.5 V) cannot be represented: an
+  error. Outside a servo's rated ``voltage_range`` the file still loads, with a
+  :class:`~armlab.errors.ModelWarning` naming the servo (its torque and speed figures
+  are then extrapolated).
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ def check_reach(f: Fields, joint: Joint, limits: Sequence[float]) -> None:
                               f"{servo.zero_position}{' reversed' if servo.reversed else ''} "
                               f"the servo reaches {format_angle(lo, 1)} to "
                               f"{format_angle(hi, 1)}")
-    if joint.servo is None and joint.prismatic:
+    if joint.actuator == "board" and joint.prismatic:
         lo, hi = BOARD_AXIS_RANGE
         if joint.lower < lo - _SLACK or joint.upper > hi + _SLACK:
             raise f.error("limits", list(limits),
@@ -62,9 +64,18 @@ def check_reach(f: Fields, joint: Joint, limits: Sequence[float]) -> None:
                           f"to {format_length(hi, 0)}")
 
 
-def check_supply(f: Fields, volts: float, joints: Sequence[Joint]) -> None:
-    """Refuse a supply the control table cannot report; warn (ModelWarning) when it is
-    outside a joint servo's rated voltage range."""
+def check_supply(f: Fields, joints: Sequence[Joint]) -> float | None:
+    """The file's ``supply_voltage`` (V), required when a joint has a Dynamixel servo or
+    the board (they report it), else optional (None when not given). Refuse a supply the
+    control table cannot report; warn (ModelWarning) when it is outside a joint servo's
+    rated voltage range."""
+    needed = [j for j in joints if j.actuator in ("servo", "board")]
+    if not needed and not f.has("supply_voltage"):
+        return None
+    if not f.has("supply_voltage"):
+        raise f.error("supply_voltage", None, f"required: joint {needed[0].name} is "
+                      f"driven by {'a Dynamixel servo' if needed[0].servo else 'the board'}")
+    volts = f.number("supply_voltage", positive=True)
     lo, hi = SUPPLY_VOLTAGE_RANGE
     if not lo <= volts <= hi:
         raise f.error("supply_voltage", volts,
@@ -81,4 +92,5 @@ def check_supply(f: Fields, volts: float, joints: Sequence[Joint]) -> None:
             warnings.warn(f"{f.path}: {f.name('supply_voltage')} = {volts:g} V is outside "
                           f"the {servo.model}'s rated {rated_lo:g}..{rated_hi:g} V (joint "
                           f"{j.name}); its torque and speed are extrapolated", ModelWarning,
-                          stacklevel=4)
+                          stacklevel=5)
+    return volts

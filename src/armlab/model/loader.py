@@ -7,11 +7,11 @@ File layout (see the shipped ``data/*.toml``)::
     [units]       length = "mm"|"m"|"cm", angle = "deg"|"rad", mass = "g"|"kg"
     [parameters]  named lengths that DH entries may cite ("l1" or "-l1")
     [[joints]]    name, type, dh = {d, theta, a, alpha}, sign, offset, limits,
-                  limit_source, servo = {model, id, reversed, zero} | actuator = "board",
-                  link = {mass, com, inertia},
-                  armature | motor_inertia [+ gear_ratio]  (optional, see below)
-    [base]        xyz + rpy, or dh = {...}   (T_world_0)
-    [tool]        xyz + rpy                  (T_n_tool)
+                  limit_source, link = {mass, com, inertia}, and the drive:
+                  servo = {model, id, reversed, zero} [+ armature | motor_inertia
+                  [+ gear_ratio]], or actuator = "board", or actuator = {...} (generic)
+    [base]        xyz + rpy, dh = {...} or matrix = [[4 numbers] × 4]   (T_world_0)
+    [tool]        the same choices                                    (T_n_tool)
     [poses]       home = [...], rest = [...] (joint units: angle, length for prismatic)
     [gripper]     servo, max_aperture, pulse_range, calibration = {angle, aperture}
     [envelope]    floor, boxes = [{name, min, max}], cylinders = [{name, centre, radius, z}]
@@ -22,24 +22,25 @@ array ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` (this order: the diagonal first; the Ro
 Toolbox orders its 6-vector differently) or the table ``{xx, yy, zz, xy, xz, yz}`` (the
 products default to 0). Products are the tensor's off-diagonal entries, ``Ixy = −∫xy dm``.
 
-Armature (the drive's inertia reflected onto the joint, felt as ``armature · q̈``), per
-joint, in the file's mass·length² (mass for a prismatic joint): ``armature``, or
-``motor_inertia`` (mass·length²) with ``gear_ratio`` (motor turns per joint turn; motor
-radians per length unit for a prismatic joint), giving ``motor_inertia × gear_ratio²``.
-A Dynamixel joint may leave ``gear_ratio`` out (its servo's) or all of it (its servo's
-catalog estimate); any other joint without these fields has none (0).
+A joint's drive is ``servo = {...}`` (a Dynamixel), ``actuator = "board"`` or a generic
+actuator ``actuator = {effort, velocity, gear_ratio, motor_inertia | armature, viscous,
+coulomb}``; its armature (the drive's inertia reflected onto the joint) is ``armature``
+or ``motor_inertia × gear_ratio²`` (:mod:`armlab.model._drives` states units and
+defaults). ``[robot] supply_voltage`` is required only when a Dynamixel servo or the
+board drives a joint.
 
 Every malformed entry raises :class:`~armlab.errors.ModelError` naming the file, the
 field and the bad value; nothing is half-loaded. Beyond the file's form (a bounded UTF-8
 file, see :mod:`armlab.model._fields`), every number must be finite and inside a sane
 bound: lengths (DH ``d`` and ``a``, parameters, COMs, base and tool offsets, prismatic
-limits) within ±10 m, angles within ±360°, a link's mass 0..1000 kg (0: a frame that
-carries no body), inertia components and armatures within 1000 kg·m², gear ratios up to
-10⁶, at most 32 joints. DH ``d`` and ``a`` are signed (a negative offset along z or x is
-a legal DH row); a ``[parameters]`` entry is a length, so it must be positive (a row
-negates it as ``"-l6"``). Names (robot, joints, poses, parameters) are non-empty and
-printable; joint names and servo IDs are unique. Then the hardware: limits the servo or
-the board can reach and a supply voltage the servos can report (:mod:`armlab.model.hardware`).
+limits) within ±10 m, angles within ±360° (a revolute joint's limits within ±720°: a
+multi-turn wrist), a link's mass 0..1000 kg (0: a frame that carries no body), inertia
+components and armatures within 1000 kg·m², gear ratios up to 10⁶, at most 32 joints. DH
+``d`` and ``a`` are signed (a negative offset along z or x is a legal DH row); a
+``[parameters]`` entry is a length, so it must be positive (a row negates it as
+``"-l6"``). Names (robot, joints, poses, parameters) are non-empty and printable; joint
+names and servo IDs are unique. Then the hardware: limits the servo or the board can
+reach and a supply voltage the servos can report (:mod:`armlab.model.hardware`).
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ from numpy.typing import NDArray
 
 from armlab import spatial, units
 from armlab.errors import InputError, ModelError
-from armlab.model._fields import Fields, read_toml
+from armlab.model._drives import MAX_INERTIA, drive
+from armlab.model._fields import Fields, parse_toml, read_toml
 from armlab.model.envelope import Envelope, parse_envelope
 from armlab.model.hardware import check_reach, check_supply
 from armlab.model.limits import JointLimits
@@ -66,12 +68,12 @@ from armlab.model.robot import (
     JointKind,
     Link,
     RobotModel,
-    ServoBinding,
     frozen_array,
 )
 from armlab.model.servos import ServoModel, servo_catalog
 
-__all__ = ["SHIPPED_ROBOTS", "load_model", "model_path", "read_pose", "shipped_name"]
+__all__ = ["SHIPPED_ROBOTS", "load_model", "model_from_text", "model_path", "read_pose",
+           "shipped_name"]
 
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 #: ``[robot] ik``: "auto" (the default: the closed-form family the DH table's shape has,
@@ -83,9 +85,8 @@ _DH_KEYS = ("d", "theta", "a", "alpha")
 # a mangled number before it reaches the kinematics or a control-table register.
 MAX_LENGTH = 10.0              # m
 MAX_ANGLE = 2.0 * math.pi      # rad
+MAX_TRAVEL = 4.0 * math.pi     # rad: a revolute joint's limits (multi-turn wrists, ±400°)
 MAX_MASS = 1000.0              # kg
-MAX_INERTIA = 1000.0           # kg·m² (an armature: kg·m², or kg for a prismatic joint)
-MAX_GEAR_RATIO = 1e6
 MAX_JOINTS = 32
 MAX_PULSE = 20000.0            # µs: the whole period of the gripper's 50 Hz PWM
 
@@ -126,7 +127,17 @@ def load_model(name_or_path: str | Path) -> RobotModel:
     """Load a shipped robot by name (``"scara"``, ``"anthropomorphic"``, ``"puma"``, in
     any case) or a user's model file by path."""
     path = model_path(name_or_path)
-    root = Fields(read_toml(path), path)
+    return _model(Fields(read_toml(path), path))
+
+
+def model_from_text(text: str, source: Path | None = None) -> RobotModel:
+    """Load a model from its TOML text (e.g. made by :func:`armlab.model.from_toolbox`);
+    ``source``, if given, is the file errors name."""
+    return _model(Fields(parse_toml(text, source), source))
+
+
+def _model(root: Fields) -> RobotModel:
+    path = root.path
     root.reject_unknown(["format", "robot", "units", "parameters", "joints", "base", "tool",
                          "poses", "gripper", "envelope"])
     root.integer("format", lo=1, hi=1)
@@ -142,8 +153,7 @@ def load_model(name_or_path: str | Path) -> RobotModel:
     joints = tuple(_joint(f, u, params, catalog)
                    for f in root.tables("joints", most=MAX_JOINTS))
     _check_unique(root, joints)
-    volts = robot.number("supply_voltage", positive=True)
-    check_supply(robot, volts, joints)
+    volts = check_supply(robot, joints)
     model = RobotModel(
         name=robot.label("name"),
         title=robot.string("title", default=""),
@@ -210,14 +220,15 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
     kind = JointKind(f.string("type", choices=[k.value for k in JointKind]))
     scale = u.length if kind is JointKind.PRISMATIC else u.angle
     bound = (MAX_LENGTH if kind is JointKind.PRISMATIC else MAX_ANGLE) / scale
+    travel = (MAX_LENGTH if kind is JointKind.PRISMATIC else MAX_TRAVEL) / scale
     sign = f.number("sign", default=1.0)
     if sign not in (1.0, -1.0):
         raise f.error("sign", f.data["sign"], "expected 1 or -1")
-    limits = f.numbers("limits", length=2, at_most=bound)
+    limits = f.numbers("limits", length=2, at_most=travel)
     if not limits[0] < limits[1]:
         raise f.error("limits", limits, "expected [lower, upper] with lower < upper")
     name = f.label("name")
-    servo, actuator = _servo(f, catalog)
+    servo, actuator, generic, armature = drive(f, kind, u.length, u.angle, u.mass, catalog)
     joint = Joint(
         name=name,
         kind=kind,
@@ -230,63 +241,11 @@ def _joint(f: Fields, u: _Units, params: dict[str, float],
         link=_link(f.table("link"), u),
         servo=servo,
         actuator=actuator,
-        armature=_armature(f, u, kind, servo),
+        armature=armature,
+        drive=generic,
     )
     check_reach(f, joint, f.data["limits"])
     return joint
-
-
-def _armature(f: Fields, u: _Units, kind: JointKind, servo: ServoBinding | None) -> float:
-    """The joint's armature, SI (see the module doc): the file's, else the servo's."""
-    scale = u.mass * (1.0 if kind is JointKind.PRISMATIC else u.length**2)
-    if f.has("armature"):
-        for other in ("motor_inertia", "gear_ratio"):
-            if f.has(other):
-                raise f.error(other, f.data[other], "give either armature or "
-                              "motor_inertia (with gear_ratio), not both")
-        return f.number("armature", nonnegative=True, at_most=MAX_INERTIA / scale) * scale
-    if f.has("motor_inertia"):
-        inertia = f.number("motor_inertia", nonnegative=True, at_most=MAX_INERTIA / scale)
-        if f.has("gear_ratio") or servo is None:
-            ratio = f.number("gear_ratio", positive=True, at_most=MAX_GEAR_RATIO)
-        else:
-            ratio = servo.model.gear_ratio
-        # a prismatic joint's ratio is per file length unit: inertia·ratio² is a mass
-        armature = inertia * ratio**2 * scale
-        if armature > MAX_INERTIA:
-            raise f.error("motor_inertia", f.data["motor_inertia"],
-                          f"gives an armature of {armature:.3g} (SI) with gear ratio "
-                          f"{ratio:g}; at most {MAX_INERTIA:g}")
-        return armature
-    if f.has("gear_ratio"):
-        raise f.error("gear_ratio", f.data["gear_ratio"], "needs motor_inertia (the "
-                      "armature is motor_inertia × gear_ratio²)")
-    return servo.model.armature if servo is not None else 0.0
-
-
-def _servo(f: Fields, catalog: dict[str, ServoModel]) -> tuple[ServoBinding | None, str]:
-    if f.has("servo") and f.has("actuator") and f.data["actuator"] != "servo":
-        raise f.error("actuator", f.data["actuator"], "contradicts the servo given for this "
-                      "joint; give either servo = {...} or actuator = \"board\"")
-    if f.has("servo"):
-        s = f.table("servo")
-        s.reject_unknown(["model", "id", "reversed", "zero"])
-        model = s.string("model")
-        if model not in catalog:
-            raise s.error("model", model,
-                          f"not in the servo catalog ({', '.join(sorted(catalog))})")
-        spec = catalog[model]
-        if spec.kind != "dynamixel":
-            raise s.error("model", model, f"a {spec.kind} servo has no bus ID; a joint "
-                          "takes a Dynamixel servo (the board drives the PWM gripper servo)")
-        zero = s.integer("zero", lo=0, hi=spec.position_max) if s.has("zero") else None
-        binding = ServoBinding(spec, s.integer("id", lo=0, hi=253),
-                               s.boolean("reversed", False), zero)
-        return binding, "servo"
-    actuator = f.string("actuator", default="servo", choices=["servo", "board"])
-    if actuator != "board":
-        raise f.error("servo", None, "required unless actuator = \"board\"")
-    return None, actuator
 
 
 def _link(f: Fields, u: _Units) -> Link:
@@ -322,12 +281,16 @@ def _inertia(f: Fields, bound: float) -> list[float]:
 
 
 def _transform(f: Fields, u: _Units, params: dict[str, float]) -> np.ndarray:
-    f.reject_unknown(["xyz", "rpy", "dh"])
+    f.reject_unknown(["xyz", "rpy", "dh", "matrix"])
+    given = [key for key in ("dh", "matrix") if f.has(key)]
+    if given and (len(given) > 1 or f.has("xyz") or f.has("rpy")):
+        raise f.error(given[-1], f.data[given[-1]],
+                      "give one of xyz/rpy, dh or matrix, not several")
     if f.has("dh"):
-        if f.has("xyz") or f.has("rpy"):
-            raise f.error("dh", f.data["dh"], "give either dh or xyz/rpy, not both")
         row = _dh(f.table("dh"), u, params)
         T = spatial.dh_transform(row.d, row.theta, row.a, row.alpha)
+    elif f.has("matrix"):
+        T = _matrix(f, u)
     else:
         xyz = np.array(f.numbers("xyz", length=3, default=[0.0, 0.0, 0.0],
                                  at_most=MAX_LENGTH / u.length)) * u.length
@@ -337,6 +300,34 @@ def _transform(f: Fields, u: _Units, params: dict[str, float]) -> np.ndarray:
     # exact zeros and ones where the rotation is a right-angle one
     T[np.abs(T) < 1e-15] = 0.0
     return frozen_array(T)
+
+
+#: how far a matrix's rotation may be from orthonormal (|RᵀR − I|, each entry), and its
+#: determinant from 1: a matrix printed to 9 or more digits passes
+ORTHONORMAL_TOLERANCE = 1e-6
+
+
+def _matrix(f: Fields, u: _Units) -> np.ndarray:
+    """A 4 × 4 homogeneous transform, rows as arrays, translation in the file's length
+    unit: its rotation orthonormal with determinant +1, its last row 0 0 0 1. The
+    rotation is re-orthonormalised (a printed matrix carries rounding)."""
+    rows = f.data["matrix"]
+    if not isinstance(rows, list) or len(rows) != 4 or not all(
+            isinstance(r, list) and len(r) == 4 for r in rows):
+        raise f.error("matrix", rows, "expected 4 rows of 4 numbers")
+    T = np.array([[f.check_number("matrix", v, at_most=MAX_LENGTH / u.length) for v in r]
+                  for r in rows])
+    if not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):
+        raise f.error("matrix", rows, "its last row must be [0, 0, 0, 1]")
+    R = T[:3, :3]
+    error = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if error > ORTHONORMAL_TOLERANCE or np.linalg.det(R) < 0:
+        raise f.error("matrix", rows, "its rotation (the upper-left 3 × 3) is not a "
+                      f"rotation: |RᵀR − I| = {error:.2g}, det = {np.linalg.det(R):.3g}")
+    U, _, Vt = np.linalg.svd(R)
+    T[:3, :3] = U @ Vt
+    T[:3, 3] *= u.length
+    return T
 
 
 def _poses(f: Fields, joints: tuple[Joint, ...], u: _Units) -> MappingProxyType[str, np.ndarray]:

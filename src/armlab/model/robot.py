@@ -27,8 +27,8 @@ from armlab.model.limits import JointLimits
 from armlab.model.servos import ServoModel
 from armlab.units import format_length
 
-__all__ = ["DHRow", "DHTable", "Gripper", "Joint", "JointKind", "Link", "RobotModel",
-           "ServoBinding"]
+__all__ = ["Actuator", "DHRow", "DHTable", "Gripper", "Joint", "JointKind", "Link",
+           "RobotModel", "ServoBinding"]
 
 FloatArray = NDArray[np.float64]
 
@@ -102,6 +102,27 @@ class ServoBinding:
         return ends[0], ends[1]
 
 
+@dataclass(frozen=True)
+class Actuator:
+    """A joint's drive without a Dynamixel servo (a generic actuator), in joint terms, SI.
+
+    ``effort`` (N·m, N for a prismatic joint) and ``velocity`` (rad/s, m/s) are the most
+    it exerts and the fastest it moves (None: the file gives none). ``gear_ratio`` is
+    motor turns per joint turn (motor radians per metre for a prismatic joint), its sign
+    the motor's direction, and ``motor_inertia`` the rotor's (kg·m²); together they give
+    the joint's armature,
+    ``motor_inertia × gear_ratio²`` (``Joint.armature``). Friction is on the joint side:
+    ``viscous`` (N·m·s/rad, N·s/m) and ``coulomb`` (N·m, N), the Coulomb magnitude when
+    moving positively and when moving negatively (equal for symmetric friction)."""
+
+    effort: float | None          # None: not given
+    velocity: float | None        # None: not given
+    gear_ratio: float = 1.0
+    motor_inertia: float = 0.0
+    viscous: float = 0.0
+    coulomb: tuple[float, float] = (0.0, 0.0)
+
+
 @dataclass(frozen=True, eq=False)
 class Joint:
     name: str
@@ -113,9 +134,10 @@ class Joint:
     upper: float
     limit_source: str
     link: Link
-    servo: ServoBinding | None   # None: driven by the controller board (actuator = "board")
-    actuator: str = "servo"
+    servo: ServoBinding | None   # None: the board's (actuator = "board") or a generic one
+    actuator: str = "servo"      # "servo", "board" or "generic" (then ``drive`` is set)
     armature: float = 0.0        # kg·m² (kg for a prismatic joint), see RobotModel.armature
+    drive: Actuator | None = None   # the generic actuator's figures (actuator = "generic")
 
     @property
     def prismatic(self) -> bool:
@@ -167,7 +189,7 @@ class RobotModel:
     poses: Mapping[str, FloatArray]  # name -> (n,)
     gripper: Gripper | None
     ik_family: str | None            # the file's ik: "auto", a family's name; None = numeric
-    supply_voltage: float            # V
+    supply_voltage: float | None     # V; None when no Dynamixel servo nor board needs one
     parameters: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     placeholders: tuple[str, ...] = ()
     source: Path | None = None
@@ -177,6 +199,16 @@ class RobotModel:
     def n(self) -> int:
         """Number of joints."""
         return len(self.joints)
+
+    @property
+    def servo_supply(self) -> float:
+        """The supply voltage (V) the Dynamixel servos and the board run at
+        (``supply_voltage``); a model that has none (its joints all generic actuators)
+        raises InputError saying so."""
+        if self.supply_voltage is None:
+            raise InputError(f"{self.name} has no supply_voltage: none of its joints is "
+                             "driven by a Dynamixel servo or the board")
+        return self.supply_voltage
 
     @cached_property
     def dh_table(self) -> DHTable:

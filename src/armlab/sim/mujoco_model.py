@@ -194,7 +194,7 @@ def _catalog_setup(model: RobotModel, joint: Joint) -> _JointSetup:
     servo = binding.model
     drive = None
     if servo.ratings and not joint.prismatic:
-        motor = servo.motor(model.supply_voltage)
+        motor = servo.motor(model.servo_supply)
         drive = _Drive(motor.voltage, motor.stall_torque, motor.no_load_speed,
                        motor.stall_torque)
     return _JointSetup(binding.stops, servo.viscous_friction, servo.coulomb_friction, drive)

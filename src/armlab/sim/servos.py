@@ -89,7 +89,7 @@ class ServoBank:
     def __init__(self, model: RobotModel, *, supply_voltage: float | None = None,
                  friction: bool = True, seed: int | None = 0) -> None:
         lo, hi = SUPPLY_VOLTAGE_RANGE
-        volts = model.supply_voltage if supply_voltage is None else checks.real(
+        volts = model.servo_supply if supply_voltage is None else checks.real(
             "supply_voltage", supply_voltage, lo=lo, hi=hi, unit="V")
         friction = checks.flag("friction", friction)
         if seed is not None:

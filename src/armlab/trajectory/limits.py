@@ -5,7 +5,7 @@
 - position: the model's limits (:class:`armlab.model.JointLimits`: ``[lower, upper]``
   and the one tolerance every layer uses);
 - speed: the servo's no-load speed at the model's supply voltage
-  (``joint.servo.model.rating_at(model.supply_voltage).no_load_speed``). A joint without a
+  (``joint.servo.model.rating_at(model.servo_supply).no_load_speed``). A joint without a
   Dynamixel servo (``actuator = "board"``, e.g. the SCARA's prismatic axis, a micromotor
   whose loop the controller board closes through an SRF05 sensor read at most every
   20 ms) gets :data:`DEFAULT_PRISMATIC_SPEED` = 50 mm/s (1 mm of travel between two
@@ -97,7 +97,7 @@ def _servo_speed(model: RobotModel, joint: Joint) -> tuple[float, str]:
         if joint.prismatic:
             return DEFAULT_PRISMATIC_SPEED, "default for a board-driven prismatic axis"
         return DEFAULT_REVOLUTE_SPEED, "default for a board-driven joint"
-    rating = joint.servo.model.rating_at(model.supply_voltage)
+    rating = joint.servo.model.rating_at(model.servo_supply)
     note = ", extrapolated" if rating.extrapolated else ""
     return (rating.no_load_speed, f"{joint.servo.model.model} no-load speed at "
             f"{model.supply_voltage:g} V{note}")

@@ -74,7 +74,7 @@ class Board(Device):
     def __init__(self, model: RobotModel, *, load: GravityLoad | None, baud: int, t: float,
                  q: float, seed: int | None = None, table: ControlTable | None = None):
         super().__init__(table or board_table(), baud=baud,
-                         supply_voltage=model.supply_voltage)
+                         supply_voltage=model.servo_supply)
         self.index = board_axis(model)
         self._unit = self.table.position_unit                     # m per length unit
         self._max_speed = MAX_SPEED / self._unit                  # units/s

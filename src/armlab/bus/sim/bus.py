@@ -116,7 +116,7 @@ class SimBus:
 
     def _servo(self, joint: Joint, index: int, q: float, t: float) -> ServoDevice:
         assert joint.servo is not None
-        voltage = self.model.supply_voltage
+        voltage = self.model.servo_supply
         if self.physics is not None:
             return PhysicalServo(joint.servo, joint, index, physics=self.physics,
                                  baud=self.baud, supply_voltage=voltage, t=t)
