@@ -20,7 +20,7 @@ import pytest
 from armlab.dynamics import inverse_dynamics
 from armlab.errors import InputError, ModelError
 from armlab.kinematics import forward_kinematics, jacobian
-from armlab.model import from_toolbox, model_from_text
+from armlab.model import from_toolbox, model_from_text, to_toolbox
 from zoo_testutils import ZOO, toolbox_robot, zoo_model, zoo_text
 
 SAMPLES = 40
@@ -49,7 +49,7 @@ def _has_dynamics(robot) -> bool:   # type: ignore[no-untyped-def]
 
 
 DYNAMIC = [name for name in ZOO if name in ("Puma560", "Stanford", "IRB140", "UR3", "UR5",
-                                            "UR10", "P8", "TwoLink")]
+                                            "UR10", "P8", "TwoLink", "Panda")]
 
 
 @pytest.mark.parametrize("name", DYNAMIC)
@@ -65,6 +65,47 @@ def test_zoo_inverse_dynamics_agree_with_the_toolbox(name: str) -> None:
         got = inverse_dynamics(model, *args, gravity=G)
         np.testing.assert_allclose(got, expected, rtol=1e-10,
                                    atol=1e-10 * max(1.0, float(np.abs(expected).max())))
+
+
+LINK_PARAMETERS = ("a", "d", "alpha", "theta", "offset", "isprismatic", "isflip", "m", "r",
+                   "I", "Jm", "G", "B", "Tc")
+
+
+@pytest.mark.parametrize("name", ZOO)
+def test_converting_back_reproduces_the_toolbox_arm(name: str) -> None:
+    """to_toolbox(from_toolbox(robot)) has the robot's every parameter (to rounding: the
+    modified arms' links go through the standard frames and back), its convention, its
+    limits where it gives them, its base and tool."""
+    robot, back = toolbox_robot(name), to_toolbox(zoo_model(name))
+    assert back.mdh == robot.mdh and back.n == robot.n
+    for i, (given, got) in enumerate(zip(robot.links, back.links, strict=True)):
+        for key in LINK_PARAMETERS:
+            np.testing.assert_allclose(np.asarray(getattr(got, key), dtype=float),
+                                       np.asarray(getattr(given, key), dtype=float),
+                                       rtol=1e-14, atol=1e-15, err_msg=f"link {i} {key}")
+        if given.qlim is not None:
+            np.testing.assert_array_equal(got.qlim, given.qlim)
+    np.testing.assert_allclose(back.base.A, robot.base.A, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(back.tool.A, robot.tool.A, rtol=0, atol=1e-15)
+
+
+def test_a_modified_file_loads_as_the_standard_rows_its_chain_equals() -> None:
+    """The Panda's modified rows: standard row i takes row i's d, θ and row i+1's a, α;
+    the base takes row 1's RotX(α)·TransX(a) (here identity: a = α = 0)."""
+    model, robot = zoo_model("Panda"), toolbox_robot("Panda")
+    assert model.modified_lead == (robot.links[0].a, robot.links[0].alpha)
+    for i, joint in enumerate(model.joints):
+        nxt = robot.links[i + 1] if i + 1 < robot.n else None
+        assert joint.dh.d == robot.links[i].d
+        assert joint.dh.a == (nxt.a if nxt else 0.0)
+        assert joint.dh.alpha == (nxt.alpha if nxt else 0.0)
+
+
+def test_an_unknown_dh_convention_is_refused_naming_the_field() -> None:
+    text = zoo_text("Panda").replace('dh = "modified"', 'dh = "craig"')
+    with pytest.raises(ModelError, match=r"robot\.dh = 'craig': expected one of "
+                       r"'standard', 'modified'"):
+        model_from_text(text)
 
 
 def test_the_puma_560_keeps_its_motor_side_parameters() -> None:

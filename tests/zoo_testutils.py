@@ -17,9 +17,10 @@ import pytest
 from armlab.model import RobotModel, from_toolbox, model_from_text
 
 #: the Toolbox's serial DH arms that armlab describes (roboticstoolbox.models.DH)
-ZOO = ("Puma560", "Stanford", "IRB140", "KR5", "UR3", "UR5", "UR10", "Cobra600",
-       "LWR4", "P8", "Jaco", "Mico", "Orion5", "Planar2", "Planar3", "TwoLink", "Baxter",
-       "Sawyer", "Ball", "Coil", "Hyper", "Hyper3d")
+#: (the Panda and the AL5D in modified DH, the others standard)
+ZOO = ("Puma560", "Stanford", "IRB140", "KR5", "UR3", "UR5", "UR10", "Cobra600", "Panda",
+       "AL5D", "LWR4", "P8", "Jaco", "Mico", "Orion5", "Planar2", "Planar3", "TwoLink",
+       "Baxter", "Sawyer", "Ball", "Coil", "Hyper", "Hyper3d")
 
 
 def toolbox_robot(name: str) -> Any:

@@ -3,7 +3,7 @@
 File layout (see the shipped ``data/*.toml``)::
 
     format = 1
-    [robot]       name, title, ik, supply_voltage, placeholders
+    [robot]       name, title, ik, supply_voltage, placeholders, dh = "standard"|"modified"
     [units]       length = "mm"|"m"|"cm", angle = "deg"|"rad", mass = "g"|"kg"
     [parameters]  named lengths that DH entries may cite ("l1" or "-l1")
     [[joints]]    name, type, dh = {d, theta, a, alpha}, sign, offset, limits,
@@ -58,6 +58,7 @@ from armlab import spatial, units
 from armlab.errors import InputError, ModelError
 from armlab.model._drives import MAX_INERTIA, drive
 from armlab.model._fields import Fields, parse_toml, read_toml
+from armlab.model._modified import standard_from_modified
 from armlab.model.envelope import Envelope, parse_envelope
 from armlab.model.hardware import check_reach, check_supply
 from armlab.model.limits import JointLimits
@@ -80,6 +81,9 @@ SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 #: if any), a family's name (forced), or "numeric"; the families are armlab.kinematics'
 IK_FAMILIES = ("auto", "scara", "anthropomorphic", "puma", "numeric")
 _DH_KEYS = ("d", "theta", "a", "alpha")
+#: ``[robot] dh``: the rows' convention; "modified" (Craig) rows load as the equivalent
+#: standard ones (armlab.model._modified), the kernels' one convention
+DH_CONVENTIONS = ("standard", "modified")
 
 # Sane bounds, SI: far beyond any servo-built arm, near enough to catch a slipped unit or
 # a mangled number before it reaches the kinematics or a control-table register.
@@ -143,7 +147,8 @@ def _model(root: Fields) -> RobotModel:
     root.integer("format", lo=1, hi=1)
     u = _Units(root.table("units"))
     robot = root.table("robot")
-    robot.reject_unknown(["name", "title", "ik", "supply_voltage", "placeholders"])
+    robot.reject_unknown(["name", "title", "ik", "supply_voltage", "placeholders", "dh"])
+    modified = robot.string("dh", default="standard", choices=DH_CONVENTIONS) == "modified"
     params = _parameters(root.table("parameters", required=False), u)
     placeholders = tuple(robot.strings("placeholders"))
     for p in placeholders:
@@ -154,11 +159,16 @@ def _model(root: Fields) -> RobotModel:
                    for f in root.tables("joints", most=MAX_JOINTS))
     _check_unique(root, joints)
     volts = check_supply(robot, joints)
+    base = _transform(root.table("base", required=False), u, params)
+    lead = None
+    if modified:
+        lead = (joints[0].dh.a, joints[0].dh.alpha)
+        joints, base = standard_from_modified(joints, base)
     model = RobotModel(
         name=robot.label("name"),
         title=robot.string("title", default=""),
         joints=joints,
-        base=_transform(root.table("base", required=False), u, params),
+        base=base,
         tool=_transform(root.table("tool", required=False), u, params),
         poses=_poses(root.table("poses"), joints, u),
         gripper=_gripper(root.table("gripper"), u, catalog) if root.has("gripper") else None,
@@ -169,6 +179,7 @@ def _model(root: Fields) -> RobotModel:
         source=path,
         envelope=(parse_envelope(root.table("envelope"), u.length, MAX_LENGTH)
                   if root.has("envelope") else Envelope()),
+        modified_lead=lead,
     )
     return model
 

@@ -6,7 +6,11 @@ Algorithms are functions of it (``armlab.kinematics``); per-call scratch never l
 
 DH convention (the founding document): row i is ``TransZ(d)·RotZ(θ)·TransX(a)·RotX(α)`` and
 produces frame i, carried by link i. The joint variable ``q`` enters θ (revolute) or d
-(prismatic) as ``sign·q + offset``.
+(prismatic) as ``sign·q + offset``. A file may give modified (Craig) rows instead
+(``[robot] dh = "modified"``); they load as the equivalent standard rows, the first row's
+``RotX(α)·TransX(a)`` moved into ``base`` and each link's COM and inertia into the
+standard frames, so every kernel has one convention, and the intermediate frames (link
+frames, the envelope's points, URDF links) are then the standard ones.
 """
 
 from __future__ import annotations
@@ -194,6 +198,9 @@ class RobotModel:
     placeholders: tuple[str, ...] = ()
     source: Path | None = None
     envelope: Envelope = field(default_factory=Envelope)   # base frame; default: none
+    #: the file's rows were modified (Craig) DH: their first (a, α), which ``base`` took
+    #: on load; None for a standard file. ``joints`` always hold the standard rows.
+    modified_lead: tuple[float, float] | None = None
 
     @property
     def n(self) -> int:

@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 
 from armlab.errors import InputError
-from armlab.model.robot import Joint, RobotModel
+from armlab.model._modified import modified_from_standard
+from armlab.model.robot import DHRow, Joint, Link, RobotModel
 
 __all__ = ["DEFAULT_REVOLUTE_LIMITS", "from_toolbox", "to_toolbox"]
 
@@ -131,8 +132,7 @@ def from_toolbox(robot: Any, *, name: str | None = None,
     doc): SI units, every joint a generic actuator. ``name`` defaults to the robot's;
     ``prismatic_limits`` (m) serves a prismatic joint the Toolbox gives no limits."""
     links = list(robot.links)
-    if bool(getattr(robot, "mdh", False)):
-        raise InputError(f"{robot.name}: modified (Craig) DH is not converted yet")
+    modified = bool(getattr(robot, "mdh", False))
     label = name if name is not None else str(robot.name)
     limits = [_limits(link, i, prismatic_limits)[0] for i, link in enumerate(links)]
     lines = [
@@ -145,6 +145,8 @@ def from_toolbox(robot: Any, *, name: str | None = None,
         "[robot]",
         f"name = {json.dumps(label)}",
         f"title = {json.dumps(_title(robot))}",
+        *(['dh = "modified"         # Craig\'s rows: RotX(alpha)·TransX(a)·RotZ(theta)·TransZ(d)']
+          if modified else []),
         "",
         "[units]",
         'length = "m"',
@@ -166,17 +168,32 @@ def _title(robot: Any) -> str:
 
 def to_toolbox(model: RobotModel) -> Any:
     """The Robotics Toolbox ``DHRobot`` of ``model`` (imports ``roboticstoolbox``): its
-    DH rows, limits, links, the generic actuators' motor-side parameters, base and tool."""
+    DH rows (modified ones again for a file that gave modified rows), limits, links, the
+    generic actuators' motor-side parameters, base and tool."""
     import roboticstoolbox as rtb  # the Toolbox is an optional dependency
     from spatialmath import SE3  # type: ignore[import-untyped]
 
-    links = [_toolbox_link(rtb, j) for j in model.joints]
-    return rtb.DHRobot(links, name=model.name, base=SE3(np.array(model.base)),
-                       tool=SE3(np.array(model.tool)))
+    rows = [j.dh for j in model.joints]
+    bodies = [j.link for j in model.joints]
+    base = np.array(model.base)
+    kinds = (rtb.RevoluteDH, rtb.PrismaticDH)
+    if model.modified_lead is not None:
+        rows, bodies, base = modified_from_standard(model.joints, base, model.modified_lead)
+        kinds = (rtb.RevoluteMDH, rtb.PrismaticMDH)
+    links = [_toolbox_link(kinds, j, row, body)
+             for j, row, body in zip(model.joints, rows, bodies, strict=True)]
+    return rtb.DHRobot(links, name=model.name, base=SE3(_rounded(base), check=False),
+                       tool=SE3(_rounded(model.tool), check=False))
 
 
-def _toolbox_link(rtb: Any, joint: Joint) -> Any:
-    row, drive = joint.dh, joint.drive
+def _rounded(T: np.ndarray) -> np.ndarray:
+    out = np.array(T, dtype=float)
+    out[np.abs(out) < 1e-15] = 0.0
+    return out
+
+
+def _toolbox_link(kinds: tuple[Any, Any], joint: Joint, row: DHRow, link: Link) -> Any:
+    drive = joint.drive
     G = drive.gear_ratio if drive is not None else 1.0
     # the Toolbox's armature is Jm·G²: a file's motor inertia as it is, any other
     # armature (given as such, or a servo's estimate) divided by G²
@@ -185,11 +202,10 @@ def _toolbox_link(rtb: Any, joint: Joint) -> Any:
     B = drive.viscous / G**2 if drive is not None else 0.0
     Tc = ([drive.coulomb[0] / abs(G), -drive.coulomb[1] / abs(G)] if drive is not None
           else [0.0, 0.0])
-    link = joint.link
     I = np.zeros((3, 3)) if link.inertia is None else np.array(link.inertia)
     common = dict(a=row.a, alpha=row.alpha, offset=joint.offset, qlim=[joint.lower,
                   joint.upper], m=link.mass, r=np.array(link.com), I=I, Jm=Jm, G=G, B=B,
                   Tc=Tc, flip=joint.sign < 0)
     if joint.prismatic:
-        return rtb.PrismaticDH(theta=row.theta, **common)
-    return rtb.RevoluteDH(d=row.d, **common)
+        return kinds[1](theta=row.theta, **common)
+    return kinds[0](d=row.d, **common)
