@@ -176,6 +176,9 @@ EXPLICIT: list[list[str]] = [
     ["workspace"], ["workspace", "puma", "--samples"], ["workspace", "puma", "--bogus"],
     ["size"], ["size", "puma", "--basis", "peak"], ["size", "puma", "--protocol", "3"],
     ["urdf"], ["urdf", "puma", "-o"], ["mjcf"], ["mjcf", "puma", "-o"],
+    ["convert"], ["convert", "robotx"], ["convert", "puma", "--to", "pdf"],
+    ["convert", "puma", "--to", "armlab"], ["convert", "puma", "-o", f"{MISSING}/p.py"],
+    ["convert", "rtb:Puma560", "--prismatic-limits", "0", "nan"],
     ["equations"], ["equations", "puma", "--format", "pdf"],
     ["fk", "puma", *Z6, "--jsn"],
     # other engineers' commands, on options that fail before anything is served or moved

@@ -176,6 +176,8 @@ COMMANDS: dict[str, Command] = {
                     "SI units)"),
     "mjcf": Command("cmd_mjcf", "export an arm as a MuJoCo model (MJCF: links, shapes, "
                     "inertials, DC-motor actuators, table; needs armlab[mujoco])"),
+    "convert": Command("cmd_convert", "convert a Robotics Toolbox DH robot (rtb:Puma560) "
+                       "to an armlab model file, or a model file to the Toolbox's Python"),
     "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
     "move": Command("cmd_bus", "move an arm to joint values (default: the simulated arm)"),
     "run": Command("cmd_run", "run a program of a project file on an arm, planned and "

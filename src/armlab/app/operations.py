@@ -180,13 +180,26 @@ def _dh(j: Joint) -> DH:
               float(units.joints_to_user([j.offset], [j.prismatic])[0]))
 
 
+def _actuator(j: Joint) -> str:
+    """What drives joint ``j``, in a few words (mm and degrees, N·m or N)."""
+    if j.servo is not None:
+        return (f"{j.servo.model.model} (bus ID {j.servo.bus_id}"
+                f"{', reversed' if j.servo.reversed else ''})")
+    if j.drive is None:
+        return "controller board"
+    force = "N" if j.prismatic else "N·m"
+    parts = [f"{j.drive.effort:g} {force}" if j.drive.effort is not None else "",
+             (f"{float(units.joints_to_user([j.drive.velocity], [j.prismatic])[0]):g} "
+              f"{_joint_unit(j.prismatic)}/s") if j.drive.velocity is not None else "",
+             f"gear {j.drive.gear_ratio:g}" if j.drive.gear_ratio != 1.0 else ""]
+    details = ", ".join(p for p in parts if p)
+    return f"generic actuator ({details})" if details else "generic actuator"
+
+
 def _joint(j: Joint) -> JointInfo:
     lo, hi = units.joints_to_user([j.lower, j.upper], [j.prismatic] * 2)
-    actuator = (f"{j.servo.model.model} (bus ID {j.servo.bus_id}"
-                f"{', reversed' if j.servo.reversed else ''})" if j.servo
-                else "controller board")
     return JointInfo(j.name, j.kind.value, _joint_unit(j.prismatic), [float(lo), float(hi)],
-                     j.limit_source, _dh(j), actuator,
+                     j.limit_source, _dh(j), _actuator(j),
                      units.from_si(j.link.mass, "g", units.MASS_UNITS, "mass"))
 
 

@@ -1,6 +1,7 @@
 """Layer 3, dynamics: Newton-Euler (fast), Lagrange-Euler (as the document), inertia,
 URDF export and actuator sizing."""
 
+from armlab.dynamics.friction import friction_torques
 from armlab.dynamics.inertia import (
     INERTIA_FLOOR,
     LinkInertia,
@@ -29,6 +30,7 @@ __all__ = [
     "armature",
     "coriolis_torques",
     "forward_dynamics",
+    "friction_torques",
     "gravity_torques",
     "inverse_dynamics",
     "lagrange_euler",

@@ -33,7 +33,7 @@ from armlab.model.robot import (
     ServoBinding,
 )
 from armlab.model.servos import MotorConstants, Rating, ServoModel, get_servo, servo_catalog
-from armlab.model.toolbox import from_toolbox, to_toolbox
+from armlab.model.toolbox import from_toolbox, to_toolbox, toolbox_code
 
 __all__ = [
     "LINK_RADIUS",
@@ -76,6 +76,7 @@ __all__ = [
     "servo_catalog",
     "shipped_name",
     "to_toolbox",
+    "toolbox_code",
     "write_motion_csv",
     "write_motion_json",
 ]

@@ -269,6 +269,24 @@ class RobotModel:
         return frozen_array([j.armature for j in self.joints])
 
     @cached_property
+    def friction(self) -> FloatArray:
+        """Each joint's friction ``(n, 3)``, joint side: viscous (N·m·s/rad; N·s/m for a
+        prismatic joint), and the Coulomb magnitudes (N·m; N) when moving positively and
+        negatively. A generic actuator's from its file, a Dynamixel joint's its servo's
+        catalog estimate (gear train, output side), the board's 0."""
+        rows = []
+        for j in self.joints:
+            if j.drive is not None:
+                rows.append([j.drive.viscous, *j.drive.coulomb])
+            elif j.servo is not None:
+                servo = j.servo.model
+                rows.append([servo.viscous_friction, servo.coulomb_friction,
+                             servo.coulomb_friction])
+            else:
+                rows.append([0.0, 0.0, 0.0])
+        return frozen_array(rows, (self.n, 3))
+
+    @cached_property
     def prismatic(self) -> tuple[bool, ...]:
         return tuple(j.prismatic for j in self.joints)
 

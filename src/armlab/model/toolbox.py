@@ -3,7 +3,9 @@
 :func:`from_toolbox` writes the TOML text of an armlab model file for a Toolbox
 ``DHRobot`` (``roboticstoolbox.models.DH.Puma560()`` and its zoo); load it with
 :func:`armlab.model.model_from_text` or save it and :func:`armlab.model.load_model` it.
-:func:`to_toolbox` builds the Toolbox robot back from an armlab model.
+:func:`to_toolbox` builds the Toolbox robot back from an armlab model, and
+:func:`toolbox_code` prints the Python that builds it (``armlab convert FILE --to
+rtb-python``).
 
 The Toolbox is never imported by this module at import time: :func:`from_toolbox` reads
 the robot's attributes (``links`` with ``a, d, alpha, theta, offset, isprismatic, isflip,
@@ -42,7 +44,8 @@ from armlab.errors import InputError
 from armlab.model._modified import modified_from_standard
 from armlab.model.robot import DHRow, Joint, Link, RobotModel
 
-__all__ = ["DEFAULT_REVOLUTE_LIMITS", "from_toolbox", "to_toolbox"]
+__all__ = ["DEFAULT_REVOLUTE_LIMITS", "from_toolbox", "to_toolbox", "toolbox_code",
+           "toolbox_frames", "toolbox_links"]
 
 #: rad: the limits a revolute joint the Toolbox gives none (``qlim = None``) gets
 DEFAULT_REVOLUTE_LIMITS = (-math.pi, math.pi)
@@ -166,6 +169,32 @@ def _title(robot: Any) -> str:
     return f"{maker} {robot.name}".strip() + " (from the Robotics Toolbox)"
 
 
+def toolbox_links(model: RobotModel) -> tuple[bool, list[tuple[str, dict[str, Any]]]]:
+    """What builds ``model``'s Toolbox robot: whether it is modified DH, and per joint the
+    Toolbox link class's name (``RevoluteDH``, ``PrismaticMDH``, ...) and its keyword
+    arguments (plain floats and lists). :func:`to_toolbox` and :func:`toolbox_code` both
+    build from these."""
+    rows = [j.dh for j in model.joints]
+    bodies = [j.link for j in model.joints]
+    modified = model.modified_lead is not None
+    if model.modified_lead is not None:
+        rows, bodies, _ = modified_from_standard(model.joints, model.base,
+                                                 model.modified_lead)
+    suffix = "MDH" if modified else "DH"
+    return modified, [(("Prismatic" if j.prismatic else "Revolute") + suffix,
+                       _link_arguments(j, row, body))
+                      for j, row, body in zip(model.joints, rows, bodies, strict=True)]
+
+
+def toolbox_frames(model: RobotModel) -> tuple[list[list[float]], list[list[float]]]:
+    """The Toolbox robot's base and tool, 4 × 4 as nested lists (the base without the
+    modified file's first RotX·TransX, which the Toolbox's first link holds)."""
+    base = np.array(model.base)
+    if model.modified_lead is not None:
+        base = modified_from_standard(model.joints, base, model.modified_lead)[2]
+    return _rounded(base).tolist(), _rounded(model.tool).tolist()
+
+
 def to_toolbox(model: RobotModel) -> Any:
     """The Robotics Toolbox ``DHRobot`` of ``model`` (imports ``roboticstoolbox``): its
     DH rows (modified ones again for a file that gave modified rows), limits, links, the
@@ -173,17 +202,37 @@ def to_toolbox(model: RobotModel) -> Any:
     import roboticstoolbox as rtb  # the Toolbox is an optional dependency
     from spatialmath import SE3  # type: ignore[import-untyped]
 
-    rows = [j.dh for j in model.joints]
-    bodies = [j.link for j in model.joints]
-    base = np.array(model.base)
-    kinds = (rtb.RevoluteDH, rtb.PrismaticDH)
-    if model.modified_lead is not None:
-        rows, bodies, base = modified_from_standard(model.joints, base, model.modified_lead)
-        kinds = (rtb.RevoluteMDH, rtb.PrismaticMDH)
-    links = [_toolbox_link(kinds, j, row, body)
-             for j, row, body in zip(model.joints, rows, bodies, strict=True)]
-    return rtb.DHRobot(links, name=model.name, base=SE3(_rounded(base), check=False),
-                       tool=SE3(_rounded(model.tool), check=False))
+    _, specs = toolbox_links(model)
+    base, tool = toolbox_frames(model)
+    links = [getattr(rtb, kind)(**{k: np.array(v) if isinstance(v, list) else v
+                                   for k, v in kwargs.items()}) for kind, kwargs in specs]
+    return rtb.DHRobot(links, name=model.name, base=SE3(np.array(base), check=False),
+                       tool=SE3(np.array(tool), check=False))
+
+
+def toolbox_code(model: RobotModel) -> str:
+    """Python source that builds ``model``'s Toolbox ``DHRobot`` (as :func:`to_toolbox`)
+    and names it ``robot``; every number exact."""
+    _, specs = toolbox_links(model)
+    base, tool = toolbox_frames(model)
+    lines = [f"# {model.name}: the Robotics Toolbox DHRobot of an armlab model (SI units)",
+             "import numpy as np", "import roboticstoolbox as rtb",
+             "from spatialmath import SE3", "", "links = ["]
+    for kind, kwargs in specs:
+        args = ", ".join(f"{k}={_code(v)}" for k, v in kwargs.items())
+        lines.append(f"    rtb.{kind}({args}),")
+    lines += ["]", f"robot = rtb.DHRobot(links, name={json.dumps(model.name)},",
+              f"                     base=SE3(np.array({_code(base)}), check=False),",
+              f"                     tool=SE3(np.array({_code(tool)}), check=False))", ""]
+    return "\n".join(lines)
+
+
+def _code(value: object) -> str:
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_code(v) for v in value) + "]"
+    return _num(float(value))   # type: ignore[arg-type]
 
 
 def _rounded(T: np.ndarray) -> np.ndarray:
@@ -192,7 +241,7 @@ def _rounded(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _toolbox_link(kinds: tuple[Any, Any], joint: Joint, row: DHRow, link: Link) -> Any:
+def _link_arguments(joint: Joint, row: DHRow, link: Link) -> dict[str, Any]:
     drive = joint.drive
     G = drive.gear_ratio if drive is not None else 1.0
     # the Toolbox's armature is Jm·G²: a file's motor inertia as it is, any other
@@ -203,9 +252,8 @@ def _toolbox_link(kinds: tuple[Any, Any], joint: Joint, row: DHRow, link: Link) 
     Tc = ([drive.coulomb[0] / abs(G), -drive.coulomb[1] / abs(G)] if drive is not None
           else [0.0, 0.0])
     I = np.zeros((3, 3)) if link.inertia is None else np.array(link.inertia)
-    common = dict(a=row.a, alpha=row.alpha, offset=joint.offset, qlim=[joint.lower,
-                  joint.upper], m=link.mass, r=np.array(link.com), I=I, Jm=Jm, G=G, B=B,
-                  Tc=Tc, flip=joint.sign < 0)
-    if joint.prismatic:
-        return kinds[1](theta=row.theta, **common)
-    return kinds[0](d=row.d, **common)
+    variable = {"theta": row.theta} if joint.prismatic else {"d": row.d}
+    return {**variable, "a": row.a, "alpha": row.alpha, "offset": joint.offset,
+            "qlim": [joint.lower, joint.upper], "m": link.mass,
+            "r": [float(v) for v in link.com], "I": I.tolist(), "Jm": Jm, "G": G, "B": B,
+            "Tc": Tc, "flip": joint.sign < 0}

@@ -10,7 +10,8 @@
   whose loop the controller board closes through an SRF05 sensor read at most every
   20 ms) gets :data:`DEFAULT_PRISMATIC_SPEED` = 50 mm/s (1 mm of travel between two
   sensor readings) or, if revolute, :data:`DEFAULT_REVOLUTE_SPEED` = π/2 rad/s (90°/s).
-  These are estimates, not data: the document gives none;
+  These are estimates, not data: the document gives none. A generic actuator's
+  ``velocity`` is its joint's limit (the same defaults when its file gives none);
 - acceleration: the documents and data sheets give none, so the default is the joint's
   speed limit reached in :data:`DEFAULT_ACCELERATION_TIME` = 0.1 s (AX-12A at 12 V:
   6.18 rad/s → 61.8 rad/s²).
@@ -93,6 +94,11 @@ class MotionLimits:
 
 
 def _servo_speed(model: RobotModel, joint: Joint) -> tuple[float, str]:
+    if joint.drive is not None and joint.drive.velocity is not None:
+        return joint.drive.velocity, "the generic actuator's velocity"
+    if joint.drive is not None:
+        fallback = DEFAULT_PRISMATIC_SPEED if joint.prismatic else DEFAULT_REVOLUTE_SPEED
+        return fallback, "default: the generic actuator gives no velocity"
     if joint.servo is None:
         if joint.prismatic:
             return DEFAULT_PRISMATIC_SPEED, "default for a board-driven prismatic axis"
