@@ -71,3 +71,17 @@ def test_info_names_the_generic_actuator(capsys: pytest.CaptureFixture[str],
     code, out, _ = run_cli(capsys, "info", str(path))
     assert code == 0
     assert "generic actuator (97.6 N·m, 143.239 deg/s, gear -62.6111)" in out
+
+
+def test_an_arm_of_generic_actuators_needs_no_supply_until_servos_are_sized() -> None:
+    """The plant builds (every joint torque-input: a generic actuator has no servo law);
+    sizing Dynamixel servos for it asks for the supply it lacks."""
+    from armlab.dynamics import size_actuators
+    from armlab.sim import ServoBank
+    from armlab.sim.servo_laws import ACT_NONE
+    model = zoo_model("Puma560")
+    bank = ServoBank(model)
+    assert list(bank.kind) == [ACT_NONE] * model.n
+    with pytest.raises(InputError, match="Puma 560 has no supply_voltage: none of its "
+                       "joints is driven by a Dynamixel servo or the board"):
+        size_actuators(model)

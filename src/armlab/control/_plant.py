@@ -75,7 +75,7 @@ def check_plant(plant: Plantlike, trajectory: object, control: object,
 def torque_limits(plant: Plantlike) -> FloatArray:
     """Each joint's torque limit ``(n,)`` (N·m; N): a servo's stall torque at its torque
     limit register; for a torque-input joint, its servo's stall torque at the model's
-    supply voltage (inf for a joint with no servo)."""
+    supply voltage, a generic actuator's effort (inf for a joint with neither)."""
     bank, model = plant.servos, plant.model
     out = np.full(model.n, math.inf)
     for i, joint in enumerate(model.joints):
@@ -83,4 +83,6 @@ def torque_limits(plant: Plantlike) -> FloatArray:
             out[i] = bank.params[i, P_STALL] * bank.regs[i, R_TORQUE_LIMIT]
         elif joint.servo is not None:
             out[i] = joint.servo.model.rating_at(model.servo_supply).stall_torque
+        elif joint.drive is not None and joint.drive.effort is not None:
+            out[i] = joint.drive.effort
     return out

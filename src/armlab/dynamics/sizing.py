@@ -115,7 +115,7 @@ def trajectory_peaks(model: RobotModel, motion: Motion, *, payload: float = 0.0,
     """Per joint, the peak |τ| of :func:`~armlab.dynamics.inverse_dynamics` along the
     samples of ``motion`` (one of ``model``'s, :meth:`SampledMotion.of`) and the peak |q̇|
     (servo ratings at ``supply``, default the model's)."""
-    volts = supply_volts(model.supply_voltage if supply is None else supply)
+    volts = supply_volts(model.servo_supply if supply is None else supply)
     trajectory = SampledMotion.of(motion, model)
     tau = np.abs(inverse_dynamics(model, trajectory.q, trajectory.qd, trajectory.qdd,
                                   gravity=gravity, payload=payload))
@@ -186,7 +186,7 @@ def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | N
     against it (and the trajectory's peak speed). See :func:`worst_holding_torques` for
     the search and :func:`document_checks` for the document's lumped figures.
     """
-    volts = supply_volts(model.supply_voltage if supply is None else supply)
+    volts = supply_volts(model.servo_supply if supply is None else supply)
     factor_basis(basis)
     if not math.isfinite(required_factor) or required_factor <= 0:
         raise InputError(f"required factor must be a positive number, got {required_factor!r}")

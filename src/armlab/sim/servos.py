@@ -89,8 +89,10 @@ class ServoBank:
     def __init__(self, model: RobotModel, *, supply_voltage: float | None = None,
                  friction: bool = True, seed: int | None = 0) -> None:
         lo, hi = SUPPLY_VOLTAGE_RANGE
-        volts = model.servo_supply if supply_voltage is None else checks.real(
-            "supply_voltage", supply_voltage, lo=lo, hi=hi, unit="V")
+        if supply_voltage is not None:
+            volts = checks.real("supply_voltage", supply_voltage, lo=lo, hi=hi, unit="V")
+        else:   # a model without servos nor board has no supply, and nothing reads one
+            volts = model.supply_voltage if model.supply_voltage is not None else 0.0
         friction = checks.flag("friction", friction)
         if seed is not None:
             seed = checks.count("seed", seed)
