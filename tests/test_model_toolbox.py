@@ -108,6 +108,21 @@ def test_an_unknown_dh_convention_is_refused_naming_the_field() -> None:
         model_from_text(text)
 
 
+@pytest.mark.parametrize("name", ["Puma560", "Stanford", "P8"])
+def test_without_the_armature_both_give_the_links_alone(name: str) -> None:
+    """armature=False against the Toolbox robot with every Jm set to 0."""
+    model, robot = zoo_model(name), toolbox_robot(name).nofriction(True, True)
+    assert any(float(link.Jm) > 0 for link in robot.links)
+    for link in robot.links:
+        link.Jm = 0.0
+    q, qd, qdd = _states(model, 4)
+    for args in zip(q[:10], qd[:10], qdd[:10], strict=True):
+        expected = robot.rne_python(*args, gravity=[0.0, 0.0, -G])
+        got = inverse_dynamics(model, *args, gravity=G, armature=False)
+        np.testing.assert_allclose(got, expected, rtol=1e-10,
+                                   atol=1e-10 * max(1.0, float(np.abs(expected).max())))
+
+
 def test_the_puma_560_keeps_its_motor_side_parameters() -> None:
     """The Toolbox's motor-side Jm, G (negative on joints 1 and 3) reach the generic
     actuator; the armature is Jm·G²; friction is moved to the joint side."""
