@@ -41,9 +41,12 @@ REACHABLE, BEYOND_REACH, INSIDE_INNER, INVALID_TARGET = 0, 1, 2, 3
 REACH_TOL = 1e-10
 # |sin| below this marks a singular configuration (the free angle is taken from q_near)
 SINGULAR_TOL = 1e-10
+# 1 − |cos| below this marks a stretched or folded two-link arm (|sin| below ~4e-7)
+ELBOW_TOL = 1e-13
 
 __all__ = [
     "BEYOND_REACH",
+    "ELBOW_TOL",
     "INSIDE_INNER",
     "INVALID_TARGET",
     "REACHABLE",
@@ -226,10 +229,16 @@ def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
     Third value: True at the stretched/folded singularity."""
     D = (x * x + y * y - la * la - lb * lb) / (2.0 * la * lb)
     D = min(1.0, max(-1.0, D))
+    # D carries the rounding of x² + y² (~1e-16), and acos turns it into ~1e-8 rad at
+    # D = ±1: an elbow that close to stretched or folded is put exactly there and flagged
+    # (the position moves by ~l·t2², far below a nanometre)
+    singular = 1.0 - abs(D) < ELBOW_TOL
+    if singular:
+        D = 1.0 if D > 0.0 else -1.0
     t2 = elbow_sign * math.acos(D)
-    s2 = math.sin(t2)
+    s2 = 0.0 if singular else math.sin(t2)
     t1 = math.atan2(y, x) - math.atan2(lb * s2, la + lb * math.cos(t2))
-    return t1, t2, abs(s2) < SINGULAR_TOL
+    return t1, t2, singular or abs(s2) < SINGULAR_TOL
 
 
 @kernel(cache=True, inline="always")

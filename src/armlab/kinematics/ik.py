@@ -37,7 +37,7 @@ from armlab.errors import (
     ModelError,
     OutOfReachError,
 )
-from armlab.kinematics import _ik_anthropomorphic, _ik_puma, _ik_scara
+from armlab.kinematics import _ik_anthropomorphic, _ik_anthropomorphic4, _ik_puma, _ik_scara
 from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET, ShapeError
 from armlab.kinematics.fk import joint_array
 from armlab.kinematics.kernels import Packed, packed
@@ -54,6 +54,7 @@ BoolArray = NDArray[np.bool_]
 FAMILIES: dict[str, ModuleType] = {
     "scara": _ik_scara,
     "anthropomorphic": _ik_anthropomorphic,
+    "anthropomorphic4": _ik_anthropomorphic4,
     "puma": _ik_puma,
 }
 #: the model file's ``ik`` values beside the families' names
