@@ -59,6 +59,11 @@ class Robot:
         return self.model.name
 
     @property
+    def ik_description(self) -> str:
+        """One line: the closed-form family and what it solves, or why there is none."""
+        return _ik.describe_family(self.model)
+
+    @property
     def n(self) -> int:
         return self.model.n
 

@@ -93,6 +93,7 @@ class Description:
     poses: dict[str, list[float]]
     placeholders: dict[str, float]
     home_tool_pose: Pose
+    ik_solver: str = ""        # the family and what it solves, or why there is none
 
 
 @dataclass(frozen=True)
@@ -211,7 +212,7 @@ def describe(robot: Robot) -> Description:
         [_joint(j) for j in m.joints],
         {name: joints_to_user(robot, q) for name, q in m.poses.items()},
         {p: float(units.length_to_user(m.parameters[p])) for p in m.placeholders},
-        pose(robot.fk(robot.home)))
+        pose(robot.fk(robot.home)), robot.ik_description)
 
 
 def forward(robot: Robot, values: Sequence[float]) -> Forward:

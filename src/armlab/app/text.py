@@ -40,6 +40,8 @@ def format_describe(d: Description) -> str:
     lines = [f"{d.name}: {d.title} ({d.dof} DOF, IK: {d.ik})"]
     if d.source:
         lines.append(f"  model file: {d.source}")
+    if d.ik_solver:
+        lines.append(f"  inverse kinematics: {d.ik_solver}")
     lines.append(f"  {'joint':<8} {'type':<10} {'d mm':>9} {'θ °':>8} {'a mm':>9} "
                  f"{'α °':>7} {'offset':>8}  {'limits':<20} actuator")
     for j in d.joints:

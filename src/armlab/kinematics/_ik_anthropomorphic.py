@@ -46,6 +46,8 @@ FloatArray = NDArray[np.float64]
 #: branch b = 2·shoulder + elbow; "front" has the wrist point behind x1 (θ0 = the
 #: azimuth of the wrist point + 180°), "up" the elbow above the shoulder–wrist line
 BRANCHES = ("front/up", "front/down", "back/up", "back/down")
+#: what a target fixes (the rest of a requested orientation is reported)
+SOLVES = "position, the approach axis in the arm's plane and the roll"
 POINT = "wrist point"
 
 # the geometry array G
@@ -237,5 +239,15 @@ def _roll(M: FloatArray, P: FloatArray, phi: FloatArray, R04: FloatArray, Q: Flo
     rotz_t_times(phi[4], Q, E)
 
 
-__all__ = ["BRANCHES", "POINT", "arm_branches", "arm_geometry", "geometry", "plane_azimuth",
-           "reach", "solve", "to_frame1"]
+__all__ = [
+    "BRANCHES",
+    "POINT",
+    "SOLVES",
+    "arm_branches",
+    "arm_geometry",
+    "geometry",
+    "plane_azimuth",
+    "reach",
+    "solve",
+    "to_frame1",
+]

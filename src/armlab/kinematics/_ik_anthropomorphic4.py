@@ -37,6 +37,8 @@ FloatArray = NDArray[np.float64]
 
 #: as the 5-DOF family's: b = 2·shoulder + elbow
 BRANCHES = ("front/up", "front/down", "back/up", "back/down")
+#: what a target fixes (the rest of a requested orientation is reported)
+SOLVES = "position and the pitch in the arm's plane"
 POINT = "wrist point"
 #: a shoulder leaving this much more of the orientation (rad) than the other is dropped
 KEEP_TOL = 1e-9
@@ -119,4 +121,4 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
     return REACHABLE, dist
 
 
-__all__ = ["BRANCHES", "KEEP_TOL", "POINT", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "KEEP_TOL", "POINT", "SOLVES", "geometry", "reach", "solve"]

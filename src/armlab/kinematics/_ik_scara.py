@@ -41,6 +41,8 @@ FloatArray = NDArray[np.float64]
 #: seen from above (z0), with the elbow to the right (the second link turned
 #: counter-clockwise from the first) or to the left of the line to the target
 BRANCHES = ("right", "left")
+#: what a target fixes (the rest of a requested orientation is reported)
+SOLVES = "position and yaw"
 POINT = "tool axis"
 
 # the geometry array G: row indices, axis directions, links, constant angles
@@ -171,4 +173,4 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
     return REACHABLE, dist
 
 
-__all__ = ["BRANCHES", "POINT", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "SOLVES", "geometry", "reach", "solve"]

@@ -45,7 +45,8 @@ from armlab.model import RobotModel
 from armlab.units import format_angle
 
 __all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
-           "closed_form_solver", "family_of", "has_closed_form", "limit_error", "solve_ik"]
+           "closed_form_solver", "describe_family", "family_of", "has_closed_form",
+           "limit_error", "solve_ik"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -194,6 +195,35 @@ def family_of(model: RobotModel) -> str | None:
     only). A family the file forces on a table not of its shape raises ModelError."""
     solver = _solver(model)
     return None if solver is None else solver.family
+
+
+def describe_family(model: RobotModel) -> str:
+    """One line: the closed-form family the model gets and what it solves ("closed
+    form: scara (up to 2 solutions; position and yaw)"), or why it has none (the file
+    says numeric, or the family whose shape the table comes closest to and the first
+    row of the table it refuses)."""
+    solver = _solver(model)
+    if solver is not None:
+        solves = getattr(solver.kernel, "SOLVES", None)
+        return (f"closed form: {solver.family} (up to {len(solver.branches)} solutions"
+                f"{'; ' + solves if solves else ''})")
+    if model.ik_family in (None, NUMERIC):
+        return 'numeric (the file says ik = "numeric")'
+    refusals: list[tuple[int, str, ShapeError]] = []
+    for name, module in FAMILIES.items():
+        try:
+            module.geometry(model)
+        except ShapeError as refusal:
+            refusals.append((_row_of(refusal.field), name, refusal))
+    _, family, why = max(refusals, key=lambda r: r[0])
+    return (f"numeric (no closed-form family fits; the nearest, {family!r}, refuses "
+            f"{why.field} = {why.value!r}: {why.why})")
+
+
+def _row_of(field: str) -> int:
+    """The row a ShapeError's field names (``joints[3].dh.a`` → 3; ``joints`` → -1)."""
+    head, _, rest = field.partition("[")
+    return int(rest.split("]")[0]) if head == "joints" and rest else -1
 
 
 def has_closed_form(model: RobotModel) -> bool:

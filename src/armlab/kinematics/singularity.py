@@ -94,9 +94,10 @@ def _named(model: RobotModel, q: FloatArray, frames: FloatArray
 
     family = family_of(model)
     if family == "scara":
-        add("elbow", abs(math.sin(phi[1])), "|sin θ2|",
+        add("elbow", _scara_elbow(model, in_base), "|sin θ2|",
             "links 1 and 2 aligned: no radial motion")
-    elif family in ("anthropomorphic", "puma"):
+    elif family in ("anthropomorphic", "anthropomorphic4", "puma"):
+        # the wrist point: the forearm's end (the PUMA's wrist centre)
         wrist = in_base[4, :3, 3] if family == "puma" else in_base[3, :3, 3]
         add("shoulder", float(math.hypot(wrist[0], wrist[1])), "m",
             "wrist point on the first joint's axis: θ1 is free")
@@ -106,3 +107,13 @@ def _named(model: RobotModel, q: FloatArray, frames: FloatArray
             add("wrist", abs(math.sin(phi[4])), "|sin θ5|",
                 "axes 4 and 6 aligned: only θ4 + θ6 matters")
     return tuple(out)
+
+
+def _scara_elbow(model: RobotModel, in_base: FloatArray) -> float:
+    """|sin| of the angle between the SCARA's two links seen from above: each link runs
+    from one revolute axis to the next (row i turns about frame i's z axis, through
+    frame i's origin; ``in_base`` holds frames 0 to n + 1)."""
+    axes = [in_base[i, :2, 3] for i, joint in enumerate(model.joints) if not joint.prismatic]
+    first, second = axes[1] - axes[0], axes[2] - axes[1]
+    cross = first[0] * second[1] - first[1] * second[0]
+    return float(abs(cross) / (np.linalg.norm(first) * np.linalg.norm(second)))

@@ -2,10 +2,11 @@
 
 The automatic orientation (CLI and GUI "automatic"): the tool's approach axis (z)
 pointing down; for the SCARA, whose tool axis is vertical by construction, yaw 0 (the
-base's axes). The roll about the approach axis is not part of the request:
-:func:`automatic_orientation` draws it with x pointing radially towards the base axis,
-and :func:`solve_automatic` leaves it free, keeping the last (roll) joint at its
-``q_near`` value where that joint turns about the approach axis.
+base's axes, turned down by each row with α = 180°). The roll about the approach axis
+is not part of the request: :func:`automatic_orientation` draws it with x pointing
+radially towards the base axis, and :func:`solve_automatic` leaves it free, keeping the
+last (roll) joint at its ``q_near`` value where that joint turns about the approach axis
+(the 4-DOF arm has no roll: it takes the nearest orientation it can).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def automatic_orientation(model: RobotModel, position: ArrayLike) -> FloatArray:
         raise InputError(f"position must have shape (..., 3), got {p.shape}")
     R = np.zeros((*p.shape[:-1], 3, 3))
     if family_of(model) == "scara":
-        R[...] = model.base[:3, :3]
+        R[...] = _scara_rotation(model)
         return R
     azimuth = np.arctan2(p[..., 1], p[..., 0])
     azimuth = np.where(np.hypot(p[..., 0], p[..., 1]) < 1e-12, 0.0, azimuth)
@@ -40,6 +41,14 @@ def automatic_orientation(model: RobotModel, position: ArrayLike) -> FloatArray:
     R[..., :, 1] = np.cross(z, x)
     R[..., :, 2] = z
     return R
+
+
+def _scara_rotation(model: RobotModel) -> FloatArray:
+    """The SCARA's tool rotation at yaw 0: the base's, turned RotX(π) for every row with
+    α = π (its later axes point down), then the tool's."""
+    flip = np.prod([1.0 if np.cos(j.dh.alpha) > 0.0 else -1.0 for j in model.joints])
+    turned: FloatArray = model.base[:3, :3] @ np.diag([1.0, flip, flip]) @ model.tool[:3, :3]
+    return turned
 
 
 def target_pose(model: RobotModel, xyz: ArrayLike, rpy: ArrayLike | None = None
@@ -66,7 +75,8 @@ def solve_automatic(model: RobotModel, xyz: ArrayLike, q_near: ArrayLike | None 
     Raises the closed-form solver's typed errors, like :func:`~armlab.kinematics.solve_ik`.
     """
     T = target_pose(model, xyz)
-    if family_of(model) == "scara" or not roll_is_last_joint(model):
+    # the SCARA's yaw is part of the request; the 4-DOF arm's last joint is its pitch
+    if family_of(model) in ("scara", "anthropomorphic4") or not roll_is_last_joint(model):
         return np.asarray(solve_ik(model, T, q_near=q_near))
     near = model.home if q_near is None else np.asarray(q_near, dtype=float)
     solutions = solve_ik(model, T, all=True)

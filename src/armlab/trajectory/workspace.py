@@ -379,12 +379,14 @@ def _centre(robot: Robot) -> FloatArray:
 def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
                    upper: ArrayLike | None = None) -> AnalyticRadii | None:
     """The founding document's radii (its "Workspace" section) from the model's DH
-    lengths and limits (default the model's); None for a model of no shipped family.
+    lengths and limits (default the model's); None where the formula does not hold (a
+    model of no family, or a generalised table below).
 
     SCARA: r_max = l3 + l4; r_min = |OB| = |(l3 + l4 cos θ2*, l4 sin θ2*)| with θ2* the
     θ2 limit farthest from 0 (the document's −150°: OB = (l3 − l4 cos 30°, −l4 sin 30°)).
-    Anthropomorphic and PUMA (upper arm u, forearm f, tool link w): r_max = u + f + w,
-    fully stretched; r_min = |(u − w, f)|, elbow and wrist folded to 90°.
+    The links are rows 0 and 1's a (no other a). Anthropomorphic (5-DOF, no shoulder,
+    lateral or pitch offset) and PUMA (upper arm u, forearm f, tool link w): r_max =
+    u + f + w, fully stretched; r_min = |(u − w, f)|, elbow and wrist folded to 90°.
     """
     m = robot.model
     lo = robot.lower if lower is None else np.asarray(lower, dtype=float)
@@ -394,19 +396,10 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
     centre = (cx, cy, cz)
     dh = m.dh_table
     if robot.ik_family == "scara":
-        l3, l4 = float(dh.a[0]), float(dh.a[1])
-        theta2 = max((dh.sign[1] * lo[1] + dh.offset[1], dh.sign[1] * hi[1] + dh.offset[1]),
-                     key=abs)
-        r_min = math.hypot(l3 + l4 * math.cos(theta2), l4 * math.sin(theta2))
-        q_top, q_bottom = robot.home.copy(), robot.home.copy()
-        q_top[2], q_bottom[2] = lo[2], hi[2]
-        z = sorted(float(robot.fk(q)[2, 3]) for q in (q_top, q_bottom))
-        phi1 = (dh.sign[0] * lo[0] + dh.offset[0], dh.sign[0] * hi[0] + dh.offset[0])
-        circles = tuple((cx + l3 * math.cos(a), cy + l3 * math.sin(a), l4) for a in phi1)
-        return AnalyticRadii("annulus", r_min, l3 + l4, centre, span, (z[0], z[1]),
-                             "r_max = l3 + l4; r_min = |OB| (θ2 at its limit)", circles)
+        return _scara_radii(robot, lo, hi, centre, span)
     tool = float(m.tool[2, 3])
-    if robot.ik_family == "anthropomorphic":
+    if robot.ik_family == "anthropomorphic" and not np.any(
+            np.abs([dh.a[0], dh.a[3], dh.d[1], dh.d[2], dh.d[3], dh.alpha[4]]) > 1e-12):
         u, f, w = float(dh.a[1]), float(dh.a[2]), float(dh.d[4]) + tool
     elif robot.ik_family == "puma":
         u, f, w = float(dh.a[1]), float(dh.d[3]), float(dh.d[5]) + tool
@@ -415,3 +408,26 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
     return AnalyticRadii("spheres", math.hypot(u - w, f), u + f + w, centre, span, None,
                          "r_max = l2 + l3 + l4 (stretched); r_min = |(l2 − l4, l3)| "
                          "(elbow and wrist at 90°)")
+
+
+def _scara_radii(robot: Robot, lo: FloatArray, hi: FloatArray,
+                 centre: tuple[float, float, float], span: float) -> AnalyticRadii | None:
+    """The SCARA's annulus where the document's formula holds: the arm's two links are
+    rows 0 and 1's a (no other row has one); None otherwise."""
+    m = robot.model
+    dh = m.dh_table
+    if m.joints[0].prismatic or m.joints[1].prismatic or np.any(np.abs(dh.a[2:]) > 1e-12):
+        return None
+    cx, cy, _ = centre
+    p = next(i for i, joint in enumerate(m.joints) if joint.prismatic)
+    l3, l4 = abs(float(dh.a[0])), abs(float(dh.a[1]))
+    theta2 = max((dh.sign[1] * lo[1] + dh.offset[1], dh.sign[1] * hi[1] + dh.offset[1]),
+                 key=abs)
+    r_min = math.hypot(l3 + l4 * math.cos(theta2), l4 * math.sin(theta2))
+    q_top, q_bottom = robot.home.copy(), robot.home.copy()
+    q_top[p], q_bottom[p] = lo[p], hi[p]
+    z = sorted(float(robot.fk(q)[2, 3]) for q in (q_top, q_bottom))
+    phi1 = (dh.sign[0] * lo[0] + dh.offset[0], dh.sign[0] * hi[0] + dh.offset[0])
+    circles = tuple((cx + l3 * math.cos(a), cy + l3 * math.sin(a), l4) for a in phi1)
+    return AnalyticRadii("annulus", r_min, l3 + l4, centre, span, (z[0], z[1]),
+                         "r_max = l3 + l4; r_min = |OB| (θ2 at its limit)", circles)
