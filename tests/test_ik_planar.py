@@ -9,22 +9,26 @@ orientation the arm cannot take (the nearest, the rest reported)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import warnings
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from ik_testutils import check_solution_sets, pose_errors, random_configurations
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 import armlab
+from armlab.app.cli import main
 from armlab.kinematics import forward_kinematics, singularity_report, solve_ik
 from armlab.kinematics.ik import OrientationWarning, describe_family, family_of
 from armlab.kinematics.targets import automatic_orientation, solve_automatic
 from armlab.model import RobotModel
 from armlab.model.robot import DHRow, JointKind
 from armlab.trajectory.workspace import analytic_radii
+from ik_testutils import check_solution_sets, pose_errors, random_configurations
 
 FloatArray = NDArray[np.float64]
 DEG = math.pi / 180
@@ -174,7 +178,9 @@ def test_on_the_base_axis_with_a_vertical_approach_the_waist_keeps_q_near(name: 
                                                                           ) -> None:
     model = arm(name)
     T = np.eye(4)
-    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    # the roll axis (the flange's z turned back by the roll row's α) pointing down
+    alpha = model.joints[4].dh.alpha
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ Rotation.from_euler("x", alpha).as_matrix()
     # a point on the base axis that the arm reaches: the shoulder's height, raised
     found = None
     for z in np.linspace(-0.2, 0.6, 161):
@@ -262,3 +268,37 @@ def test_a_table_no_family_fits_says_which_row_and_why() -> None:
     assert "'anthropomorphic'" in text and "joints[3].dh.alpha = -45.0" in text
     assert describe_family(zoo("Cobra600")) == ("closed form: scara (up to 2 solutions; "
                                                 "position and yaw)")
+
+
+def _info(capsys: pytest.CaptureFixture[str], path: Path) -> tuple[str, dict[str, Any]]:
+    assert main(["info", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert main(["info", str(path), "--json"]) == 0
+    return text, json.loads(capsys.readouterr().out)
+
+
+def test_armlab_info_prints_the_family_and_what_it_solves(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from zoo_testutils import zoo_text
+    path = tmp_path / "cobra600.toml"
+    path.write_text(zoo_text("Cobra600"), encoding="utf-8")
+    text, d = _info(capsys, path)
+    line = "closed form: scara (up to 2 solutions; position and yaw)"
+    assert f"  inverse kinematics: {line}\n" in text
+    assert (d["ik"], d["ik_solver"]) == ("scara", line)
+
+
+def test_armlab_info_says_why_no_family_fits(capsys: pytest.CaptureFixture[str],
+                                             tmp_path: Path) -> None:
+    from zoo_testutils import zoo_text
+    # the Cobra 600 with its elbow's α at 170°: no axis vertical after it
+    text = zoo_text("Cobra600")
+    assert text.count(f"alpha = {math.pi!r}") == 1
+    path = tmp_path / "tilted.toml"
+    path.write_text(text.replace(f"alpha = {math.pi!r}", f"alpha = {170 * DEG!r}"),
+                    encoding="utf-8")
+    out, d = _info(capsys, path)
+    assert d["ik"] == "numeric"
+    assert d["ik_solver"].startswith("numeric (no closed-form family fits; the nearest, "
+                                     "'scara', refuses joints[1].dh.alpha = 170.0")
+    assert f"  inverse kinematics: {d['ik_solver']}\n" in out

@@ -209,21 +209,25 @@ def describe_family(model: RobotModel) -> str:
                 f"{'; ' + solves if solves else ''})")
     if model.ik_family in (None, NUMERIC):
         return 'numeric (the file says ik = "numeric")'
-    refusals: list[tuple[int, str, ShapeError]] = []
+    refusals: list[tuple[tuple[int, int], str, ShapeError]] = []
     for name, module in FAMILIES.items():
         try:
             module.geometry(model)
         except ShapeError as refusal:
-            refusals.append((_row_of(refusal.field), name, refusal))
+            refusals.append((_nearness(refusal.field), name, refusal))
     _, family, why = max(refusals, key=lambda r: r[0])
     return (f"numeric (no closed-form family fits; the nearest, {family!r}, refuses "
             f"{why.field} = {why.value!r}: {why.why})")
 
 
-def _row_of(field: str) -> int:
-    """The row a ShapeError's field names (``joints[3].dh.a`` → 3; ``joints`` → -1)."""
+def _nearness(field: str) -> tuple[int, int]:
+    """How near a table a family's refusal of ``field`` says it came: a wrong number of
+    joints least, then a wrong joint type, then a wrong value; later rows nearer."""
     head, _, rest = field.partition("[")
-    return int(rest.split("]")[0]) if head == "joints" and rest else -1
+    if head != "joints" or not rest:
+        return 0, -1
+    row = int(rest.split("]")[0])
+    return (1 if field.endswith(".type") else 2), row
 
 
 def has_closed_form(model: RobotModel) -> bool:
