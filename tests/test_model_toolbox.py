@@ -17,10 +17,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from armlab.dynamics import inverse_dynamics
+from armlab.dynamics import friction_torques, gravity_torques, inverse_dynamics
 from armlab.errors import InputError, ModelError
 from armlab.kinematics import forward_kinematics, jacobian
-from armlab.model import from_toolbox, model_from_text, to_toolbox
+from armlab.model import RobotModel, from_toolbox, model_from_text, to_toolbox
 from zoo_testutils import ZOO, toolbox_robot, zoo_model, zoo_text
 
 SAMPLES = 40
@@ -245,3 +245,95 @@ def test_a_bad_matrix_is_refused_naming_the_field(rows: str, problem: str) -> No
         with pytest.raises(ModelError, match=re.escape(f"{table}.matrix = ") + ".*"
                            + re.escape(problem)):
             model_from_text(text)
+
+
+def _random_toolbox_arm(seed: int, modified: bool,   # type: ignore[no-untyped-def]
+                        flips: bool = False):
+    """A seeded random 6-joint Toolbox arm: prismatic joints (flipped ones if ``flips``),
+    offsets, every link with mass, COM and a full inertia tensor, motor inertia and
+    friction, a rotated base and tool."""
+    pytest.importorskip("roboticstoolbox")
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
+    rng = np.random.default_rng(seed)
+    links = []
+    for i in range(6):
+        prismatic = i in (2, 4)
+        A = rng.normal(size=(3, 3))
+        kinds = ((rtb.PrismaticMDH if prismatic else rtb.RevoluteMDH) if modified
+                 else (rtb.PrismaticDH if prismatic else rtb.RevoluteDH))
+        common = dict(a=rng.uniform(-0.3, 0.3), alpha=rng.uniform(-np.pi, np.pi),
+                      offset=rng.uniform(-0.5, 0.5), m=rng.uniform(0.5, 3.0),
+                      r=rng.uniform(-0.1, 0.1, 3), I=A @ A.T * 0.01 + np.eye(3) * 0.01,
+                      Jm=rng.uniform(0, 1e-4), G=rng.choice([-1, 1]) * rng.uniform(1, 100),
+                      B=rng.uniform(0, 1e-3), Tc=[rng.uniform(0, 0.1), -rng.uniform(0, 0.1)],
+                      flip=bool(rng.integers(2)) and flips,
+                      qlim=[0.1, 0.5] if prismatic else [-2.5, 2.5])
+        variable = ({"theta": rng.uniform(-np.pi, np.pi)} if prismatic
+                    else {"d": rng.uniform(-0.3, 0.3)})
+        links.append(kinds(**variable, **common))
+    base = SE3.Rx(rng.uniform(-1, 1)) * SE3.Trans(*rng.uniform(-0.2, 0.2, 3))
+    tool = SE3.Ry(rng.uniform(-1, 1)) * SE3.Trans(*rng.uniform(-0.1, 0.1, 3))
+    return rtb.DHRobot(links, name=f"random{seed}", base=base, tool=tool)
+
+
+@pytest.mark.parametrize("modified", [False, True], ids=["standard", "modified"])
+@pytest.mark.parametrize("seed", range(4))
+def test_random_arms_agree_with_the_toolbox(seed: int, modified: bool) -> None:
+    """Beyond the zoo: random arms in either convention, prismatic and flipped joints,
+    full inertia tensors, friction and a rotated base (the Python rne, see the module
+    doc): FK, Jacobian, rne with friction, and back."""
+    robot = _random_toolbox_arm(seed, modified)
+    _agree(robot, modified, seed, dynamics=True)
+
+
+@pytest.mark.parametrize("modified", [False, True], ids=["standard", "modified"])
+def test_random_arms_with_flipped_joints(modified: bool) -> None:
+    """A flipped Toolbox joint (q enters as −q + offset) is ``sign = -1``: FK, Jacobian
+    and the parameters back agree. The Toolbox's rne returns a flipped joint's torque
+    about its axis, not the force conjugate to q (its sign is wrong there; its compiled
+    rne differs further), so the dynamics are judged by the potential energy instead:
+    armlab's gravity torques are its gradient."""
+    robot = _random_toolbox_arm(7, modified, flips=True)
+    assert any(link.isflip for link in robot.links)
+    model = _agree(robot, modified, 7, dynamics=False)
+    q = _states(model, 7)[0][0]
+
+    def energy(qi: np.ndarray) -> float:
+        frames = forward_kinematics(model, qi, frames=True)
+        return sum(j.link.mass * G * float((T[:3, :3] @ j.link.com + T[:3, 3])[2])
+                   for j, T in zip(model.joints, frames[1:], strict=False))
+    step = 1e-6
+    gradient = [(energy(q + step * e) - energy(q - step * e)) / (2 * step)
+                for e in np.eye(model.n)]
+    np.testing.assert_allclose(gravity_torques(model, q), gradient, rtol=1e-6, atol=1e-6)
+
+
+def _agree(robot, modified: bool, seed: int,   # type: ignore[no-untyped-def]
+           dynamics: bool) -> RobotModel:
+    model = model_from_text(from_toolbox(robot))
+    assert (model.modified_lead is not None) == modified
+    q, qd, qdd = _states(model, seed)
+    for args in zip(q[:10], qd[:10], qdd[:10], strict=True):
+        np.testing.assert_allclose(forward_kinematics(model, args[0]),
+                                   robot.fkine(args[0]).A, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jacobian(model, args[0]), robot.jacob0(args[0]),
+                                   rtol=0, atol=1e-12)
+        if not dynamics:
+            continue
+        expected = robot.rne_python(*args, gravity=[0.0, 0.0, -G])
+        got = inverse_dynamics(model, *args, gravity=G) + friction_torques(model, args[1])
+        np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-10)
+    back = to_toolbox(model)
+    for given, got_link in zip(robot.links, back.links, strict=True):
+        for key in LINK_PARAMETERS:
+            np.testing.assert_allclose(np.asarray(getattr(got_link, key), dtype=float),
+                                       np.asarray(getattr(given, key), dtype=float),
+                                       rtol=1e-13, atol=1e-14, err_msg=key)
+    return model
+
+
+def test_a_nameless_toolbox_robot_gets_a_name() -> None:
+    robot = _duck(toolbox_robot("Planar2"))
+    robot.name = ""
+    assert model_from_text(from_toolbox(robot)).name == "toolbox-arm"

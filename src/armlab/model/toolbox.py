@@ -136,7 +136,7 @@ def from_toolbox(robot: Any, *, name: str | None = None,
     ``prismatic_limits`` (m) serves a prismatic joint the Toolbox gives no limits."""
     links = list(robot.links)
     modified = bool(getattr(robot, "mdh", False))
-    label = name if name is not None else str(robot.name)
+    label = name if name is not None else (str(robot.name or "").strip() or "toolbox-arm")
     limits = [_limits(link, i, prismatic_limits)[0] for i, link in enumerate(links)]
     lines = [
         f"# armlab robot description converted from the Robotics Toolbox's {robot.name}",
