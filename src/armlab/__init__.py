@@ -47,6 +47,7 @@ if typing.TYPE_CHECKING:
     )
     from armlab.kinematics import (
         IKSolutions,
+        NumericIKBatch,
         NumericIKResult,
         OrientationWarning,
         SingularityReport,
@@ -114,6 +115,7 @@ __all__ = [
     "Motion",
     "MoveStopped",
     "MujocoPlant",
+    "NumericIKBatch",
     "NumericIKError",
     "NumericIKResult",
     "OrientationWarning",
@@ -169,8 +171,8 @@ _SOURCES = {
                     "armlab.errors"),
     **dict.fromkeys(("Tracking", "computed_torque", "servo_feedforward", "track"),
                     "armlab.control"),
-    **dict.fromkeys(("IKSolutions", "NumericIKResult", "OrientationWarning",
-                     "SingularityReport"), "armlab.kinematics"),
+    **dict.fromkeys(("IKSolutions", "NumericIKBatch", "NumericIKResult",
+                     "OrientationWarning", "SingularityReport"), "armlab.kinematics"),
     **dict.fromkeys(("Motion", "RobotModel", "SampledMotion", "ServoModel", "get_servo",
                      "read_motion_csv", "read_motion_json", "sampled_motion",
                      "servo_catalog", "write_motion_csv", "write_motion_json"),

@@ -301,10 +301,12 @@ class JointLimitError(IKError):
 
 
 class NumericIKError(KinematicsError):
-    """The numeric IK did not reach the tolerance; carries the errors it reached."""
+    """The numeric IK did not reach the tolerance; carries the errors it reached (for a
+    batch, at ``target_index``, the first of ``failed`` targets that did not converge)."""
 
     def __init__(self, *, robot: str, position_error: float, orientation_error: float,
-                 tol_position: float, tol_orientation: float, iterations: int, restarts: int):
+                 tol_position: float, tol_orientation: float, iterations: int, restarts: int,
+                 target_index: int | None = None, failed: int = 1):
         self.robot = robot
         self.position_error = position_error
         self.orientation_error = orientation_error
@@ -312,8 +314,12 @@ class NumericIKError(KinematicsError):
         self.tol_orientation = tol_orientation
         self.iterations = iterations
         self.restarts = restarts
+        self.target_index = target_index
+        self.failed = failed
+        where = ("" if target_index is None else f"target {target_index}: " if failed == 1
+                 else f"target {target_index} (first of {failed} failed): ")
         super().__init__(
-            f"{robot}: numeric IK did not converge after {iterations} iterations and "
+            f"{robot}: {where}numeric IK did not converge after {iterations} iterations and "
             f"{restarts} restarts: best position error {format_length(position_error, 6)} "
             f"(tolerance {format_length(tol_position, 7)}), orientation error "
             f"{format_angle(orientation_error, 6)} (tolerance {format_angle(tol_orientation, 7)})")

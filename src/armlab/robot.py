@@ -132,8 +132,9 @@ class Robot:
            q_near: ArrayLike | None = None, method: str = "closed-form"
            ) -> _ik.IKSolutions | FloatArray:
         """Inverse kinematics. ``method="closed-form"`` (default where the model has a
-        family): see :func:`armlab.kinematics.solve_ik`. ``method="numeric"``: one target,
-        ``q_near`` as the first start; returns ``(n,)`` or raises NumericIKError."""
+        family): see :func:`armlab.kinematics.solve_ik`. ``method="numeric"``: a target or a
+        batch, ``q_near`` as the first start; returns ``(n,)`` (or ``(N, n)``) or raises
+        NumericIKError with the errors reached."""
         if method == "numeric" or (method == "closed-form" and self.ik_family is None
                                    and not all):
             return _num.solve_numeric_or_raise(self.model, T_world_tool, q_near)
@@ -143,8 +144,14 @@ class Robot:
 
     def ik_numeric(self, T_world_tool: ArrayLike, q0: ArrayLike | None = None,
                    **options: object) -> _num.NumericIKResult:
-        """The numeric solver's full result (success flag and the errors it reached)."""
+        """The numeric solver's full result for one target (success flag and the errors
+        it reached)."""
         return _num.solve_numeric(self.model, T_world_tool, q0, **options)  # type: ignore[arg-type]
+
+    def ik_numeric_batch(self, T_world_tool: ArrayLike, q0: ArrayLike | None = None,
+                         **options: object) -> _num.NumericIKBatch:
+        """:meth:`ik_numeric` for every target of ``(N, 4, 4)`` in one compiled call."""
+        return _num.solve_numeric_batch(self.model, T_world_tool, q0, **options)  # type: ignore[arg-type]
 
     def within_limits(self, q: ArrayLike) -> NDArray[np.bool_]:
         return self.model.within_limits(np.asarray(q, dtype=float))

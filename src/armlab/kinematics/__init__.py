@@ -7,7 +7,13 @@ from armlab.kinematics.envelope import envelope_violation
 from armlab.kinematics.fk import forward_kinematics, forward_kinematics_reference
 from armlab.kinematics.ik import FAMILIES, IKSolutions, OrientationWarning, solve_ik
 from armlab.kinematics.jacobian import jacobian, manipulability
-from armlab.kinematics.numeric_ik import NumericIKResult, solve_numeric, solve_numeric_or_raise
+from armlab.kinematics.numeric_ik import (
+    NumericIKBatch,
+    NumericIKResult,
+    solve_numeric,
+    solve_numeric_batch,
+    solve_numeric_or_raise,
+)
 from armlab.kinematics.singularity import (
     SingularityCondition,
     SingularityReport,
@@ -18,6 +24,7 @@ from armlab.kinematics.targets import automatic_orientation, target_pose
 __all__ = [
     "FAMILIES",
     "IKSolutions",
+    "NumericIKBatch",
     "NumericIKResult",
     "OrientationWarning",
     "SingularityCondition",
@@ -31,6 +38,7 @@ __all__ = [
     "singularity_report",
     "solve_ik",
     "solve_numeric",
+    "solve_numeric_batch",
     "solve_numeric_or_raise",
     "target_pose",
 ]
