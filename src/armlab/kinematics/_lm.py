@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab.kinematics.kernels import PRISMATIC, SIGN, apply_row, joint_dh, kernel, mul_into
+from armlab.kinematics.kernels import PRISMATIC, SIGN, apply_row, joint_dh, kernel
 
 FloatArray = NDArray[np.float64]
 
@@ -29,21 +29,25 @@ CONTINUATIONS = 3
 @kernel(cache=True)
 def pose_and_jacobian(q: FloatArray, P: FloatArray, base: FloatArray, tool: FloatArray,
                       T: FloatArray, J: FloatArray) -> None:
-    """T = T_world_tool(q) and J = the geometric Jacobian (6, n) in the world frame."""
+    """T = T_world_tool(q) and J = the geometric Jacobian (6, n) in the world frame.
+
+    No scratch: T is the running frame, and column i holds joint i's axis (rows 3..5)
+    and origin (rows 0..2) until the tool point is known."""
     n = q.shape[0]
-    M = np.empty((4, 4))
-    M[:] = base
-    axes = np.empty((n, 3))
-    origins = np.empty((n, 3))
+    T[:] = base
     for i in range(n):
         for r in range(3):
-            axes[i, r] = M[r, 2]
-            origins[i, r] = M[r, 3]
+            J[3 + r, i] = T[r, 2]
+            J[r, i] = T[r, 3]
         d, th = joint_dh(P, i, q[i])
-        apply_row(M, P, i, d, math.cos(th), math.sin(th))
-    mul_into(M, tool, T)
+        apply_row(T, P, i, d, math.cos(th), math.sin(th))
+    for r in range(3):           # T ← T·tool, one row at a time
+        t0, t1, t2, t3 = T[r, 0], T[r, 1], T[r, 2], T[r, 3]
+        for c in range(4):
+            T[r, c] = t0 * tool[0, c] + t1 * tool[1, c] + t2 * tool[2, c]
+        T[r, 3] += t3
     for i in range(n):
-        z0, z1, z2 = axes[i, 0], axes[i, 1], axes[i, 2]
+        z0, z1, z2 = J[3, i], J[4, i], J[5, i]
         s = P[SIGN, i]
         if P[PRISMATIC, i] != 0.0:
             J[0, i], J[1, i], J[2, i] = s * z0, s * z1, s * z2
@@ -51,13 +55,20 @@ def pose_and_jacobian(q: FloatArray, P: FloatArray, base: FloatArray, tool: Floa
             J[4, i] = 0.0
             J[5, i] = 0.0
         else:
-            dx = T[0, 3] - origins[i, 0]
-            dy = T[1, 3] - origins[i, 1]
-            dz = T[2, 3] - origins[i, 2]
+            dx = T[0, 3] - J[0, i]
+            dy = T[1, 3] - J[1, i]
+            dz = T[2, 3] - J[2, i]
             J[0, i] = s * (z1 * dz - z2 * dy)
             J[1, i] = s * (z2 * dx - z0 * dz)
             J[2, i] = s * (z0 * dy - z1 * dx)
             J[3, i], J[4, i], J[5, i] = s * z0, s * z1, s * z2
+
+
+@kernel(cache=True, inline="always")
+def relative(T_target: FloatArray, T: FloatArray, r: int, c: int) -> float:
+    """Entry (r, c) of E = R_target·Rᵀ."""
+    s: float = T_target[r, 0] * T[c, 0] + T_target[r, 1] * T[c, 1] + T_target[r, 2] * T[c, 2]
+    return s
 
 
 @kernel(cache=True)
@@ -72,16 +83,12 @@ def pose_error(T: FloatArray, T_target: FloatArray, orientation: bool, e: FloatA
     e[5] = 0.0
     if not orientation:
         return pos, 0.0
-    E = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            E[r, c] = (T_target[r, 0] * T[c, 0] + T_target[r, 1] * T[c, 1]
-                       + T_target[r, 2] * T[c, 2])
-    vx = 0.5 * (E[2, 1] - E[1, 2])
-    vy = 0.5 * (E[0, 2] - E[2, 0])
-    vz = 0.5 * (E[1, 0] - E[0, 1])
+    vx = 0.5 * (relative(T_target, T, 2, 1) - relative(T_target, T, 1, 2))
+    vy = 0.5 * (relative(T_target, T, 0, 2) - relative(T_target, T, 2, 0))
+    vz = 0.5 * (relative(T_target, T, 1, 0) - relative(T_target, T, 0, 1))
     s = math.sqrt(vx * vx + vy * vy + vz * vz)
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    c = 0.5 * (relative(T_target, T, 0, 0) + relative(T_target, T, 1, 1)
+               + relative(T_target, T, 2, 2) - 1.0)
     angle = math.atan2(s, c)
     if s > 1e-6:
         k = angle / s
@@ -92,14 +99,17 @@ def pose_error(T: FloatArray, T_target: FloatArray, orientation: bool, e: FloatA
         # near π: the axis is the dominant column of (E + I)/2
         best = 0
         for i in range(3):
-            if E[i, i] > E[best, best]:
+            if relative(T_target, T, i, i) > relative(T_target, T, best, best):
                 best = i
-        ax = np.empty(3)
+        norm = 0.0
         for i in range(3):
-            ax[i] = 0.5 * (E[i, best] + E[best, i]) + (1.0 if i == best else 0.0)
-        norm = math.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
+            a = 0.5 * (relative(T_target, T, i, best) + relative(T_target, T, best, i)) \
+                + (1.0 if i == best else 0.0)
+            e[3 + i] = a
+            norm += a * a
+        norm = math.sqrt(norm)
         for i in range(3):
-            e[3 + i] = angle * ax[i] / norm
+            e[3 + i] *= angle / norm
     return pos, angle
 
 
