@@ -59,16 +59,18 @@ class Row:
 
 
 def _arm(name: str) -> tuple[RobotModel, object]:
-    """armlab's model and the Toolbox's robot of a zoo or shipped arm."""
-    import roboticstoolbox as rtb
+    """armlab's model and the Toolbox's robot of a zoo or shipped arm: a zoo arm through
+    armlab's converter (the tests' zoo helper: the Toolbox's DHRobot, its known data slips
+    repaired, to an armlab model file, loaded), a shipped arm's Toolbox twin built from
+    its DH table."""
     if name in armlab.SHIPPED_ROBOTS:
         robot = armlab.load_robot(name)
         rows = [anchors.DHRow(j.kind.value, j.dh.d, j.dh.theta, j.dh.a, j.dh.alpha, j.sign,
                               j.offset) for j in robot.joints]
         return robot.model, anchors.rtb_robot(rows, robot.model.base, robot.model.tool,
                                               qlim=np.stack([robot.lower, robot.upper], 1))
-    from zoo_testutils import zoo_model
-    return zoo_model(name), getattr(rtb.models.DH, name)()
+    from zoo_testutils import toolbox_robot, zoo_model
+    return zoo_model(name), toolbox_robot(name)
 
 
 def _targets(model: RobotModel, count: int, seed: int) -> np.ndarray:
@@ -127,8 +129,9 @@ def _armlab_rows(name: str, model: RobotModel, T: np.ndarray, repeat: int) -> li
 def _toolbox_rows(name: str, model: RobotModel, robot: object, T: np.ndarray,
                   repeat: int) -> list[Row]:
     ets = anchors.rtb_ets(robot)   # type: ignore[arg-type]
-    assert np.abs(np.asarray(ets.eval(np.zeros(model.n))) - forward_kinematics(
-        model, np.zeros(model.n))).max() < 1e-12, f"{name}: armlab and the Toolbox disagree"
+    q = np.random.default_rng(0).uniform(model.lower, model.upper, (100, model.n))
+    gap = np.abs(np.asarray(ets.eval(q)).reshape(-1, 4, 4) - forward_kinematics(model, q))
+    assert gap.max() < 1e-12, f"{name}: armlab's and the Toolbox's FK differ by {gap.max()}"
     rows = []
     solutions: list[object] = []
 
@@ -136,10 +139,10 @@ def _toolbox_rows(name: str, model: RobotModel, robot: object, T: np.ndarray,
         solutions[:] = [ets.ik_LM(Tk, tol=1e-24) for Tk in T]
 
     t = _timed(lm, max(1, repeat // 2))
-    q = np.array([s.q for s in solutions])
+    q_lm = np.array([s.q for s in solutions])
     rows.append(Row(name, "Toolbox ets().ik_LM (C++)", t / len(T),
                     float(np.mean([s.success for s in solutions])),
-                    float(_verified(model, q, T).mean())))
+                    float(_verified(model, q_lm, T).mean())))
     if hasattr(robot, "ikine_a"):
         few = T[: max(1, len(T) // 5)]
         found: list[list[object]] = []
@@ -177,7 +180,7 @@ def _table(rows: list[Row]) -> list[tuple[str, ...]]:
 
     numeric = {r.arm: r.seconds for r in rows if r.solver == "armlab numeric (batch)"}
     return [(r.arm, r.solver, f"{r.seconds * 1e6:.1f} µs", pct(r.claimed), pct(r.verified),
-             f"{r.seconds / numeric[r.arm]:.2f}") for r in rows]
+             f"{r.seconds / numeric[r.arm]:.3g}") for r in rows]
 
 
 def main() -> None:

@@ -115,3 +115,17 @@ def test_the_batch_checks_its_input() -> None:
     bad[1, 0, 0] = np.nan
     with pytest.raises(armlab.InputError, match="NaN or infinity"):
         solve_numeric_batch(model, bad)
+
+
+def test_robot_ik_numeric_takes_a_batch() -> None:
+    robot = armlab.load_robot("puma")
+    q = random_configurations(robot.model, 20, seed=9)
+    T = robot.fk(q)
+    got = robot.ik(T, method="numeric", q_near=q)
+    assert got.shape == (20, robot.n)
+    np.testing.assert_allclose(got, q, rtol=0, atol=1e-12)    # q_near is each first start
+    batch = robot.ik_numeric_batch(T)
+    assert isinstance(batch, armlab.NumericIKBatch) and len(batch) == 20
+    position, rotation = pose_errors(robot.model, batch.q, T)
+    assert batch.success.all() and position.max() < TOL_POSITION
+    assert rotation.max() < TOL_ORIENTATION
