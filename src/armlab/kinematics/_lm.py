@@ -22,7 +22,7 @@ FloatArray = NDArray[np.float64]
 
 #: a start that ends within NEAR (m, position + length_scale·angle) of its target while
 #: still converging is continued up to CONTINUATIONS more times max_iterations
-NEAR = 1e-3
+NEAR = 1e-4
 CONTINUATIONS = 3
 
 
