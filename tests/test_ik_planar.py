@@ -1,7 +1,7 @@
 """The closed-form families whose arm moves in a plane: SCARA (all axes vertical) and the
 anthropomorphic arms (a waist, then a vertical plane: 5-DOF with a roll, 4-DOF with a
 pitch). Each is judged by tests/ik_testutils on 1,000 random configurations of the
-Toolbox's arms (Cobra 600, Orion 5) and of variants of the shipped arms (the prismatic row
+Toolbox's arms (Cobra 600, Orion 5, AL5D) and of variants of the shipped arms (the prismatic row
 moved, signs flipped, α = 180°, offsets), plus the edge cases: a joint at a limit, the
 stretched elbow (flagged singular, found again), the free joint kept at ``q_near``, and an
 orientation the arm cannot take (the nearest, the rest reported)."""
@@ -103,7 +103,7 @@ FOUR_DOF = {
 
 
 def arm(name: str) -> RobotModel:
-    if name in ("Cobra600", "Orion5"):
+    if name in ("Cobra600", "Orion5", "AL5D"):
         return zoo(name)
     if name in ("scara", "anthropomorphic"):
         return armlab.load_robot(name).model
@@ -116,7 +116,8 @@ def arm(name: str) -> RobotModel:
 
 FAMILY = {"scara": "scara", "Cobra600": "scara", **dict.fromkeys(SCARAS, "scara"),
           "anthropomorphic": "anthropomorphic", "offsets": "anthropomorphic",
-          "Orion5": "anthropomorphic4", **dict.fromkeys(FOUR_DOF, "anthropomorphic4")}
+          "Orion5": "anthropomorphic4", "AL5D": "anthropomorphic4",
+          **dict.fromkeys(FOUR_DOF, "anthropomorphic4")}
 #: solutions per generic target: SCARA two elbows; 5-DOF 2 × 2 (both shoulders reach
 #: the plane, the pitch link may put one out of reach); 4-DOF one shoulder × 2 elbows
 COUNTS = {"scara": {2}, "anthropomorphic": {2, 4}, "anthropomorphic4": {2}}
@@ -132,7 +133,7 @@ def test_every_solution_reproduces_the_target_and_the_set_is_whole(name: str) ->
     assert judgement.found.all()
 
 
-@pytest.mark.parametrize("name", ["Cobra600", "Orion5"])
+@pytest.mark.parametrize("name", ["Cobra600", "Orion5", "AL5D"])
 def test_the_zoo_arms_fk_is_the_toolboxs(name: str) -> None:
     """The arms judged above are the Toolbox's (the converter keeps the table)."""
     from zoo_testutils import toolbox_robot
@@ -153,19 +154,21 @@ def test_a_joint_at_each_limit_is_found_again(name: str) -> None:
     assert judgement.solutions.within_limits[judgement.solutions.valid].any()
 
 
-#: the elbow joint and its value with the elbow stretched (second link along the first),
-#: from each table: θ = sign·q + offset = 0 (the Orion 5's negative forearm a: 180°)
+#: the elbow's row and its DH angle θ = sign·q + offset with the elbow stretched (the
+#: second link along the first: θ = 0; the Orion 5's forearm has a negative a: 180°)
 STRETCHED = {"scara": (1, 0.0), "Cobra600": (1, 0.0), "signs-flipped": (1, 0.0),
              "anthropomorphic": (2, 0.0), "offsets": (2, 0.0), "Orion5": (2, math.pi),
-             "openmanipulator-x": (2, -1.39)}
+             "openmanipulator-x": (2, 0.0), "AL5D": (2, 0.0)}
 
 
 @pytest.mark.parametrize("name", list(STRETCHED))
 def test_the_stretched_elbow_is_flagged_singular_and_found_again(name: str) -> None:
     model = arm(name)
     q = random_configurations(model, 50, seed=11)
-    elbow, value = STRETCHED[name]
-    q[:, elbow] = value
+    elbow, theta = STRETCHED[name]
+    joint = model.joints[elbow]
+    q[:, elbow] = (theta - joint.offset) / joint.sign
+    assert model.within_limits(q).all()
     judgement = check_solution_sets(model, q)
     assert judgement.singular.all()
     assert judgement.found.all()
@@ -210,7 +213,8 @@ def _tilted(T: FloatArray, angle: float, axis: str) -> FloatArray:
 
 
 @pytest.mark.parametrize(("name", "axis"), [("Cobra600", "x"), ("prismatic-last", "y"),
-                                             ("Orion5", "z"), ("openmanipulator-x", "x")])
+                                             ("Orion5", "z"), ("openmanipulator-x", "x"),
+                                             ("AL5D", "x")])
 def test_an_orientation_the_arm_cannot_take_gets_the_nearest_with_the_rest_reported(
         name: str, axis: str) -> None:
     model = arm(name)

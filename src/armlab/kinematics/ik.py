@@ -215,7 +215,9 @@ def describe_family(model: RobotModel) -> str:
             module.geometry(model)
         except ShapeError as refusal:
             refusals.append((_nearness(refusal.field), name, refusal))
-    _, family, why = max(refusals, key=lambda r: r[0])
+    nearness, family, why = max(refusals, key=lambda r: r[0])
+    if nearness[1] < 0:
+        return f"numeric (no closed-form family takes {model.n} joints)"
     return (f"numeric (no closed-form family fits; the nearest, {family!r}, refuses "
             f"{why.field} = {why.value!r}: {why.why})")
 
