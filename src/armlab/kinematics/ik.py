@@ -37,7 +37,13 @@ from armlab.errors import (
     ModelError,
     OutOfReachError,
 )
-from armlab.kinematics import _ik_anthropomorphic, _ik_anthropomorphic4, _ik_puma, _ik_scara
+from armlab.kinematics import (
+    _ik_anthropomorphic,
+    _ik_anthropomorphic4,
+    _ik_parallel,
+    _ik_puma,
+    _ik_scara,
+)
 from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET, ShapeError
 from armlab.kinematics.fk import joint_array
 from armlab.kinematics.kernels import Packed, packed
@@ -57,6 +63,7 @@ FAMILIES: dict[str, ModuleType] = {
     "anthropomorphic": _ik_anthropomorphic,
     "anthropomorphic4": _ik_anthropomorphic4,
     "puma": _ik_puma,
+    "ur": _ik_parallel,
 }
 #: the model file's ``ik`` values beside the families' names
 AUTO, NUMERIC = "auto", "numeric"
