@@ -246,8 +246,9 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
                   upper: FloatArray, tol: float, inv_range: FloatArray, qn: FloatArray,
                   q_out: FloatArray, within: NDArray[np.bool_]) -> int:
     """Convert every valid branch's DH values ``phi (K, n)`` to joint values, wrap revolute
-    joints into their limits where an equivalent angle (±2π) fits, put a value within
-    ``tol`` of a limit exactly on it (the rule of :class:`armlab.model.JointLimits`),
+    joints into their limits where an equivalent angle (±2π) fits (the one nearest ``qn``
+    when several do), put a value within ``tol`` of a limit exactly on it (the rule of
+    :class:`armlab.model.JointLimits`),
     flag the branches within limits and return the one nearest ``qn`` (distance
     normalised by each joint's range, ``inv_range`` = 1/(upper − lower)), or -1 when none
     is within limits."""
@@ -280,6 +281,11 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
                 if v < lo and v + two_pi <= hi:
                     v += two_pi
                 elif v > hi and v - two_pi >= lo:
+                    v -= two_pi
+                # a range of a turn or more holds v ± 2π too: take the one nearest q_near
+                if v + two_pi <= hi and abs(v + two_pi - qn[i]) < abs(v - qn[i]):
+                    v += two_pi
+                elif v - two_pi >= lo and abs(v - two_pi - qn[i]) < abs(v - qn[i]):
                     v -= two_pi
             if abs(v - lo) <= tol:
                 v = lo

@@ -26,6 +26,7 @@ p4 falls outside its annulus does not exist).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,7 +43,7 @@ from armlab.kinematics._ik_common import (
     planar_2r,
 )
 from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
-from armlab.model import RobotModel
+from armlab.model import Joint, RobotModel
 from armlab.units import angle_to_user
 
 FloatArray = NDArray[np.float64]
@@ -55,6 +56,10 @@ POINT = "wrist point"
 #: the geometry array's entries
 E1, E4, E5, SIGMA2, SIGMA, OFFSET_N, A6, COS6, SIN6, TOOL_ROW = range(10)
 _ANGLE_TOL = 1e-12
+# |sin φ5| below this flags the wrist singular: rounding in the target (~1e-16) moves θ4
+# and θ6 by ~1e-16/|sin φ5|, so the generating configuration is found only to that; the
+# solutions stay exact (below SINGULAR_TOL θ6 keeps q_near's value)
+WRIST_FLAG_TOL = 1e-7
 
 
 def geometry(model: RobotModel) -> FloatArray:
@@ -83,18 +88,18 @@ def geometry(model: RobotModel) -> FloatArray:
                      math.sin(last.alpha), tool_row])
 
 
-def _quarter_turn(joints: object, i: int) -> float:
+def _quarter_turn(joints: Sequence[Joint], i: int) -> float:
     """±1, the sign of row i's twist α = ±90°."""
-    alpha = joints[i].dh.alpha  # type: ignore[index]
+    alpha = joints[i].dh.alpha
     if abs(abs(alpha) - HALF_PI) > _ANGLE_TOL:
         raise ShapeError(f"joints[{i}].dh.alpha", float(angle_to_user(alpha)),
                          "must be ±90°")
     return 1.0 if alpha > 0 else -1.0
 
 
-def _half_turn(joints: object, i: int) -> float:
+def _half_turn(joints: Sequence[Joint], i: int) -> float:
     """cos α = ±1 of row i's twist α ∈ {0, ±180°} (its axis parallel to the previous)."""
-    alpha = joints[i].dh.alpha  # type: ignore[index]
+    alpha = joints[i].dh.alpha
     if abs(alpha) <= _ANGLE_TOL:
         return 1.0
     if abs(abs(alpha) - math.pi) <= _ANGLE_TOL:
@@ -106,7 +111,7 @@ def _half_turn(joints: object, i: int) -> float:
 def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
     """(inner, outer): p5's least distance from the first axis |D|, and the planar arm's
     reach |a2| + |a3| from the shoulder, m."""
-    return abs(G[OFFSET_N]), abs(P[A, 1]) + abs(P[A, 2])
+    return float(abs(G[OFFSET_N])), float(abs(P[A, 1]) + abs(P[A, 2]))
 
 
 @kernel(cache=True)
@@ -162,7 +167,8 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
 def _outside(P: FloatArray, rho: float) -> float:
     """How far (m) the planar distance rho lies outside the annulus of a2 and a3 (≤ 0
     inside)."""
-    la, lb = abs(P[A, 1]), abs(P[A, 2])
+    la: float = abs(P[A, 1])
+    lb: float = abs(P[A, 2])
     return max(rho - (la + lb), abs(la - lb) - rho)
 
 
@@ -178,8 +184,8 @@ def _strip_tool_row(M: FloatArray, G: FloatArray, W: FloatArray) -> None:
     c, s, a6 = G[COS6], G[SIN6], G[A6]
     for i in range(3):
         W[1, i, 0] = M[i, 3] - a6 * M[i, 0]
-        W[0, i, 1] = c * M[i, 1] + s * M[i, 2]
-        W[0, i, 2] = -s * M[i, 1] + c * M[i, 2]
+        W[0, i, 1] = c * M[i, 1] - s * M[i, 2]
+        W[0, i, 2] = s * M[i, 1] + c * M[i, 2]
 
 
 @kernel(cache=True, inline="always")
@@ -211,12 +217,22 @@ def _arm(P: FloatArray, G: FloatArray, W: FloatArray, p5x: float, p5y: float, ph
         Q[0, j] = c1 * R[0, j] + s1 * R[1, j]
         Q[1, j] = e1 * R[2, j]
         Q[2, j] = -e1 * y
-    phi5, phi6, big_phi, wrist_singular = _wrist(Q, G, w, P[SIGN, 5] * qn[5] + P[OFFSET, 5])
-    sp, cp = sincos(big_phi)
     k = G[SIGMA] * G[E4] * P[D, 4]
-    # p4 − o1 in frame 1: p5's, less d5·z4 with z4 = σ·ε4·(sin Φ, −cos Φ, 0)
-    hx = c1 * p5x + s1 * p5y - P[A, 0] - k * sp
-    hy = e1 * (W[1, 2, 0] - P[D, 5] * R[2, 2] - P[D, 0]) + k * cp
+    # p5 − o1 in frame 1; p4 − o1 is that less d5·z4 with z4 = σ·ε4·(sin Φ, −cos Φ, 0)
+    h5x = c1 * p5x + s1 * p5y - P[A, 0]
+    h5y = e1 * (W[1, 2, 0] - P[D, 5] * R[2, 2] - P[D, 0])
+    phi5, phi6, free, wrist_singular = _wrist(Q, G, w, P[SIGN, 5] * qn[5] + P[OFFSET, 5])
+    big_phi = _fit_phi(Q, G, phi5, phi6)
+    if free:
+        # axes 4 and 6 aligned: Φ + κ·φ6 is fixed (κ = Q22 = ±1); move φ6 from q_near's
+        # just as far as the planar arm needs to reach p4
+        reachable = _reachable_phi(P, h5x, h5y, k, big_phi)
+        if reachable != big_phi:
+            phi6 += (1.0 if Q[2, 2] > 0.0 else -1.0) * (big_phi - reachable)
+            big_phi = _fit_phi(Q, G, phi5, phi6)
+    sp, cp = sincos(big_phi)
+    hx = h5x - k * sp
+    hy = h5y + k * cp
     rho = math.hypot(hx, hy)
     edge = _outside(P, rho)
     if edge > REACH_TOL:
@@ -240,22 +256,28 @@ def _arm(P: FloatArray, G: FloatArray, W: FloatArray, p5x: float, p5y: float, ph
 
 @kernel(cache=True, inline="always")
 def _wrist(Q: FloatArray, G: FloatArray, w: int, phi6_near: float
-           ) -> tuple[float, float, float, bool]:
-    """(φ5, φ6, Φ, singular) of Q = RotZ(Φ)·B, B = C·RotZ(φ5)·RotX(α5)·RotZ(φ6), wrist
-    branch w. φ6 from Q's last row is ill-conditioned as sin φ5 → 0, but Φ is then fitted
-    to Q·Bᵀ (its rotation about z), which absorbs φ6's error along the aligned axes 4
-    and 6, so the rotation stays exact; below SINGULAR_TOL φ6 keeps q_near's value."""
+           ) -> tuple[float, float, bool, bool]:
+    """(φ5, φ6, free, singular) of wrist branch w: Q's last column gives φ5, its last row φ6
+    (ill-conditioned as sin φ5 → 0, which :func:`_fit_phi` absorbs; below SINGULAR_TOL
+    φ6 is free and keeps q_near's value; below WRIST_FLAG_TOL the branch is flagged
+    singular)."""
     g = G[SIGMA] * G[E4]
-    e5 = G[E5]
     h = math.hypot(Q[0, 2], Q[1, 2])
     s5 = h if w == 0 else -h
-    phi5 = math.atan2(s5, -g * e5 * Q[2, 2])
-    wrist_singular = h < SINGULAR_TOL
-    if wrist_singular:
-        phi6 = phi6_near
-    else:
-        k = g if s5 > 0.0 else -g
-        phi6 = math.atan2(-k * Q[2, 1], k * Q[2, 0])
+    phi5 = math.atan2(s5, -g * G[E5] * Q[2, 2])
+    if h < SINGULAR_TOL:
+        return phi5, phi6_near, True, True
+    k = g if s5 > 0.0 else -g
+    return phi5, math.atan2(-k * Q[2, 1], k * Q[2, 0]), False, h < WRIST_FLAG_TOL
+
+
+@kernel(cache=True, inline="always")
+def _fit_phi(Q: FloatArray, G: FloatArray, phi5: float, phi6: float) -> float:
+    """Φ of Q = RotZ(Φ)·B, B = C·RotZ(φ5)·RotX(α5)·RotZ(φ6): the rotation about z of
+    Q·Bᵀ. It absorbs an error of φ6 along the (near) aligned axes 4 and 6, so the
+    rotation stays exact as sin φ5 → 0."""
+    g = G[SIGMA] * G[E4]
+    e5 = G[E5]
     sn5, cs5 = sincos(phi5)
     sn6, cs6 = sincos(phi6)
     # B's top two rows: (c5c6, −c5s6, ε5s5), (−gε5s6, −gε5c6, 0)
@@ -265,7 +287,38 @@ def _wrist(Q: FloatArray, G: FloatArray, w: int, phi6_near: float
     e01 = Q[0, 0] * b10 + Q[0, 1] * b11
     e10 = Q[1, 0] * b00 + Q[1, 1] * b01 + Q[1, 2] * b02
     e11 = Q[1, 0] * b10 + Q[1, 1] * b11
-    return phi5, phi6, math.atan2(e10 - e01, e00 + e11), wrist_singular
+    return math.atan2(e10 - e01, e00 + e11)
+
+
+@kernel(cache=True, inline="always")
+def _reachable_phi(P: FloatArray, h5x: float, h5y: float, k: float, big_phi: float) -> float:
+    """The Φ nearest ``big_phi`` whose p4 = h5 − k·(sin Φ, −cos Φ) the planar arm
+    reaches: ρ² = m² + k² − 2·k·m·sin(Φ − β), (m, β) h5's polar coordinates, within
+    the annulus of a2 and a3 (``big_phi`` itself when it does, or when none does)."""
+    m = math.hypot(h5x, h5y)
+    km = k * m
+    if abs(km) < SINGULAR_TOL * SINGULAR_TOL:
+        return big_phi
+    la, lb = abs(P[A, 1]), abs(P[A, 2])
+    u_out = (m * m + k * k - (la + lb) ** 2) / (2.0 * km)
+    u_in = (m * m + k * k - (la - lb) ** 2) / (2.0 * km)
+    lo = max(-1.0, min(u_out, u_in))
+    hi = min(1.0, max(u_out, u_in))
+    beta = math.atan2(h5y, h5x)
+    u = math.sin(big_phi - beta)
+    if lo > hi or lo <= u <= hi:
+        return big_phi
+    a = math.asin(lo if u < lo else hi)
+    first, second = beta + a, beta + math.pi - a
+    if abs(_wrap(first - big_phi)) <= abs(_wrap(second - big_phi)):
+        return first
+    return second
+
+
+@kernel(cache=True, inline="always")
+def _wrap(v: float) -> float:
+    """v wrapped into [−π, π]."""
+    return math.atan2(math.sin(v), math.cos(v))
 
 
 __all__ = ["BRANCHES", "POINT", "geometry", "reach", "solve"]

@@ -2,12 +2,14 @@
 
 :func:`singularity_report` gives the Jacobian's singular values, rank and condition and,
 for the closed-form families, the named conditions the solvers branch on (shoulder:
-wrist point on the first axis; elbow: arm stretched or folded; wrist: the PUMA's θ5 = 0).
+wrist point on the first axis, or for the "ur" family in the plane of axes 1 and 2;
+elbow: arm stretched or folded; wrist: θ5 = 0 on the PUMA and the "ur" family).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +108,8 @@ def _named(model: RobotModel, q: FloatArray, frames: FloatArray
         if family == "puma":
             add("wrist", abs(math.sin(phi[4])), "|sin θ5|",
                 "axes 4 and 6 aligned: only θ4 + θ6 matters")
+    elif family == "ur":
+        _parallel_axes(in_base, phi, add)
     return tuple(out)
 
 
@@ -117,3 +121,17 @@ def _scara_elbow(model: RobotModel, in_base: FloatArray) -> float:
     first, second = axes[1] - axes[0], axes[2] - axes[1]
     cross = first[0] * second[1] - first[1] * second[0]
     return float(abs(cross) / (np.linalg.norm(first) * np.linalg.norm(second)))
+
+
+def _parallel_axes(in_base: FloatArray, phi: FloatArray,
+                   add: Callable[[str, float, str, str], None]) -> None:
+    """The "ur" family's conditions: frame 5's origin (the wrist-2 point) in the plane of
+    the first axis and the parallel ones (x1 = 0 in frame 1), elbow and wrist."""
+    R1, o1 = in_base[1, :3, :3], in_base[1, :3, 3]
+    along_x1 = float(R1[:, 0] @ (in_base[5, :3, 3] - o1))
+    add("shoulder", abs(along_x1), "m",
+        "wrist-2 point in the plane of axes 1 and 2: the two θ1 branches meet")
+    add("elbow", abs(math.sin(phi[2])), "|sin θ3|",
+        "arm stretched or folded: no motion along it")
+    add("wrist", abs(math.sin(phi[4])), "|sin θ5|",
+        "axes 4 and 6 parallel: only θ4 + θ6 matters")
