@@ -15,14 +15,6 @@ import math
 
 import numpy as np
 import pytest
-from ik_testutils import (
-    FOUND_TOL,
-    check_solution_sets,
-    joint_distance,
-    pose_errors,
-    random_configurations,
-)
-from zoo_testutils import zoo_model
 
 from armlab.errors import InsideInnerLimitError, ModelError, OutOfReachError
 from armlab.kinematics import kernels, solve_ik
@@ -32,6 +24,14 @@ from armlab.kinematics.singularity import singularity_report
 from armlab.model import RobotModel
 from armlab.model.robot import DHRow
 from armlab.spatial import invert_transform
+from ik_testutils import (
+    FOUND_TOL,
+    check_solution_sets,
+    joint_distance,
+    pose_errors,
+    random_configurations,
+)
+from zoo_testutils import toolbox_robot, zoo_model
 
 ARMS = ("UR3", "UR5", "UR10")
 N_RANDOM = 1_000
@@ -75,8 +75,7 @@ def test_random_targets_every_solution_exact_and_generator_found(arm: RobotModel
 
 def test_no_numeric_solution_outside_the_closed_form_set(arm: RobotModel) -> None:
     """The Toolbox's ik_LM from 40 random seeds per target finds nothing we miss."""
-    rtb = pytest.importorskip("roboticstoolbox")
-    robot = getattr(rtb.models.DH, arm.name)()
+    robot = toolbox_robot(arm.name)
     q = random_configurations(arm, 30, seed=152)
     T = forward_kinematics(arm, q)
     T0 = np.linalg.inv(arm.base) @ T @ np.linalg.inv(arm.tool)
