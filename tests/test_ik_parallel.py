@@ -293,3 +293,8 @@ def test_python_backend_equals_compiled(arm: RobotModel) -> None:
         interpreted = solve_ik(arm, T, all=True)
     assert np.array_equal(compiled.valid, interpreted.valid)
     assert np.allclose(np.nan_to_num(compiled.q), np.nan_to_num(interpreted.q), atol=1e-12)
+
+
+def test_armlab_info_names_the_family(arm: RobotModel) -> None:
+    from armlab.kinematics.ik import describe_family
+    assert describe_family(arm) == "closed form: ur (up to 8 solutions; the whole pose)"

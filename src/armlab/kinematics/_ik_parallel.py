@@ -53,6 +53,7 @@ HALF_PI = 0.5 * math.pi
 BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
                  for w in ("noflip", "flip"))
 POINT = "wrist point"
+SOLVES = "the whole pose"
 #: the geometry array's entries
 E1, E4, E5, SIGMA2, SIGMA, OFFSET_N, A6, COS6, SIN6, TOOL_ROW = range(10)
 _ANGLE_TOL = 1e-12
@@ -321,4 +322,4 @@ def _wrap(v: float) -> float:
     return math.atan2(math.sin(v), math.cos(v))
 
 
-__all__ = ["BRANCHES", "POINT", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "SOLVES", "geometry", "reach", "solve"]
