@@ -21,7 +21,14 @@ import argparse
 import numpy as np
 
 from armlab.app.cli import Count, Number, Subcommands, add_command
-from armlab.app.sizing_results import FactorSet, SimulationInfo, Sizing, Torque, sizing_data
+from armlab.app.sizing_results import (
+    FactorSet,
+    SimulationInfo,
+    Sizing,
+    Speed,
+    Torque,
+    sizing_data,
+)
 from armlab.dynamics import sizing
 from armlab.errors import InputError
 from armlab.model import RobotModel, SampledMotion
@@ -107,7 +114,40 @@ def _fs(f: FactorSet | None) -> str:
     return f"{_f(f.nominal)} / {_f(f.stall)} / {_f(f.steady)}".ljust(22)
 
 
+def _speed_text(s: Speed) -> str:
+    return f"{s.mm_s:.1f} mm/s" if s.mm_s is not None else f"{s.deg_s:.1f} deg/s"
+
+
+def _actuator_lines(d: Sizing) -> list[str]:
+    """Each generic actuator's effort against the governing torque (worst holding or
+    trajectory peak) and its velocity against the peak speed: ok, or short by how much."""
+    rows = [(j, j.actuator) for j in d.joints if j.actuator is not None]
+    if not rows:
+        return []
+    lines = ["  generic actuators: effort against the governing torque (worst holding or "
+             "trajectory peak), velocity against the peak speed:"]
+    for j, a in rows:
+        notes = []
+        if a.effort is None:
+            notes.append("no effort given")
+        elif a.torque_short is not None and (a.torque_short.N or a.torque_short.N_m):
+            notes.append(f"TOO WEAK by {_t(a.torque_short).strip()}")
+        else:
+            notes.append(f"torque ok (factor {_f(a.factor)})")
+        if a.speed_short is not None:
+            short = a.speed_short.mm_s or a.speed_short.deg_s
+            notes.append(f"TOO SLOW by {_speed_text(a.speed_short)}" if short
+                         else "speed ok")
+        effort = "—" if a.effort is None else _t(a.effort).strip()
+        velocity = "—" if a.velocity is None else _speed_text(a.velocity)
+        lines.append(f"    {j.name:<8} effort {effort}, velocity {velocity}, governing "
+                     f"{_t(j.required).strip()}: {'; '.join(notes)}")
+    return lines
+
+
 def _servo_lines(d: Sizing) -> list[str]:
+    if d.supply_v is None:
+        return []
     v = d.supply_v
     lines = [f"  servos at {v:g} V (stall torque is an instantaneous maximum; ROBOTIS "
              f"advises at most 1/5 of it for steady motion):",
@@ -115,6 +155,8 @@ def _servo_lines(d: Sizing) -> list[str]:
              f"{'nominal kgf·cm':>14}  notes"]
     for j in d.joints:
         s = j.servo
+        if s is None and j.actuator is not None:
+            continue
         if s is None:
             lines.append(f"    {j.name:<8} {'board':<11} (no Dynamixel servo: driven by "
                          f"the controller board)")
@@ -155,6 +197,8 @@ def _torque_lines(d: Sizing) -> list[str]:
 
 
 def _factor_lines(d: Sizing) -> list[str]:
+    if all(j.factors is None for j in d.joints):
+        return []
     lines = [f"  safety factors, nominal / stall at {d.supply_v:g} V / steady (1/5 of "
              f"stall), each over the required torque (≥ 1 on steady meets the advice); "
              f"speed = no-load / peak speed; T-ω use = peak |τ|/stall + |q̇|/no-load "
@@ -192,6 +236,8 @@ def _document_lines(d: Sizing) -> list[str]:
 
 
 def _recommendation_lines(d: Sizing) -> list[str]:
+    if all(j.recommendation is None for j in d.joints):
+        return []
     basis = {"stall": f"the stall torque at {d.supply_v:g} V",
              "nominal": "the nominal torque (the document's way)",
              "steady": f"the steady-motion 1/5 of the stall torque at {d.supply_v:g} V"}
@@ -215,8 +261,9 @@ def _recommendation_lines(d: Sizing) -> list[str]:
 
 def format_sizing(d: Sizing) -> str:
     """The sizing data as a terminal report."""
-    lines = [f"{d.robot}: actuator sizing, payload {d.payload_kg:g} kg, supply "
-             f"{d.supply_v:g} V, g = {d.gravity:g} m/s²"]
+    supply = "" if d.supply_v is None else f", supply {d.supply_v:g} V"
+    lines = [f"{d.robot}: actuator sizing, payload {d.payload_kg:g} kg{supply}, "
+             f"g = {d.gravity:g} m/s²"]
     pose = d.check_pose
     if pose is None:
         lines.append("  no check pose for this arm")
@@ -228,7 +275,7 @@ def format_sizing(d: Sizing) -> str:
         tr = d.trajectory
         lines.append(f"  trajectory: {tr.source}, {tr.samples} samples over "
                      f"{tr.duration_s:g} s")
-    lines += _servo_lines(d) + _torque_lines(d) + _factor_lines(d)
+    lines += _servo_lines(d) + _torque_lines(d) + _actuator_lines(d) + _factor_lines(d)
     lines += _document_lines(d) + _recommendation_lines(d)
     h = d.joints[0].holding
     lines.append(f"  worst holding torque: max |C_j| over the joint limits, from "

@@ -15,7 +15,7 @@ from armlab.app.results import OMIT_NONE, finite
 from armlab.dynamics import sizing
 from armlab.model import RobotModel
 
-__all__ = ["Candidate", "DocumentCheck", "FactorSet", "Holding", "JointFactors",
+__all__ = ["ActuatorReport", "Candidate", "DocumentCheck", "FactorSet", "Holding", "JointFactors",
            "JointReport", "Load", "Peak", "Pick", "PoseInfo", "Servo", "SimulationInfo",
            "Sizing", "Speed", "Torque", "TrajectoryInfo", "sizing_data"]
 
@@ -112,6 +112,18 @@ class JointFactors:
 
 
 @dataclass(frozen=True)
+class ActuatorReport:
+    """A generic actuator's effort and velocity (None: not given) against the governing
+    torque and the peak speed: ``ok``, or short by ``torque_short`` / ``speed_short``."""
+    effort: Torque | None
+    velocity: Speed | None
+    factor: float | None
+    torque_short: Torque | None
+    speed_short: Speed | None
+    ok: bool
+
+
+@dataclass(frozen=True)
 class JointReport:
     name: str
     unit: str
@@ -124,6 +136,7 @@ class JointReport:
     speed_factor: float | None
     recommendation: Pick | None
     simulated: Torque | None = field(default=None, metadata=OMIT_NONE)
+    actuator: ActuatorReport | None = field(default=None, metadata=OMIT_NONE)
 
 
 @dataclass(frozen=True)
@@ -180,7 +193,7 @@ class Sizing:
     """``armlab size``: every joint against its servo, and the document's checks."""
     robot: str
     payload_kg: float
-    supply_v: float
+    supply_v: float | None              # None: no servo sized and no supply given
     gravity: float
     required_factor: float
     basis: str
@@ -239,6 +252,17 @@ def _pick(r: sizing.Recommendation | None) -> Pick | None:
                            finite(c.factor), c.meets, c.why_not) for c in r.candidates])
 
 
+def _actuator(a: sizing.ActuatorCheck | None, p: bool) -> ActuatorReport | None:
+    if a is None:
+        return None
+    short = a.torque_short
+    return ActuatorReport(
+        None if a.effort is None else _torque(a.effort, p),
+        None if a.velocity is None else _speed(a.velocity, p), finite(a.torque_factor),
+        None if short is None else _torque(short, p),
+        None if a.speed_short is None else _speed(a.speed_short, p), a.ok)
+
+
 def _joint(j: sizing.JointSizing, model: RobotModel, simulated: float | None
            ) -> JointReport:
     p, h, peak = j.prismatic, j.holding, j.trajectory
@@ -256,7 +280,7 @@ def _joint(j: sizing.JointSizing, model: RobotModel, simulated: float | None
                                                   _factors(j.check_factors),
                                                   _factors(j.trajectory_factors)),
         finite(j.speed_factor), _pick(j.recommendation),
-        None if simulated is None else _torque(simulated, p))
+        None if simulated is None else _torque(simulated, p), _actuator(j.actuator, p))
 
 
 def _document(d: sizing.LumpedComparison) -> DocumentCheck:

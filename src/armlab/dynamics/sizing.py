@@ -12,7 +12,9 @@ For every joint of a model (SI inside: torques N·m, N for a prismatic joint; sp
 
 each against the joint's servo at the supply voltage (``ServoModel.rating_at``; a rating
 outside the listed voltages is extrapolated and flagged) with safety factors three ways
-(:class:`Factors`). The document's own lumped-figure checks are recomputed from its
+(:class:`Factors`), or against a generic actuator's ``effort`` and ``velocity``
+(:class:`ActuatorCheck`: enough, or short by how much). The supply voltage is needed only
+where a Dynamixel servo is sized. The document's own lumped-figure checks are recomputed from its
 numbers beside the model's figure at the same pose and payload (:func:`document_checks`),
 and :func:`recommend_servo` picks the lightest catalog servo that meets a required factor.
 
@@ -29,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Collection
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -61,13 +63,14 @@ from armlab.dynamics.ratings import (
 )
 from armlab.dynamics.rnea import G, gravity_torques, inverse_dynamics
 from armlab.errors import InputError
-from armlab.model import RobotModel
+from armlab.model import Actuator, RobotModel
 from armlab.model.motion import Motion, SampledMotion
 from armlab.model.motion_files import read_motion_csv
 
 __all__ = [
     "BASES",
     "STEADY_FRACTION",
+    "ActuatorCheck",
     "Basis",
     "Candidate",
     "CheckPose",
@@ -81,6 +84,7 @@ __all__ = [
     "ServoAtSupply",
     "SizingReport",
     "TrajectoryPeak",
+    "actuator_check",
     "check_pose",
     "document_checks",
     "nominal_torque",
@@ -114,8 +118,8 @@ def trajectory_peaks(model: RobotModel, motion: Motion, *, payload: float = 0.0,
                      ) -> tuple[TrajectoryPeak, ...]:
     """Per joint, the peak |τ| of :func:`~armlab.dynamics.inverse_dynamics` along the
     samples of ``motion`` (one of ``model``'s, :meth:`SampledMotion.of`) and the peak |q̇|
-    (servo ratings at ``supply``, default the model's)."""
-    volts = supply_volts(model.servo_supply if supply is None else supply)
+    (servo ratings at ``supply``, default the model's; needed only with servo ratings)."""
+    volts = _supply(model, supply)
     trajectory = SampledMotion.of(motion, model)
     tau = np.abs(inverse_dynamics(model, trajectory.q, trajectory.qd, trajectory.qdd,
                                   gravity=gravity, payload=payload))
@@ -124,12 +128,64 @@ def trajectory_peaks(model: RobotModel, motion: Motion, *, payload: float = 0.0,
     for j, joint in enumerate(model.joints):
         kt, ks = int(np.argmax(tau[:, j])), int(np.argmax(speed[:, j]))
         envelope = None
-        if joint.servo is not None and joint.servo.model.ratings:
+        if joint.servo is not None and joint.servo.model.ratings and volts is not None:
             r = joint.servo.model.rating_at(volts)
             envelope = float(np.max(tau[:, j] / r.stall_torque + speed[:, j] / r.no_load_speed))
         peaks.append(TrajectoryPeak(float(tau[kt, j]), float(trajectory.t[kt]),
                                     float(speed[ks, j]), float(trajectory.t[ks]), envelope))
     return tuple(peaks)
+
+
+def _supply(model: RobotModel, supply: float | None) -> float | None:
+    """The supply (V) the servos are rated at: ``supply``, else the model's; None when no
+    joint has a rated Dynamixel servo and none is given (nothing reads it)."""
+    if supply is not None:
+        return supply_volts(supply)
+    rated = any(j.servo is not None and j.servo.model.ratings for j in model.joints)
+    return supply_volts(model.servo_supply) if rated else model.supply_voltage
+
+
+# --------------------------------------------------------------------------------------
+# A generic actuator against its requirement
+# --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ActuatorCheck:
+    """A generic actuator's ``effort`` (N·m; N) against the governing torque ``required``
+    and its ``velocity`` (rad/s; m/s) against the trajectory's peak speed ``speed``
+    (None: not given, or no trajectory). ``torque_short``/``speed_short`` say by how much
+    it falls short (0: enough; None: nothing to compare)."""
+
+    effort: float | None
+    velocity: float | None
+    required: float
+    speed: float | None
+
+    @property
+    def torque_factor(self) -> float | None:
+        return None if self.effort is None else safety_ratio(self.effort, self.required)
+
+    @property
+    def torque_short(self) -> float | None:
+        return None if self.effort is None else max(self.required - self.effort, 0.0)
+
+    @property
+    def speed_short(self) -> float | None:
+        if self.velocity is None or self.speed is None:
+            return None
+        return max(self.speed - self.velocity, 0.0)
+
+    @property
+    def ok(self) -> bool:
+        """Neither the torque nor the speed falls short (an unknown figure does not)."""
+        return not (self.torque_short or self.speed_short)
+
+
+def actuator_check(drive: Actuator, required: float, peak: TrajectoryPeak | None
+                   ) -> ActuatorCheck:
+    """``drive``'s effort and velocity against ``required`` and ``peak``'s speed."""
+    return ActuatorCheck(drive.effort, drive.velocity, required,
+                         None if peak is None else peak.speed)
 
 
 # --------------------------------------------------------------------------------------
@@ -153,6 +209,7 @@ class JointSizing:
     trajectory_factors: Factors | None
     speed_factor: float | None          # no-load speed at the supply / peak |q̇|
     recommendation: Recommendation | None
+    actuator: ActuatorCheck | None = None   # a generic actuator's effort and velocity
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,7 +218,7 @@ class SizingReport:
 
     robot: str
     payload: float
-    supply: float
+    supply: float | None                # None: no servo sized and no supply given
     gravity: float
     required_factor: float
     basis: str
@@ -178,7 +235,8 @@ def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | N
                    samples: int = 4096, seed: int = 0) -> SizingReport:
     """Size every joint's actuator of ``model`` carrying ``payload`` kg at the tool.
 
-    ``supply`` (V) defaults to the model's supply voltage; ``trajectory`` is a motion of
+    ``supply`` (V) defaults to the model's supply voltage, needed only when a Dynamixel
+    servo is sized (an arm of generic actuators has none); ``trajectory`` is a motion of
     ``model`` (:class:`~armlab.model.motion.Motion`) or the path of a CSV file
     (:func:`~armlab.model.motion_files.read_motion_csv`).
     The governing torque of a joint is its worst holding torque or, if larger, its peak
@@ -186,7 +244,7 @@ def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | N
     against it (and the trajectory's peak speed). See :func:`worst_holding_torques` for
     the search and :func:`document_checks` for the document's lumped figures.
     """
-    volts = supply_volts(model.servo_supply if supply is None else supply)
+    volts = _supply(model, supply)
     factor_basis(basis)
     if not math.isfinite(required_factor) or required_factor <= 0:
         raise InputError(f"required factor must be a positive number, got {required_factor!r}")
@@ -203,22 +261,26 @@ def size_actuators(model: RobotModel, *, payload: float = 0.0, supply: float | N
              trajectory_peaks(model, traj, payload=payload, gravity=gravity, supply=volts))
     joints = []
     for j, joint in enumerate(model.joints):
-        servo = (servo_at_supply(joint.servo.model, volts)
-                 if joint.servo is not None and joint.servo.model.ratings else None)
+        servo = (servo_at_supply(joint.servo.model, volts) if volts is not None and
+                 joint.servo is not None and joint.servo.model.ratings else None)
         peak = None if peaks is None else peaks[j]
         check = None if at_check is None else float(at_check[j])
-        joints.append(_joint_sizing(joint.name, joint.prismatic, servo, holding[j], check,
-                                    peak, volts, required_factor, basis, protocols))
+        sized = _joint_sizing(joint.name, joint.prismatic, servo, holding[j], check, peak,
+                              volts, required_factor, basis, protocols)
+        if joint.drive is not None:
+            sized = replace(sized, actuator=actuator_check(joint.drive, sized.required,
+                                                           peak))
+        joints.append(sized)
     return SizingReport(model.name, payload, volts, gravity, required_factor, basis, pose,
                         traj, tuple(joints), document_checks(model, gravity=gravity))
 
 
 def _joint_sizing(name: str, prismatic: bool, servo: ServoAtSupply | None,
                   holding: HoldingTorque, check: float | None, peak: TrajectoryPeak | None,
-                  supply: float, factor: float, basis: Basis,
+                  supply: float | None, factor: float, basis: Basis,
                   protocols: Collection[int] | None) -> JointSizing:
     required = max(holding.torque, 0.0 if peak is None else peak.torque)
-    if servo is None:
+    if servo is None or supply is None:
         return JointSizing(name, prismatic, None, holding, check, peak, required,
                            None, None, None, None, None)
     speed_factor = None if peak is None else safety_ratio(servo.no_load_speed, peak.speed)
