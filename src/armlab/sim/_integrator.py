@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from armlab.dynamics.compiled import forward_dynamics_one
 from armlab.kinematics.kernels import kernel
-from armlab.sim.servo_laws import servo_control, servo_torque
+from armlab.sim.servo_laws import add_input, servo_control, servo_torque
 
 __all__ = ["FAILED_NOT_FINITE", "FAILED_SINGULAR", "RUNNING_OK", "integrate"]
 
@@ -34,7 +34,8 @@ def integrate(steps: int, dt: float, t: float, q: FloatArray, qd: FloatArray,
     """``steps`` steps of ``dt`` from time ``t``, ``q, qd (n,)`` updated in place.
 
     Per step: the servos' control tick at its start; classic RK4 with the servos' torque
-    (duty held) plus ``tau_in`` and the forward dynamics at each stage; the mechanical
+    (duty held) plus ``tau_in`` (a generic actuator's saturated at its effort) and the
+    forward dynamics at each stage; the mechanical
     stops (inelastic: q clamped, the velocity into the stop zeroed); the servos' torque at
     the new state, plus ``tau_in``, into ``tau_out``. Returns (status, joint, t) with the
     time reached (the failing step's start on a failure)."""
@@ -47,8 +48,7 @@ def integrate(steps: int, dt: float, t: float, q: FloatArray, qd: FloatArray,
             qs[i], qds[i], sq[i], sv[i] = q[i], qd[i], 0.0, 0.0
         for s in range(4):
             servo_torque(kind, sparams, regs, sstate, qds, tau)
-            for i in range(n):
-                tau[i] += tau_in[i]
+            add_input(kind, sparams, tau_in, tau)
             bad = forward_dynamics_one(qs, qds, tau, P, base, mass, com, inertia, arm, g,
                                        M, work, D, v, acc)
             if bad >= 0:    # a NaN stage state also leaves no positive pivot
@@ -72,12 +72,10 @@ def integrate(steps: int, dt: float, t: float, q: FloatArray, qd: FloatArray,
             _stop(q, qd, stops)
         t += dt
         servo_torque(kind, sparams, regs, sstate, qd, tau_out)
-        for i in range(n):
-            tau_out[i] += tau_in[i]
+        add_input(kind, sparams, tau_in, tau_out)
     if steps == 0:      # no step: the torque at the present state all the same
         servo_torque(kind, sparams, regs, sstate, qd, tau_out)
-        for i in range(n):
-            tau_out[i] += tau_in[i]
+        add_input(kind, sparams, tau_in, tau_out)
     return RUNNING_OK, -1, t
 
 

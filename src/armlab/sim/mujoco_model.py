@@ -28,7 +28,9 @@ What the model holds (SI, radians):
   servo's rating (voltage, stall torque, no-load speed at the output, gear 1), so MuJoCo
   derives K = V/ω0 and R = K·V/τs as the catalog does; its input is the terminal
   voltage (duty × V), its force range ± the torque limit; viscous friction as joint
-  damping, Coulomb friction as joint frictionloss;
+  damping, Coulomb friction as joint frictionloss (a generic actuator's too: MuJoCo's
+  frictionloss is one magnitude, the one when moving positively; its effort clips the
+  plant's input torque, :func:`armlab.sim.servo_laws.add_input`);
 - the tool as site ``tool`` on the last link; a payload is a point mass at the tool,
   lumped into the last link's inertial as armlab's dynamics lump it; gravity along −z;
   the RK4 integrator at 1 ms.
@@ -189,6 +191,9 @@ def _setups(model: RobotModel, servos: ServoBank | None) -> tuple[_JointSetup, .
 def _catalog_setup(model: RobotModel, joint: Joint) -> _JointSetup:
     """A joint as the catalog describes its servo (power-up torque limit: the stall)."""
     binding = joint.servo
+    if binding is None and joint.drive is not None:     # a generic actuator's friction
+        return _JointSetup((joint.lower, joint.upper), joint.drive.viscous,
+                           joint.drive.coulomb[0], None)
     if binding is None:
         return _JointSetup((joint.lower, joint.upper), 0.0, 0.0, None)
     servo = binding.model

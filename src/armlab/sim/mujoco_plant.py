@@ -48,7 +48,7 @@ from armlab.sim._plant_checks import (
     steps_until,
 )
 from armlab.sim.mujoco_model import compile_spec, import_mujoco, mujoco_spec
-from armlab.sim.servo_laws import servo_control, servo_torque
+from armlab.sim.servo_laws import add_input, servo_control, servo_torque
 from armlab.sim.servos import ServoBank
 
 __all__ = ["MujocoPlant"]
@@ -196,7 +196,9 @@ class MujocoPlant:
         saved = (d.qpos.copy(), d.qvel.copy(), b.state.copy(), self.t)
         if steps and self._sensing:
             b.prepare(steps * self.dt, self.dt)
-        d.qfrc_applied[:] = tau_in
+        applied = np.zeros(self.model.n)     # a generic actuator's input saturates
+        add_input(b.kind, b.params, tau_in, applied)
+        d.qfrc_applied[:] = applied
         q, qd, ctrl, tau = self._qpos, self._qvel, self._ctrl, self._tau
         t, warned = self.t, self._warned()
         for k in range(steps):
@@ -210,7 +212,7 @@ class MujocoPlant:
                       self._joint, ctrl, self._forcerange, tau, True, False)
         if not (np.isfinite(q).all() and np.isfinite(qd).all()):
             self._fail(saved, t - self.dt)
-        tau += tau_in
+        tau += applied
         self.t = d.time = t
         self._input = tau_in
 

@@ -7,7 +7,9 @@ arrays and floats and allocate nothing):
   the plant step. It moves the setpoint, computes the duty (the fraction of the supply the
   H-bridge applies, −1..1, positive drives q positive) and runs the overload timer.
 - :func:`servo_torque` at every integrator stage, the duty held: the drive's torque at the
-  stage's speed, plus the gear train's friction.
+  stage's speed, plus the gear train's friction;
+- :func:`add_input` after it: the plant's input torque, which on an ACT_NONE joint (a
+  generic actuator, or no drive) is the actuator's command, saturated at its effort.
 
 Everything is joint space and SI (rad or m, N·m or N, s). A reversed servo's CW/CCW are
 mapped by the bus device; here a *positive error* means the setpoint lies at larger q.
@@ -19,7 +21,13 @@ duty, clipped by the torque limit (the firmware's current limit, felt when the j
 back-driven). Duty 0 with torque on brakes (the bridge shorts the motor: −K²/R·q̇); torque
 off or an overload trip leaves the motor open: no torque at all.
 
-**Friction**: −b·q̇ − c·tanh(q̇/v_s). The tanh smooths Coulomb friction's sign so the 1 kHz
+**A generic actuator** (ACT_NONE with P_STALL > 0, or with friction): no motor law; the
+input torque is its command, clipped to ±effort (P_STALL; 0 = no limit), and it feels the
+same friction law as a servo with its own b and c (joint side) and v_s =
+:data:`GENERIC_SMOOTH` (it has no back-EMF damping to match).
+
+**Friction**: −b·q̇ − c·tanh(q̇/v_s), c the Coulomb magnitude on the side q̇ moves
+(P_COULOMB, P_COULOMB_NEG: equal for a servo). The tanh smooths Coulomb friction's sign so the 1 kHz
 explicit step stays stable: its slope at rest, c/v_s, is set equal to the motor's own
 back-EMF damping K²/R = τs/ω0 (v_s = c·ω0/τs, column P_SMOOTH), so friction at most doubles
 the damping a step must resolve, and the largest stable step is at worst halved. A joint
@@ -71,15 +79,16 @@ from numpy.typing import NDArray
 from armlab.kinematics.kernels import kernel
 
 __all__ = [
-    "ACT_BOARD_AXIS", "ACT_COMPLIANCE", "ACT_NONE", "ACT_PID", "NP", "NR", "NS",
-    "OVERLOAD_SPEED", "P_BACK_EMF", "P_COULOMB", "P_DAMPING", "P_NOISE", "P_NO_LOAD",
+    "ACT_BOARD_AXIS", "ACT_COMPLIANCE", "ACT_NONE", "ACT_PID", "GENERIC_SMOOTH", "NP", "NR",
+    "NS", "OVERLOAD_SPEED", "P_BACK_EMF", "P_COULOMB", "P_COULOMB_NEG", "P_DAMPING",
+    "P_NOISE", "P_NO_LOAD",
     "P_RESISTANCE", "P_SAMPLE", "P_SMOOTH", "P_STALL", "P_VISCOUS", "P_VOLTAGE",
     "R_GOAL", "R_KD", "R_KI", "R_KP", "R_MARGIN_NEG", "R_MARGIN_POS", "R_OVERLOAD_TIME",
     "R_PUNCH", "R_SHUTDOWN_ON_OVERLOAD", "R_SLOPE_NEG", "R_SLOPE_POS", "R_SPEED_CAP",
     "R_TORQUE_ENABLE", "R_TORQUE_LIMIT", "S_DUTY", "S_HELD", "S_INTEGRAL",
     "S_LAST_SPEED", "S_MOTOR_TORQUE", "S_NEXT_SAMPLE", "S_NOISE_INDEX", "S_OVERLOADED",
     "S_OVER_SINCE", "S_READING", "S_SETPOINT", "S_SETPOINT_RATE", "S_TRIPPED",
-    "servo_control", "servo_torque",
+    "add_input", "servo_control", "servo_torque",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -89,10 +98,11 @@ ACT_NONE, ACT_COMPLIANCE, ACT_PID, ACT_BOARD_AXIS = 0, 1, 2, 3
 
 #: columns of ``params (n, NP)``, read-only: the motor's rating (V; N·m or N; rad/s or
 #: m/s), K (V·s/unit), R (Ω), friction b (per unit/s) and c, the tanh's speed scale v_s,
-#: the damping at rest K²/R + b + c/v_s, the sensor's period (s) and noise σ (units)
+#: the damping at rest K²/R + b + c/v_s, the sensor's period (s) and noise σ (units),
+#: and c when moving negatively (P_COULOMB is c when moving positively)
 (P_VOLTAGE, P_STALL, P_NO_LOAD, P_BACK_EMF, P_RESISTANCE, P_VISCOUS, P_COULOMB, P_SMOOTH,
- P_DAMPING, P_SAMPLE, P_NOISE) = range(11)
-NP = 11
+ P_DAMPING, P_SAMPLE, P_NOISE, P_COULOMB_NEG) = range(12)
+NP = 12
 
 #: columns of ``regs (n, NR)``, what the bus writes (SI, joint space; see ServoBank)
 (R_TORQUE_ENABLE, R_GOAL, R_SPEED_CAP, R_MARGIN_POS, R_MARGIN_NEG, R_SLOPE_POS,
@@ -109,6 +119,11 @@ NR = 14
  S_TRIPPED, S_INTEGRAL, S_READING, S_NEXT_SAMPLE, S_NOISE_INDEX, S_HELD,
  S_LAST_SPEED) = range(13)
 NS = 13
+
+#: a generic actuator's Coulomb smoothing speed v_s (rad/s; m/s): 1 % of its Coulomb
+#: torque is left at 0.025 rad/s (~1.4 deg/s), and a joint it brakes comes to rest within
+#: about v_s of 0 instead of chattering about it at the step
+GENERIC_SMOOTH = 0.01
 
 #: fraction of the no-load speed below which a saturated drive counts as stalled
 OVERLOAD_SPEED = 0.05
@@ -252,13 +267,10 @@ def servo_torque(kind: NDArray[np.int64], params: FloatArray, regs: FloatArray,
     """Each joint's actuator torque (N·m or N) at speeds ``qd`` (n,), the duty held, into
     ``tau`` (n,); the drive's part goes to ``state[:, S_MOTOR_TORQUE]``."""
     for i in range(kind.shape[0]):
-        if kind[i] == ACT_NONE:
-            tau[i] = 0.0
-            state[i, S_MOTOR_TORQUE] = 0.0
-            continue
         v = qd[i]
         motor = 0.0
-        if regs[i, R_TORQUE_ENABLE] != 0.0 and state[i, S_TRIPPED] == 0.0:
+        if kind[i] != ACT_NONE and regs[i, R_TORQUE_ENABLE] != 0.0 and \
+                state[i, S_TRIPPED] == 0.0:
             k = params[i, P_BACK_EMF]
             motor = k / params[i, P_RESISTANCE] * (state[i, S_DUTY] * params[i, P_VOLTAGE]
                                                     - k * v)
@@ -266,6 +278,21 @@ def servo_torque(kind: NDArray[np.int64], params: FloatArray, regs: FloatArray,
             motor = min(max(motor, -most), most)
         friction = params[i, P_VISCOUS] * v
         if params[i, P_SMOOTH] > 0.0:
-            friction += params[i, P_COULOMB] * math.tanh(v / params[i, P_SMOOTH])
+            c = params[i, P_COULOMB] if v >= 0.0 else params[i, P_COULOMB_NEG]
+            friction += c * math.tanh(v / params[i, P_SMOOTH])
         state[i, S_MOTOR_TORQUE] = motor
         tau[i] = motor - friction
+
+
+@kernel(cache=True)
+def add_input(kind: NDArray[np.int64], params: FloatArray, tau_in: FloatArray,
+              tau: FloatArray) -> None:
+    """Add the input torque ``tau_in`` (n,) to the drives' ``tau`` (n,): an ACT_NONE
+    joint's input is its actuator's command, saturated at ±P_STALL (its effort; 0: no
+    limit); on a driven joint it is an outside torque, added whole."""
+    for i in range(kind.shape[0]):
+        u = tau_in[i]
+        most = params[i, P_STALL]
+        if kind[i] == ACT_NONE and most > 0.0:
+            u = min(max(u, -most), most)
+        tau[i] += u

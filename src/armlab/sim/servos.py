@@ -9,7 +9,8 @@ laws on these arrays from its compiled loop; :meth:`ServoBank.control` and
 
 Which law drives a joint: a Dynamixel with the catalog's ``controller = "compliance"``
 (AX/RX) takes ACT_COMPLIANCE, ``"pid"`` (MX/X) ACT_PID, the board-driven prismatic axis
-ACT_BOARD_AXIS, anything else ACT_NONE (torque input only).
+ACT_BOARD_AXIS, anything else ACT_NONE (torque input only). A generic actuator is ACT_NONE
+with its effort as P_STALL (the input torque saturates there) and its friction.
 
 Registers at construction are the servos' power-up values: torque enabled, goal = home,
 compliance margin 1 position unit and slope 32 units on both sides, punch 32/1023, torque
@@ -67,6 +68,7 @@ def _motor_row(voltage: float, stall: float, no_load: float, viscous: float,
     row[laws.P_VOLTAGE], row[laws.P_STALL], row[laws.P_NO_LOAD] = voltage, stall, no_load
     row[laws.P_BACK_EMF], row[laws.P_RESISTANCE] = back_emf, back_emf * voltage / stall
     row[laws.P_VISCOUS], row[laws.P_COULOMB], row[laws.P_SMOOTH] = viscous, coulomb, smooth
+    row[laws.P_COULOMB_NEG] = coulomb
     row[laws.P_DAMPING] = stall / no_load + viscous + (stall / no_load if coulomb > 0 else 0.0)
     return row
 
@@ -141,6 +143,14 @@ class ServoBank:
                                    0.0, BOARD_COULOMB if friction else 0.0)
             params[i, laws.P_SAMPLE], params[i, laws.P_NOISE] = SENSOR_PERIOD, SENSOR_NOISE
             regs[laws.R_KP], regs[laws.R_KI] = BOARD_GAINS
+            return
+        if joint.drive is not None:
+            drive = joint.drive
+            params[i, laws.P_STALL] = 0.0 if drive.effort is None else drive.effort
+            if friction:
+                params[i, laws.P_VISCOUS] = drive.viscous
+                params[i, laws.P_COULOMB], params[i, laws.P_COULOMB_NEG] = drive.coulomb
+                params[i, laws.P_SMOOTH] = laws.GENERIC_SMOOTH
             return
         if joint.servo is None:
             return
