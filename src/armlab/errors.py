@@ -167,16 +167,19 @@ class OutOfReachError(IKError):
 
 
 class InsideInnerLimitError(IKError):
-    """The target is closer to the shoulder than the folded arm allows."""
+    """The target is closer to the shoulder than the folded arm allows (or, ``origin`` =
+    "base axis", closer to the first joint's axis than the shoulder's offset along the
+    second joint's axis)."""
 
     def __init__(self, *, robot: str, distance: float, reach: float, point: str,
-                 target_index: int | None = None):
+                 target_index: int | None = None, origin: str = "shoulder"):
         self.distance = distance
         self.reach = reach
         self.shortfall = reach - distance
+        self.origin = origin
         super().__init__(
             f"target inside the inner limit: the {point} is {format_length(distance)} from the "
-            f"shoulder, {format_length(self.shortfall)} inside the minimum reach "
+            f"{origin}, {format_length(self.shortfall)} inside the minimum reach "
             f"{format_length(reach)}",
             robot=robot, target_index=target_index)
 

@@ -36,6 +36,8 @@ FloatArray = NDArray[np.float64]
 
 #: reach status per target
 REACHABLE, BEYOND_REACH, INSIDE_INNER, INVALID_TARGET = 0, 1, 2, 3
+#: the wrist point nearer the base axis than a shoulder offset along joint 2 allows
+INSIDE_AXIS = 4
 
 # a target this far (m) beyond the outer or inside the inner reach is clipped onto it
 REACH_TOL = 1e-10
@@ -47,6 +49,7 @@ ELBOW_TOL = 1e-13
 __all__ = [
     "BEYOND_REACH",
     "ELBOW_TOL",
+    "INSIDE_AXIS",
     "INSIDE_INNER",
     "INVALID_TARGET",
     "REACHABLE",
@@ -278,14 +281,15 @@ def finish_target(phi: FloatArray, ok: NDArray[np.bool_], P: FloatArray, lower: 
                     v += two_pi
                 if v > math.pi or v <= -math.pi:
                     v = _wrap_pi(v)
-                if v < lo and v + two_pi <= hi:
+                # within tol of the far limit counts (a limit at +225° is −135° + 2π)
+                if v < lo and v + two_pi <= hi + tol:
                     v += two_pi
-                elif v > hi and v - two_pi >= lo:
+                elif v > hi and v - two_pi >= lo - tol:
                     v -= two_pi
                 # a range of a turn or more holds v ± 2π too: take the one nearest q_near
-                if v + two_pi <= hi and abs(v + two_pi - qn[i]) < abs(v - qn[i]):
+                if v + two_pi <= hi + tol and abs(v + two_pi - qn[i]) < abs(v - qn[i]):
                     v += two_pi
-                elif v - two_pi >= lo and abs(v - two_pi - qn[i]) < abs(v - qn[i]):
+                elif v - two_pi >= lo - tol and abs(v - two_pi - qn[i]) < abs(v - qn[i]):
                     v -= two_pi
             if abs(v - lo) <= tol:
                 v = lo

@@ -1,10 +1,17 @@
-"""Closed-form IK of the PUMA family (6 revolute joints, spherical wrist), compiled.
+"""Closed-form IK of 6R arms with a spherical wrist (the PUMA family), compiled.
 
-DH shape (d, a, α): (l1, 0, −90°), (0, l2, 0), (0, 0, 90°), (l3, 0, −90°), (0, 0, 90°),
-(l4, 0, 0). Kinematic decoupling as the founding document solves it: the wrist centre Pm = P −
-l4·z6 fixes θ1 (two shoulder branches), then θ2, θ3 from the planar shoulder-elbow triangle (two
-elbow branches); R36 = R03ᵀ·R is RotZ(φ4)·RotY(φ5)·RotZ(φ6) (row 4's RotX(−90°) and
-row 5's RotX(90°) conjugate RotZ(φ5) into RotY(φ5)), which gives the two wrist branches.
+DH shape: joint 2 perpendicular to joint 1 (α1 = ±90°), joints 2 and 3 parallel
+(α2 = 0° or 180°), a spherical wrist (rows 4 and 5: a = 0, d5 = 0, α = ±90°); any other
+entry is free: the shoulder offsets a1, d2 + d3, the elbow offset a3, any α3, d6, a6 and
+α6 (the shipped PUMA, the Puma 560, IRB 140, KR 5 are of it).
+
+Kinematic decoupling: the wrist centre Pw (see :mod:`._ik_spherical`) fixes θ1 (two
+shoulder branches, from the constant offset K = d2 + ε2·(d3 + d4·cos α3) of Pw along z1,
+ε2 = cos α2); in the plane of joints 2 and 3, Pw − O1 = a2·e(φ2) + L·e(φ2 + ε2·φ3 + β), the
+upper arm a2 and the forearm (a3, −ε2·d4·sin α3) of length L at angle β: a two-link arm
+(two elbow branches; "up" puts the elbow above the shoulder–wrist line). Since
+Rx(α2)·Rz(φ3) = Rz(ε2·φ3)·Rx(α2), R03 = Rz(φ1)·Rx(α1)·Rz(φ2 + ε2·φ3)·Rx(α2 + α3), and the
+wrist's ZYZ triple of R03ᵀ·R06 gives the two wrist branches.
 """
 
 from __future__ import annotations
@@ -15,38 +22,75 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armlab.kinematics._ik_common import (
+    INSIDE_AXIS,
+    INVALID_TARGET,
     REACHABLE,
-    SINGULAR_TOL,
+    ShapeError,
     drive,
-    match_template,
+    planar_2r,
     reach_status,
 )
-from armlab.kinematics.kernels import OFFSET, SIGN, A, D, kernel, sincos
+from armlab.kinematics._ik_spherical import (
+    A1,
+    ARM,
+    D1,
+    KS,
+    SA1,
+    axis_reach,
+    shoulder,
+    shoulder_geometry,
+    shoulder_rotation,
+    wrist_centre,
+    wrist_geometry,
+    wrist_pair,
+    wrist_rotation,
+)
+from armlab.kinematics.kernels import OFFSET, SIGN, kernel, sincos
 from armlab.model import RobotModel
+from armlab.units import angle_to_user
 
 FloatArray = NDArray[np.float64]
-HALF_PI = 0.5 * math.pi
 
 #: branch b = 4·shoulder + 2·elbow + wrist
 BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
                  for w in ("noflip", "flip"))
-#: (d, a, α) per row, m and rad; None = any length (must be nonzero)
-TEMPLATE = ((None, 0.0, -HALF_PI), (0.0, None, 0.0), (0.0, 0.0, HALF_PI), (None, 0.0, -HALF_PI),
-            (0.0, 0.0, HALF_PI), (None, 0.0, 0.0))
 POINT = "wrist centre"
+
+# the arm's entries of the geometry array, after the wrist's
+LA, LB, BETA, EPS2, SHIFT2, C23, S23 = range(ARM, ARM + 7)
 
 
 def geometry(model: RobotModel) -> FloatArray:
-    """The family's geometry for the kernel; raises ShapeError unless the DH table is of
-    this family's shape (here: exactly :data:`TEMPLATE`)."""
-    match_template(model.joints, TEMPLATE)
-    return np.zeros(1)
+    """The family's geometry for the kernel (indices above); raises ShapeError unless the
+    DH table is of this family's shape (see the module doc)."""
+    wrist = wrist_geometry(model)
+    for i in (1, 2):
+        if model.joints[i].prismatic:
+            raise ShapeError(f"joints[{i}].type", model.joints[i].kind.value,
+                             "expected revolute")
+    dh = [j.dh for j in model.joints]
+    if abs(math.sin(dh[1].alpha)) > 1e-12:
+        raise ShapeError("joints[1].dh.alpha", float(angle_to_user(dh[1].alpha)),
+                         "must be 0° or 180° (joints 2 and 3 parallel)")
+    eps2 = 1.0 if math.cos(dh[1].alpha) > 0 else -1.0
+    if abs(dh[1].a) < 1e-12:
+        raise ShapeError("joints[1].dh.a", dh[1].a, "must be nonzero (the upper arm)")
+    fx, fy = dh[2].a, -eps2 * dh[3].d * math.sin(dh[2].alpha)
+    if math.hypot(fx, fy) < 1e-12:
+        raise ShapeError("joints[3].dh.d", dh[3].d, "the forearm (joints[2].dh.a, "
+                         "joints[3].dh.d) must not be zero")
+    K = dh[1].d + eps2 * (dh[2].d + dh[3].d * math.cos(dh[2].alpha))
+    a23 = dh[1].alpha + dh[2].alpha
+    arm = [abs(dh[1].a), math.hypot(fx, fy),
+           math.atan2(fy, fx), eps2, 0.0 if dh[1].a > 0 else math.pi, math.cos(a23),
+           math.sin(a23)]
+    return np.array(wrist + shoulder_geometry(model, K) + arm)
 
 
 def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
-    """(inner, outer) distance of the wrist centre from the shoulder, m."""
-    l2, l3 = P[A, 1], P[D, 3]
-    return abs(l2 - l3), l2 + l3
+    """(inner, outer) distance of the wrist centre from the shoulder (joint 2's axis), m."""
+    la, lb = G[LA], G[LB]
+    return abs(la - lb), la + lb
 
 
 @kernel(cache=True)
@@ -67,94 +111,72 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
               ok: NDArray[np.bool_], singular: NDArray[np.bool_], ori: FloatArray,
               W: FloatArray) -> tuple[int, float]:
     """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
-    returns (reach status, distance of the reach point). ``W`` is 3×3 scratch."""
-    l1, l2, l3, l4 = P[D, 0], P[A, 1], P[D, 3], P[D, 5]
-    wx = M[0, 3] - l4 * M[0, 2]
-    wy = M[1, 3] - l4 * M[1, 2]
-    wz = M[2, 3] - l4 * M[2, 2]
-    rho = math.hypot(wx, wy)
-    h = wz - l1
-    dist = math.hypot(rho, h)
-    status = reach_status(finite, dist, l2, l3)
-    if status != REACHABLE:
-        return status, dist
+    returns (reach status, distance of the reach point: the front shoulder's).
+    ``W`` is (3, 3, 3) scratch."""
+    wx, wy, wz = wrist_centre(M, G)
+    front, back, u, shoulder_singular, around = shoulder(
+        wx, wy, G[KS], P[SIGN, 0] * qn[0] + P[OFFSET, 0])
+    y = G[SA1] * (wz - G[D1])
+    if not finite:
+        return INVALID_TARGET, 0.0
+    if not around:      # inside the cylinder of radius |K| about the base axis
+        return INSIDE_AXIS, math.hypot(wx, wy)
     ori[:] = 0.0   # a 6-DOF arm honours the whole orientation
-    shoulder_singular = rho < SINGULAR_TOL
-    if shoulder_singular:
-        phi1 = P[SIGN, 0] * qn[0] + P[OFFSET, 0]
-        c1, s1 = math.cos(phi1), math.sin(phi1)
-    else:
-        phi1 = math.atan2(wy, wx)
-        c1, s1 = wx / rho, wy / rho
+    R = W[0]
+    wrist_rotation(M, G, R)
     phi4_near = P[SIGN, 3] * qn[3] + P[OFFSET, 3]
-    # the shoulder-elbow triangle, in angles from the vertical (ψ2 = φ2 + 90°,
-    # ψ3 = φ3 − 90°): ρ = l2 sin ψ2 + l3 sin ψ23, h = l2 cos ψ2 + l3 cos ψ23
-    cos3 = min(1.0, max(-1.0, (rho * rho + h * h - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
-    psi3 = math.acos(cos3)
-    s3 = math.sin(psi3)
-    elbow_singular = s3 < SINGULAR_TOL
-    beta = math.atan2(l3 * s3, l2 + l3 * cos3)
-    gamma_front = math.atan2(rho, h)
+    first_status, first_dist, reached = REACHABLE, 0.0, False
     for s in range(2):
-        gamma = gamma_front if s == 0 else -gamma_front   # atan2(−ρ, h)
-        cs1 = c1 if s == 0 else -c1
-        ss1 = s1 if s == 0 else -s1
-        for e in range(2):
-            # elbow up: ψ3 > 0 on the front shoulder, ψ3 < 0 on the back one
-            sgn = 1.0 if s == e else -1.0
-            b = 4 * s + 2 * e
-            phi[b, 0] = phi1 + s * math.pi
-            phi[b, 1] = gamma - sgn * beta - 0.5 * math.pi
-            phi[b, 2] = sgn * psi3 + 0.5 * math.pi
-            phi[b + 1, 0] = phi[b, 0]
-            phi[b + 1, 1] = phi[b, 1]
-            phi[b + 1, 2] = phi[b, 2]
-            for w in range(2):
-                ok[b + w] = True
-                singular[b + w] = shoulder_singular or elbow_singular
-            # R03 = RotZ(φ1)·RotX(−90°)·RotZ(φ23)·RotX(90°); R36 = R03ᵀ·R
-            s23, c23 = sincos(phi[b, 1] + phi[b, 2])
-            u0 = cs1 * M[0, 0] + ss1 * M[1, 0]
-            u1 = cs1 * M[0, 1] + ss1 * M[1, 1]
-            u2 = cs1 * M[0, 2] + ss1 * M[1, 2]
-            r00 = c23 * u0 - s23 * M[2, 0]
-            r01 = c23 * u1 - s23 * M[2, 1]
-            r02 = c23 * u2 - s23 * M[2, 2]
-            r10 = -ss1 * M[0, 0] + cs1 * M[1, 0]
-            r11 = -ss1 * M[0, 1] + cs1 * M[1, 1]
-            r12 = -ss1 * M[0, 2] + cs1 * M[1, 2]
-            r22 = s23 * u2 + c23 * M[2, 2]
-            wrist_singular = _wrist(r00, r01, r02, r10, r11, r12, r22, phi4_near, phi[b])
-            # the flipped wrist: RotZ(φ4+π)·RotY(−φ5)·RotZ(φ6+π) is the same rotation
-            phi[b + 1, 3] = phi[b, 3] + math.pi
-            phi[b + 1, 4] = -phi[b, 4]
-            phi[b + 1, 5] = phi[b, 5] + math.pi
-            if wrist_singular:
-                singular[b] = True
-                singular[b + 1] = True
-    return REACHABLE, dist
+        x = (u if s == 0 else -u) - G[A1]
+        r = math.hypot(x, y)
+        st = reach_status(True, r, G[LA], G[LB])
+        if s == 0:
+            first_status, first_dist = st, r
+        for b in range(4 * s, 4 * s + 4):
+            ok[b] = st == REACHABLE
+        if st != REACHABLE:
+            continue
+        reached = True
+        _shoulder_branches(front if s == 0 else back, s, x, y, R, G, W[1], phi4_near,
+                           shoulder_singular, phi, singular)
+    return (REACHABLE if reached else first_status), first_dist
 
 
 @kernel(cache=True, inline="always")
-def _wrist(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
-           r22: float, phi4_near: float, out: FloatArray) -> bool:
-    """(φ4, φ5, φ6) of R36 = RotZ(φ4)·RotY(φ5)·RotZ(φ6) with φ5 ≥ 0 into out[3:6].
+def _shoulder_branches(phi1: float, s: int, x: float, y: float, R: FloatArray,
+                       G: FloatArray, U: FloatArray, phi4_near: float,
+                       shoulder_singular: bool, phi: FloatArray,
+                       singular: NDArray[np.bool_]) -> None:
+    """The four branches 4s .. 4s + 3 of shoulder s at φ1, the wrist centre at (x, y) in
+    the arm's plane; ``U`` is 3×3 scratch."""
+    shoulder_rotation(phi1, R, G, U)
+    sa1 = G[SA1]
+    ca, sa = G[C23], G[S23]
+    for e in range(2):
+        # elbow up: the turn at the elbow is clockwise seen with the arm's plane's
+        # vertical up, which is t2 < 0 times sin α1, reversed on the back shoulder
+        sgn = -sa1 * (1.0 if s == 0 else -1.0) * (1.0 if e == 0 else -1.0)
+        t1, t2, elbow_singular = planar_2r(x, y, G[LA], G[LB], sgn)
+        b = 4 * s + 2 * e
+        t1 += G[SHIFT2]
+        phi[b, 0] = phi1
+        phi[b, 1] = t1
+        phi[b, 2] = G[EPS2] * (t2 - G[BETA])
+        phi[b + 1, 0] = phi1
+        phi[b + 1, 1] = t1
+        phi[b + 1, 2] = phi[b, 2]
+        s23, c23 = sincos(t1 + t2 - G[BETA])
+        # V = Rx(α2 + α3)ᵀ·Rz(φ2 + ε2·φ3)ᵀ·U = R03ᵀ·R06·C, the entries the wrist needs
+        y10 = -s23 * U[0, 0] + c23 * U[1, 0]
+        y11 = -s23 * U[0, 1] + c23 * U[1, 1]
+        y12 = -s23 * U[0, 2] + c23 * U[1, 2]
+        wrist_singular = wrist_pair(
+            c23 * U[0, 0] + s23 * U[1, 0], c23 * U[0, 1] + s23 * U[1, 1],
+            c23 * U[0, 2] + s23 * U[1, 2], ca * y10 + sa * U[2, 0], ca * y11 + sa * U[2, 1],
+            ca * y12 + sa * U[2, 2], -sa * y12 + ca * U[2, 2], G, phi4_near, phi, b)
+        flag = shoulder_singular or elbow_singular or wrist_singular
+        singular[b] = flag
+        singular[b + 1] = flag
 
-    φ4 = atan2(r12, r02) is ill-conditioned as sin φ5 → 0, but only its product with
-    sin φ5 matters there; φ6 comes from the well-conditioned sum φ4 + φ6 =
-    atan2(r10 − r01, r00 + r11) (or the difference, near φ5 = π), so the rotation stays
-    exact. At the singularity φ4 keeps its q_near value. Returns True when singular.
-    """
-    sb = math.hypot(r02, r12)
-    singular = sb < SINGULAR_TOL
-    a = phi4_near if singular else math.atan2(r12, r02)
-    out[3] = a
-    out[4] = math.atan2(sb, r22)
-    if r22 >= 0.0:
-        out[5] = math.atan2(r10 - r01, r00 + r11) - a
-    else:
-        out[5] = a - math.atan2(-(r10 + r01), r11 - r00)
-    return singular
 
-
-__all__ = ["BRANCHES", "POINT", "TEMPLATE", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "axis_reach", "geometry", "reach", "solve"]

@@ -14,7 +14,8 @@ table not of its shape is a :class:`~armlab.errors.ModelError` naming the row), 
 A family module provides ``BRANCHES`` (the labels of its solutions), ``POINT`` (what
 its reach is measured at), ``geometry(model)`` (the float64 array its kernel reads,
 or :class:`~armlab.kinematics._ik_common.ShapeError` naming the row that does not fit),
-``reach(P, G)`` (inner, outer distance) and the compiled ``solve`` kernel
+``reach(P, G)`` (inner, outer distance; a family whose kernel reports status 4 also
+``axis_reach(G)``, the least distance from the base axis) and the compiled ``solve`` kernel
 (:func:`~armlab.kinematics._ik_common.drive` with its branches).
 """
 
@@ -43,8 +44,15 @@ from armlab.kinematics import (
     _ik_parallel,
     _ik_puma,
     _ik_scara,
+    _ik_stanford,
 )
-from armlab.kinematics._ik_common import BEYOND_REACH, INSIDE_INNER, INVALID_TARGET, ShapeError
+from armlab.kinematics._ik_common import (
+    BEYOND_REACH,
+    INSIDE_AXIS,
+    INSIDE_INNER,
+    INVALID_TARGET,
+    ShapeError,
+)
 from armlab.kinematics.fk import joint_array
 from armlab.kinematics.kernels import Packed, packed
 from armlab.model import RobotModel
@@ -64,6 +72,7 @@ FAMILIES: dict[str, ModuleType] = {
     "anthropomorphic4": _ik_anthropomorphic4,
     "puma": _ik_puma,
     "ur": _ik_parallel,
+    "stanford": _ik_stanford,
 }
 #: the model file's ``ik`` values beside the families' names
 AUTO, NUMERIC = "auto", "numeric"
@@ -85,7 +94,8 @@ class IKSolutions:
     not exist (``valid`` False) and ``branches`` the k_max labels of the columns.
     ``within_limits``, ``orientation_error`` (rad the arm could not honour; 0 when exact)
     and ``singular`` have the leading shape of ``q`` without ``n``. ``status`` (batch:
-    ``(N,)``) is 0 (reachable), 1 (beyond reach) or 2 (inside the inner limit).
+    ``(N,)``) is 0 (reachable), 1 (beyond reach), 2 (inside the inner limit) or 4 (the wrist
+    point nearer the base axis than a shoulder offset allows).
     """
 
     robot: str
@@ -371,6 +381,10 @@ def _reach_error(solver: ClosedFormSolver, status: int, distance: float,
     if status == BEYOND_REACH:
         return OutOfReachError(robot=name, distance=distance, reach=solver.outer_reach,
                                point=point, target_index=index)
+    if status == INSIDE_AXIS:
+        return InsideInnerLimitError(robot=name, distance=distance,
+                                     reach=solver.kernel.axis_reach(solver.geometry),
+                                     point=point, target_index=index, origin="base axis")
     assert status == INSIDE_INNER
     return InsideInnerLimitError(robot=name, distance=distance, reach=solver.inner_reach,
                                  point=point, target_index=index)

@@ -79,8 +79,8 @@ __all__ = ["SHIPPED_ROBOTS", "load_model", "model_from_text", "model_path", "rea
 SHIPPED_ROBOTS = ("scara", "anthropomorphic", "puma")
 #: ``[robot] ik``: "auto" (the default: the closed-form family the DH table's shape has,
 #: if any), a family's name (forced), or "numeric"; the families are armlab.kinematics'
-IK_FAMILIES = ("auto", "scara", "anthropomorphic", "anthropomorphic4", "puma", "ur",
-               "numeric")
+IK_FAMILIES = ("auto", "scara", "anthropomorphic", "anthropomorphic4", "puma", "stanford",
+               "ur", "numeric")
 _DH_KEYS = ("d", "theta", "a", "alpha")
 #: ``[robot] dh``: the rows' convention; "modified" (Craig) rows load as the equivalent
 #: standard ones (armlab.model._modified), the kernels' one convention

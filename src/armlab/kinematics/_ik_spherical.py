@@ -1,0 +1,179 @@
+"""The pieces the spherical-wrist families share: the shoulder angle θ1 and the wrist.
+
+A spherical wrist: rows 4 and 5 with a = 0 (and d5 = 0) and α = ±90°, so axes 4, 5 and 6
+meet at the wrist centre, the origin of frames 4 and 5. The wrist centre is then
+Pw = P − d6·z5 − a6·x6 (z5 = R06·(0, sin α6, cos α6)), and decoupling solves the arm
+(rows 1–3) for Pw and the wrist for the rotation R36 = R03ᵀ·R06.
+
+Wrist: R36·Rx(α6)ᵀ = Rz(φ4)·Rx(α4)·Rz(φ5)·Rx(α5)·Rz(φ6). With α4 = σ4·90°,
+Rx(α4)·Rz(φ5)·Rx(−α4) = RotY(−σ4·φ5); when α5 = α4 the remaining Rx(2α4) = Rx(π) moves
+through Rz(φ6) as Rz(−φ6)·Rx(π). So R36·C = Rz(φ4)·RotY(κ5·φ5)·Rz(κ6·φ6) with the
+constant C = Rx(γ), γ = −α6 (− π when α5 = α4), κ5 = −σ4, κ6 = ±1: a ZYZ Euler triple,
+two wrist branches (the flip: φ4 + π, −φ5, φ6 + π of the triple).
+
+Shoulder: with joint 2 perpendicular to joint 1 (α1 = ±90°), the wrist centre's
+component along z1 = sin α1·(s1, −c1, 0) is a constant K of the table (shoulder offsets),
+so s1·wx − c1·wy = K·sin α1: θ1 = atan2(wy, wx) + atan2(K·sin α1, ±u) with
+u = √(ρ² − K²) the wrist centre's distance in front of the shoulder along x1 ("front":
++u, "back": −u). ρ < |K| is out of reach (inside the cylinder of radius |K| about the base
+axis); u = 0 is the shoulder singularity (θ1 free when K = 0, from q_near).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from armlab.kinematics._ik_common import REACH_TOL, SINGULAR_TOL, ShapeError
+from armlab.kinematics.kernels import kernel, sincos
+from armlab.model import RobotModel
+from armlab.units import angle_to_user
+
+FloatArray = NDArray[np.float64]
+HALF_PI = 0.5 * math.pi
+
+#: the wrist's entries at the start of a spherical family's geometry array
+W_D6, W_A6, W_SA6, W_CA6, W_CG, W_SG, W_K5, W_K6 = range(8)
+WRIST_SIZE = 8
+#: then the shoulder's: K·sin α1, sin α1, a1, d1; a family's own entries start at ARM
+KS, SA1, A1, D1 = range(WRIST_SIZE, WRIST_SIZE + 4)
+ARM = WRIST_SIZE + 4
+# a squared ratio this close to its bound is on it (√ of rounding error would leave ~1e-8)
+SNAP = 1e-13
+
+__all__ = ["A1", "ARM", "D1", "KS", "SA1", "SNAP", "WRIST_SIZE", "axis_reach", "check_right_angle",
+           "check_zero", "shoulder", "shoulder_geometry", "shoulder_rotation", "wrist_centre",
+           "wrist_geometry", "wrist_pair", "wrist_rotation"]
+
+
+def check_right_angle(model: RobotModel, i: int) -> float:
+    """σ = sin α of row i, which must be ±90° (ShapeError otherwise)."""
+    s = math.sin(model.joints[i].dh.alpha)
+    if abs(abs(s) - 1.0) > 1e-12:
+        raise ShapeError(f"joints[{i}].dh.alpha", float(angle_to_user(model.joints[i].dh.alpha)),
+                         "must be ±90°")
+    return 1.0 if s > 0 else -1.0
+
+
+def check_zero(model: RobotModel, i: int, key: str) -> None:
+    got = getattr(model.joints[i].dh, key)
+    if abs(got) > 1e-12:
+        raise ShapeError(f"joints[{i}].dh.{key}", got, "must be 0 (a spherical wrist)")
+
+
+def wrist_geometry(model: RobotModel) -> list[float]:
+    """The wrist's part of the geometry (rows 4–6 of a 6-joint table; ShapeError when
+    the wrist is not spherical or a wrist joint is prismatic)."""
+    if model.n != 6:
+        raise ShapeError("joints", model.n, f"{model.n} joints, expected 6")
+    for i in (3, 4, 5):
+        if model.joints[i].prismatic:
+            raise ShapeError(f"joints[{i}].type", model.joints[i].kind.value,
+                             "expected revolute (a spherical wrist)")
+    check_zero(model, 3, "a")
+    check_zero(model, 4, "a")
+    check_zero(model, 4, "d")
+    s4, s5 = check_right_angle(model, 3), check_right_angle(model, 4)
+    last = model.joints[5].dh
+    gamma = -last.alpha - (math.pi if s5 == s4 else 0.0)
+    return [last.d, last.a, math.sin(last.alpha), math.cos(last.alpha), math.cos(gamma),
+            math.sin(gamma), -s4, 1.0 if s5 != s4 else -1.0]
+
+
+def axis_reach(G: FloatArray) -> float:
+    """The least distance of the wrist centre from the base axis, |K| (m)."""
+    return float(abs(G[KS]))
+
+
+def shoulder_geometry(model: RobotModel, K: float) -> list[float]:
+    """The shoulder's part of the geometry: row 1 with α1 = ±90° (ShapeError otherwise),
+    K the wrist centre's constant offset along z1."""
+    if model.joints[0].prismatic:
+        raise ShapeError("joints[0].type", model.joints[0].kind.value, "expected revolute")
+    sa1 = check_right_angle(model, 0)
+    return [K * sa1, sa1, model.joints[0].dh.a, model.joints[0].dh.d]
+
+
+@kernel(cache=True, inline="always")
+def shoulder_rotation(phi1: float, R: FloatArray, G: FloatArray, U: FloatArray) -> None:
+    """U = Rx(α1)ᵀ·Rz(φ1)ᵀ·R (3×3; cos α1 = 0)."""
+    s1, c1 = sincos(phi1)
+    sa1 = G[SA1]
+    for col in range(3):
+        r0 = R[0, col]
+        r1 = R[1, col]
+        U[0, col] = c1 * r0 + s1 * r1
+        U[1, col] = sa1 * R[2, col]
+        U[2, col] = -sa1 * (c1 * r1 - s1 * r0)
+
+
+@kernel(cache=True, inline="always")
+def wrist_centre(M: FloatArray, G: FloatArray) -> tuple[float, float, float]:
+    """Pw = P − d6·z5 − a6·x6 of the flange pose M (frame 0)."""
+    d6, a6, sa, ca = G[W_D6], G[W_A6], G[W_SA6], G[W_CA6]
+    wx = M[0, 3] - d6 * (sa * M[0, 1] + ca * M[0, 2]) - a6 * M[0, 0]
+    wy = M[1, 3] - d6 * (sa * M[1, 1] + ca * M[1, 2]) - a6 * M[1, 0]
+    wz = M[2, 3] - d6 * (sa * M[2, 1] + ca * M[2, 2]) - a6 * M[2, 0]
+    return wx, wy, wz
+
+
+@kernel(cache=True, inline="always")
+def wrist_rotation(M: FloatArray, G: FloatArray, R: FloatArray) -> None:
+    """R = R06·C (3×3), the rotation whose R03ᵀ·R is the wrist's ZYZ triple."""
+    cg, sg = G[W_CG], G[W_SG]
+    for r in range(3):
+        m1 = M[r, 1]
+        m2 = M[r, 2]
+        R[r, 0] = M[r, 0]
+        R[r, 1] = cg * m1 + sg * m2
+        R[r, 2] = -sg * m1 + cg * m2
+
+
+@kernel(cache=True, inline="always")
+def shoulder(wx: float, wy: float, ks: float, phi1_near: float
+             ) -> tuple[float, float, float, bool, bool]:
+    """(θ1 front, θ1 back, u, singular, reachable) for the wrist centre (wx, wy) and
+    ``ks`` = K·sin α1 (see the module doc); θ1 front = φ1 from q_near when θ1 is free."""
+    rho2 = wx * wx + wy * wy
+    rho = math.sqrt(rho2)
+    if rho < abs(ks) - REACH_TOL:
+        return 0.0, 0.0, 0.0, False, False
+    u2 = rho2 - ks * ks
+    u = 0.0 if u2 <= SNAP * rho2 else math.sqrt(u2)
+    if rho < SINGULAR_TOL:
+        return phi1_near, phi1_near + math.pi, 0.0, True, True
+    azimuth = math.atan2(wy, wx)
+    front = azimuth + math.atan2(ks, u)
+    back = azimuth + math.atan2(ks, -u)
+    return front, back, u, u < SINGULAR_TOL, True
+
+
+@kernel(cache=True, inline="always")
+def wrist_pair(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
+               r22: float, G: FloatArray, phi4_near: float, phi: FloatArray, b: int) -> bool:
+    """The two wrist branches b (no flip) and b + 1 (flip) of the triple R03ᵀ·R06·C (its
+    entries r..) into phi[b, 3:6], phi[b + 1, 3:6]; True when the wrist is singular.
+
+    φ4 = atan2(r12, r02) is ill-conditioned as sin φ5 → 0, but only its product with
+    sin φ5 matters there; φ6 comes from the well-conditioned sum φ4 + φ6 =
+    atan2(r10 − r01, r00 + r11) (or the difference, near φ5 = π), so the rotation stays
+    exact. At the singularity φ4 keeps its q_near value.
+    """
+    sb = math.hypot(r02, r12)
+    singular = sb < SINGULAR_TOL
+    a = phi4_near if singular else math.atan2(r12, r02)
+    five = math.atan2(sb, r22)
+    if r22 >= 0.0:
+        six = math.atan2(r10 - r01, r00 + r11) - a
+    else:
+        six = a - math.atan2(-(r10 + r01), r11 - r00)
+    k5, k6 = G[W_K5], G[W_K6]
+    phi[b, 3] = a
+    phi[b, 4] = k5 * five
+    phi[b, 5] = k6 * six
+    phi[b + 1, 3] = a + math.pi
+    phi[b + 1, 4] = -k5 * five
+    phi[b + 1, 5] = k6 * (six + math.pi)
+    return singular
