@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import anchors
 import armlab
 from armlab.kinematics.targets import solve_automatic
+from armlab.model import from_toolbox, model_from_text
 from tables import print_table
 
 
@@ -117,6 +118,10 @@ def run(fk_batch: int, ik_batch: int) -> list[tuple[str, str, str, str, str]]:
     t_ib = _median(lambda: robot.ik(targets, all=True), 5, 1)
     out.append((f"IK batch {ik_batch:,}, all 8 branches", rate(ik_batch, t_ib),
                 rate(1, t_rtb_ik), "RTB ik_LM, one branch", f"{t_rtb_ik * ik_batch / t_ib:.0f}×"))
+    offsets, t_ob = _offset_arm_ik(ik_batch, rng)
+    out.append((f"IK batch {ik_batch:,}, all 8 branches, {offsets} (offsets)",
+                rate(ik_batch, t_ob), rate(1, t_rtb_ik), "RTB ik_LM, one branch (PUMA)",
+                f"{t_rtb_ik * ik_batch / t_ob:.0f}×"))
     t_num = _median(lambda: robot.ik_numeric(T1), 3, 20)
     out.append(("IK numeric (armlab LM), single", us(t_num), us(t_rtb_ik), "RTB ik_LM",
                 f"{t_rtb_ik / t_num:.2f}×"))
@@ -124,6 +129,18 @@ def run(fk_batch: int, ik_batch: int) -> list[tuple[str, str, str, str, str]]:
     t_auto = _median(lambda: solve_automatic(robot.model, xyz), 5, 500)
     out.append(("IK position only (automatic orientation)", us(t_auto), "", "", ""))
     return out
+
+
+def _offset_arm_ik(n: int, rng: np.random.Generator) -> tuple[str, float]:
+    """The Toolbox's Puma 560 (shoulder offset d3, elbow offset a3) through armlab's
+    converter: its name and the time of the closed form's every branch for n targets."""
+    from roboticstoolbox.models.DH import Puma560
+
+    model = model_from_text(from_toolbox(Puma560()))
+    arm = armlab.Robot(model)
+    targets = arm.fk(rng.uniform(arm.lower, arm.upper, (n, arm.n)))
+    arm.ik(targets[:100], all=True)
+    return model.name, _median(lambda: arm.ik(targets, all=True), 5, 1)
 
 
 def main() -> None:

@@ -290,6 +290,60 @@ def test_a_wrist_centre_inside_the_shoulder_offset_cylinder_is_refused() -> None
     T[:3, 3] = (0.1, 0.0, 0.8)          # the wrist centre (d6 = 0) 100 mm from the axis
     with pytest.raises(armlab.InsideInnerLimitError) as info:
         solve_ik(model, T)
-    assert str(info.value) == ("Puma560: target inside the inner limit: the wrist centre "
+    assert str(info.value) == (f"{model.name}: target inside the inner limit: the wrist centre "
                                "is 100.000 mm from the base axis, 50.050 mm inside the "
                                "minimum reach 150.050 mm")
+
+
+# ------------------------------------------------------------------ beyond the solver
+
+
+def _named(robot: armlab.Robot, q: FloatArray) -> dict[str, bool]:
+    report = robot.singularities(q)
+    return {c.name: c.singular for c in report.conditions}
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_named_singularities_follow_the_table(name: str) -> None:
+    """singularity_report's shoulder, elbow and wrist conditions at a generic
+    configuration (none) and at each constructed singularity (that one, the Jacobian's
+    rank down)."""
+    model = arm(name)
+    robot = armlab.Robot(model)
+    q = random_configurations(model, 1, seed=161)[0]
+    assert _named(robot, q) == {"shoulder": False, "elbow": False, "wrist": False}
+    wrist = q.copy()
+    wrist[4] = joint_of(model, 4, 0.0)
+    elbow = q.copy()
+    if name == "Stanford":      # the slide normal to the line to the wrist centre
+        elbow[2] = joint_of(model, 2, 0.0)
+    else:
+        elbow[2] = elbow_straight_angles(model)[0]
+    shoulder = next(m for m in (on_the_shoulder_singularity(model, p) for p in
+                                random_configurations(model, 50, seed=162)) if m is not None)
+    for which, at in (("wrist", wrist), ("elbow", elbow), ("shoulder", shoulder)):
+        named = _named(robot, at)
+        assert named[which], which
+        report = robot.singularities(at)
+        assert report.rank < report.full_rank, which
+
+
+def test_analytic_radii_only_where_the_formula_holds() -> None:
+    from armlab.trajectory import analytic_radii
+    assert analytic_radii(armlab.Robot(arm("puma"))) is not None
+    for name in ("Puma560", "IRB140", "KR5", "Stanford"):
+        assert analytic_radii(armlab.Robot(arm(name))) is None, name
+
+
+def test_the_automatic_orientation_keeps_the_roll_free_only_about_the_approach_axis() -> None:
+    """With α6 = 90° the last joint does not turn about the tool's approach axis: keeping
+    it at q_near would tilt the approach; the target's orientation is honoured instead."""
+    from armlab.kinematics.targets import solve_automatic, target_pose
+    model = arm("Puma560")
+    last = model.joints[5]
+    tilted = dataclasses.replace(model, joints=(*model.joints[:5], dataclasses.replace(
+        last, dh=dataclasses.replace(last.dh, alpha=math.pi / 2))))
+    xyz = np.array([0.45, 0.15, 0.3])
+    q = solve_automatic(tilted, xyz)
+    position, rotation = pose_errors(tilted, q, target_pose(tilted, xyz))
+    assert position < 1e-9 and rotation < 1e-9

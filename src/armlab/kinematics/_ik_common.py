@@ -63,6 +63,7 @@ __all__ = [
     "is_plain",
     "match_template",
     "planar_2r",
+    "planar_2r_both",
     "reach_status",
     "rotation_angle_of",
     "rotz_t_times",
@@ -230,6 +231,15 @@ def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
     x = la cos t1 + lb cos(t1 + t2), y = la sin t1 + lb sin(t1 + t2), t2's sign =
     ``elbow_sign``; the target must be within reach (clipped onto it if just outside).
     Third value: True at the stretched/folded singularity."""
+    base, spread, t2, singular = planar_2r_both(x, y, la, lb)
+    return base - elbow_sign * spread, elbow_sign * t2, singular
+
+
+@kernel(cache=True, inline="always")
+def planar_2r_both(x: float, y: float, la: float, lb: float
+                   ) -> tuple[float, float, float, bool]:
+    """Both elbows of :func:`planar_2r` at once: (base, spread, t2, singular) with
+    t2 ≥ 0; the elbow t2 has t1 = base − spread, the elbow −t2 has t1 = base + spread."""
     D = (x * x + y * y - la * la - lb * lb) / (2.0 * la * lb)
     D = min(1.0, max(-1.0, D))
     # D carries the rounding of x² + y² (~1e-16), and acos turns it into ~1e-8 rad at
@@ -238,10 +248,10 @@ def planar_2r(x: float, y: float, la: float, lb: float, elbow_sign: float
     singular = 1.0 - abs(D) < ELBOW_TOL
     if singular:
         D = 1.0 if D > 0.0 else -1.0
-    t2 = elbow_sign * math.acos(D)
+    t2 = math.acos(D)
     s2 = 0.0 if singular else math.sin(t2)
-    t1 = math.atan2(y, x) - math.atan2(lb * s2, la + lb * math.cos(t2))
-    return t1, t2, singular or abs(s2) < SINGULAR_TOL
+    spread = math.atan2(lb * s2, la + lb * math.cos(t2))
+    return math.atan2(y, x), spread, t2, singular or abs(s2) < SINGULAR_TOL
 
 
 @kernel(cache=True, inline="always")

@@ -27,7 +27,7 @@ from armlab.kinematics._ik_common import (
     REACHABLE,
     ShapeError,
     drive,
-    planar_2r,
+    planar_2r_both,
     reach_status,
 )
 from armlab.kinematics._ik_spherical import (
@@ -113,20 +113,21 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
     """Every branch of one target M (the flange in frame 0) into phi, ok, singular, ori;
     returns (reach status, distance of the reach point: the front shoulder's).
     ``W`` is (3, 3, 3) scratch."""
-    wx, wy, wz = wrist_centre(M, G)
-    front, back, u, shoulder_singular, around = shoulder(
-        wx, wy, G[KS], P[SIGN, 0] * qn[0] + P[OFFSET, 0])
-    y = G[SA1] * (wz - G[D1])
     if not finite:
         return INVALID_TARGET, 0.0
-    if not around:      # inside the cylinder of radius |K| about the base axis
-        return INSIDE_AXIS, math.hypot(wx, wy)
+    wx, wy, wz = wrist_centre(M, G)
+    phi1_near = P[SIGN, 0] * qn[0] + P[OFFSET, 0]
+    y = G[SA1] * (wz - G[D1])
     ori[:] = 0.0   # a 6-DOF arm honours the whole orientation
     R = W[0]
     wrist_rotation(M, G, R)
     phi4_near = P[SIGN, 3] * qn[3] + P[OFFSET, 3]
     first_status, first_dist, reached = REACHABLE, 0.0, False
     for s in range(2):
+        phi1, c1, s1, u, shoulder_singular, around = shoulder(wx, wy, G[KS], phi1_near,
+                                                               1.0 - 2.0 * s)
+        if not around:      # inside the cylinder of radius |K| about the base axis
+            return INSIDE_AXIS, math.hypot(wx, wy)
         x = (u if s == 0 else -u) - G[A1]
         r = math.hypot(x, y)
         st = reach_status(True, r, G[LA], G[LB])
@@ -137,33 +138,33 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
         if st != REACHABLE:
             continue
         reached = True
-        _shoulder_branches(front if s == 0 else back, s, x, y, R, G, W[1], phi4_near,
-                           shoulder_singular, phi, singular)
+        shoulder_rotation(c1, s1, R, G, W[1])
+        _shoulder_branches(phi1, s, x, y, W[1], G, phi4_near, shoulder_singular, phi,
+                           singular)
     return (REACHABLE if reached else first_status), first_dist
 
 
 @kernel(cache=True, inline="always")
-def _shoulder_branches(phi1: float, s: int, x: float, y: float, R: FloatArray,
-                       G: FloatArray, U: FloatArray, phi4_near: float,
-                       shoulder_singular: bool, phi: FloatArray,
-                       singular: NDArray[np.bool_]) -> None:
+def _shoulder_branches(phi1: float, s: int, x: float, y: float, U: FloatArray,
+                       G: FloatArray, phi4_near: float, shoulder_singular: bool,
+                       phi: FloatArray, singular: NDArray[np.bool_]) -> None:
     """The four branches 4s .. 4s + 3 of shoulder s at φ1, the wrist centre at (x, y) in
-    the arm's plane; ``U`` is 3×3 scratch."""
-    shoulder_rotation(phi1, R, G, U)
+    the arm's plane; ``U`` = Rx(α1)ᵀ·Rz(φ1)ᵀ·R06·C."""
     sa1 = G[SA1]
     ca, sa = G[C23], G[S23]
+    base, spread, turn, elbow_singular = planar_2r_both(x, y, G[LA], G[LB])
     for e in range(2):
         # elbow up: the turn at the elbow is clockwise seen with the arm's plane's
         # vertical up, which is t2 < 0 times sin α1, reversed on the back shoulder
         sgn = -sa1 * (1.0 if s == 0 else -1.0) * (1.0 if e == 0 else -1.0)
-        t1, t2, elbow_singular = planar_2r(x, y, G[LA], G[LB], sgn)
+        t2 = sgn * turn
+        t1 = base - sgn * spread      # the upper arm's direction: φ2, or φ2 + π if a2 < 0
         b = 4 * s + 2 * e
-        t1 += G[SHIFT2]
         phi[b, 0] = phi1
-        phi[b, 1] = t1
-        phi[b, 2] = G[EPS2] * (t2 - G[BETA])
+        phi[b, 1] = t1 + G[SHIFT2]
+        phi[b, 2] = G[EPS2] * (t2 - G[BETA] - G[SHIFT2])
         phi[b + 1, 0] = phi1
-        phi[b + 1, 1] = t1
+        phi[b + 1, 1] = phi[b, 1]
         phi[b + 1, 2] = phi[b, 2]
         s23, c23 = sincos(t1 + t2 - G[BETA])
         # V = Rx(α2 + α3)ᵀ·Rz(φ2 + ε2·φ3)ᵀ·U = R03ᵀ·R06·C, the entries the wrist needs

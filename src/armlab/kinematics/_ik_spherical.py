@@ -97,19 +97,6 @@ def shoulder_geometry(model: RobotModel, K: float) -> list[float]:
 
 
 @kernel(cache=True, inline="always")
-def shoulder_rotation(phi1: float, R: FloatArray, G: FloatArray, U: FloatArray) -> None:
-    """U = Rx(α1)ᵀ·Rz(φ1)ᵀ·R (3×3; cos α1 = 0)."""
-    s1, c1 = sincos(phi1)
-    sa1 = G[SA1]
-    for col in range(3):
-        r0 = R[0, col]
-        r1 = R[1, col]
-        U[0, col] = c1 * r0 + s1 * r1
-        U[1, col] = sa1 * R[2, col]
-        U[2, col] = -sa1 * (c1 * r1 - s1 * r0)
-
-
-@kernel(cache=True, inline="always")
 def wrist_centre(M: FloatArray, G: FloatArray) -> tuple[float, float, float]:
     """Pw = P − d6·z5 − a6·x6 of the flange pose M (frame 0)."""
     d6, a6, sa, ca = G[W_D6], G[W_A6], G[W_SA6], G[W_CA6]
@@ -132,22 +119,40 @@ def wrist_rotation(M: FloatArray, G: FloatArray, R: FloatArray) -> None:
 
 
 @kernel(cache=True, inline="always")
-def shoulder(wx: float, wy: float, ks: float, phi1_near: float
-             ) -> tuple[float, float, float, bool, bool]:
-    """(θ1 front, θ1 back, u, singular, reachable) for the wrist centre (wx, wy) and
-    ``ks`` = K·sin α1 (see the module doc); θ1 front = φ1 from q_near when θ1 is free."""
+def shoulder(wx: float, wy: float, ks: float, phi1_near: float, side: float
+             ) -> tuple[float, float, float, float, bool, bool]:
+    """(φ1, cos φ1, sin φ1, u, singular, reachable) of the front (``side`` = 1) or back
+    (−1) shoulder for the wrist centre (wx, wy) and ``ks`` = K·sin α1 (see the module
+    doc); φ1 (front) from q_near when θ1 is free, the back one + π."""
     rho2 = wx * wx + wy * wy
     rho = math.sqrt(rho2)
     if rho < abs(ks) - REACH_TOL:
-        return 0.0, 0.0, 0.0, False, False
+        return 0.0, 1.0, 0.0, 0.0, False, False
+    if rho < SINGULAR_TOL:
+        phi1 = phi1_near if side > 0 else phi1_near + math.pi
+        s1, c1 = sincos(phi1)
+        return phi1, c1, s1, 0.0, True, True
     u2 = rho2 - ks * ks
     u = 0.0 if u2 <= SNAP * rho2 else math.sqrt(u2)
-    if rho < SINGULAR_TOL:
-        return phi1_near, phi1_near + math.pi, 0.0, True, True
-    azimuth = math.atan2(wy, wx)
-    front = azimuth + math.atan2(ks, u)
-    back = azimuth + math.atan2(ks, -u)
-    return front, back, u, u < SINGULAR_TOL, True
+    # (wx, wy)/ρ turned by δ, (cos δ, sin δ) = (side·u, ks)/√(u² + ks²)
+    su = side * u
+    scale = 1.0 / (rho * (rho if u > 0.0 else abs(ks)))
+    c1 = (wx * su - wy * ks) * scale
+    s1 = (wy * su + wx * ks) * scale
+    return math.atan2(s1, c1), c1, s1, u, u < SINGULAR_TOL, True
+
+
+@kernel(cache=True, inline="always")
+def shoulder_rotation(c1: float, s1: float, R: FloatArray, G: FloatArray, U: FloatArray
+                      ) -> None:
+    """U = Rx(α1)ᵀ·Rz(φ1)ᵀ·R (3×3; cos α1 = 0)."""
+    sa1 = G[SA1]
+    for col in range(3):
+        r0 = R[0, col]
+        r1 = R[1, col]
+        U[0, col] = c1 * r0 + s1 * r1
+        U[1, col] = sa1 * R[2, col]
+        U[2, col] = -sa1 * (c1 * r1 - s1 * r0)
 
 
 @kernel(cache=True, inline="always")

@@ -113,10 +113,7 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
     if not finite:
         return INVALID_TARGET, 0.0
     wx, wy, wz = wrist_centre(M, G)
-    front, back, u, shoulder_singular, around = shoulder(
-        wx, wy, G[KS], P[SIGN, 0] * qn[0] + P[OFFSET, 0])
-    if not around:      # inside the cylinder of radius |K| about the base axis
-        return INSIDE_AXIS, math.hypot(wx, wy)
+    phi1_near = P[SIGN, 0] * qn[0] + P[OFFSET, 0]
     ori[:] = 0.0   # a 6-DOF arm honours the whole orientation
     R = W[0]
     wrist_rotation(M, G, R)
@@ -124,6 +121,10 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
     c = G[C0]
     first_dist, reached = 0.0, False
     for s in range(2):
+        phi1, c1, s1, u, shoulder_singular, around = shoulder(wx, wy, G[KS], phi1_near,
+                                                               1.0 - 2.0 * s)
+        if not around:      # inside the cylinder of radius |K| about the base axis
+            return INSIDE_AXIS, math.hypot(wx, wy)
         x = (u if s == 0 else -u) - G[A1]
         r2 = x * x + y * y
         if s == 0:
@@ -136,9 +137,9 @@ def _branches(M: FloatArray, P: FloatArray, G: FloatArray, finite: bool, qn: Flo
         reached = True
         e2 = r2 - c * c
         e = 0.0 if e2 <= SNAP * r2 else math.sqrt(e2)
-        shoulder_rotation(front if s == 0 else back, R, G, W[1])
+        shoulder_rotation(c1, s1, R, G, W[1])
         for k in range(2):
-            _slide_branch(front if s == 0 else back, 4 * s + 2 * k, e if k == 0 else -e,
+            _slide_branch(phi1, 4 * s + 2 * k, e if k == 0 else -e,
                           x, y, P, G, qn, W[1], W[2],
                           shoulder_singular or e < SINGULAR_TOL, phi, singular)
     return (REACHABLE if reached else INSIDE_INNER), first_dist

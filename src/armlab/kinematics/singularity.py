@@ -2,8 +2,10 @@
 
 :func:`singularity_report` gives the Jacobian's singular values, rank and condition and,
 for the closed-form families, the named conditions the solvers branch on (shoulder:
-wrist point on the first axis, or for the "ur" family in the plane of axes 1 and 2;
-elbow: arm stretched or folded; wrist: θ5 = 0 on the PUMA and the "ur" family).
+wrist point on the first axis, or with a shoulder offset (and for the "ur" family) in
+the plane of axes 1 and 2; elbow: arm stretched or folded, the Stanford arm's wrist
+centre level with joint 2's axis along the slide; wrist: θ5 = 0 on the spherical-wrist
+and "ur" families).
 """
 
 from __future__ import annotations
@@ -98,16 +100,14 @@ def _named(model: RobotModel, q: FloatArray, frames: FloatArray
     if family == "scara":
         add("elbow", _scara_elbow(model, in_base), "|sin θ2|",
             "links 1 and 2 aligned: no radial motion")
-    elif family in ("anthropomorphic", "anthropomorphic4", "puma"):
-        # the wrist point: the forearm's end (the PUMA's wrist centre)
-        wrist = in_base[4, :3, 3] if family == "puma" else in_base[3, :3, 3]
+    elif family in ("anthropomorphic", "anthropomorphic4"):
+        wrist = in_base[3, :3, 3]
         add("shoulder", float(math.hypot(wrist[0], wrist[1])), "m",
             "wrist point on the first joint's axis: θ1 is free")
-        elbow = -math.cos(phi[2]) if family == "puma" else math.sin(phi[2])
-        add("elbow", abs(elbow), "|sin|", "arm stretched or folded: no motion along it")
-        if family == "puma":
-            add("wrist", abs(math.sin(phi[4])), "|sin θ5|",
-                "axes 4 and 6 aligned: only θ4 + θ6 matters")
+        add("elbow", abs(math.sin(phi[2])), "|sin|",
+            "arm stretched or folded: no motion along it")
+    elif family in ("puma", "stanford"):
+        out.extend(_spherical_wrist_conditions(in_base, phi, family == "stanford"))
     elif family == "ur":
         _parallel_axes(in_base, phi, add)
     return tuple(out)
@@ -121,6 +121,41 @@ def _scara_elbow(model: RobotModel, in_base: FloatArray) -> float:
     first, second = axes[1] - axes[0], axes[2] - axes[1]
     cross = first[0] * second[1] - first[1] * second[0]
     return float(abs(cross) / (np.linalg.norm(first) * np.linalg.norm(second)))
+
+
+def _spherical_wrist_conditions(in_base: FloatArray, phi: FloatArray, slide: bool
+                                ) -> list[SingularityCondition]:
+    """Shoulder, elbow (the Stanford arm's: the slide) and wrist of a spherical-wrist arm
+    from its frames in frame 0 (the wrist centre is frame 4's origin)."""
+    wrist = in_base[4, :3, 3]
+    x1, z1 = in_base[1, :3, 0], in_base[1, :3, 2]
+    offset = abs(float(wrist @ z1))     # the shoulder offset along z1: K
+    front = abs(float(wrist[0] * x1[0] + wrist[1] * x1[1]))
+    found = [SingularityCondition(
+        "shoulder", front, "m", front < NAMED_TOL,
+        "wrist centre on the first joint's axis: θ1 is free" if offset < NAMED_TOL else
+        "wrist centre in the plane of the first two axes: the two shoulders meet")]
+    # in the plane normal to joint 2's axis, from the shoulder (frame 1's origin)
+    reach = wrist - in_base[1, :3, 3]
+    reach -= (reach @ z1) * z1
+    if slide:       # the wrist centre's offset along the slide
+        measure = abs(float(reach @ in_base[2, :3, 2]))
+        found.append(SingularityCondition(
+            "elbow", measure, "m", measure < NAMED_TOL,
+            "slide normal to the line from joint 2's axis to the wrist centre: no motion "
+            "along that line"))
+    else:
+        upper = in_base[2, :3, 3] - in_base[1, :3, 3]
+        upper -= (upper @ z1) * z1
+        fore = reach - upper
+        measure = float(np.linalg.norm(np.cross(upper, fore))
+                        / max(float(np.linalg.norm(upper) * np.linalg.norm(fore)), 1e-300))
+        found.append(SingularityCondition("elbow", measure, "|sin|", measure < NAMED_TOL,
+                                          "arm stretched or folded: no motion along it"))
+    measure = abs(math.sin(phi[4]))
+    found.append(SingularityCondition("wrist", measure, "|sin θ5|", measure < NAMED_TOL,
+                                      "axes 4 and 6 aligned: only θ4 + θ6 matters"))
+    return found
 
 
 def _parallel_axes(in_base: FloatArray, phi: FloatArray,

@@ -11,6 +11,8 @@ last (roll) joint at its ``q_near`` value where that joint turns about the appro
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -62,10 +64,12 @@ def target_pose(model: RobotModel, xyz: ArrayLike, rpy: ArrayLike | None = None
 
 
 def roll_is_last_joint(model: RobotModel) -> bool:
-    """True when the last joint is revolute and turns about the tool's approach axis."""
+    """True when the last joint is revolute and turns about the tool's approach axis (its
+    z, on the joint's axis: the last row's a = 0 and α = 0° or 180°)."""
     last = model.joints[-1]
     return (not last.prismatic and abs(model.tool[2, 2] - 1.0) < 1e-12
-            and abs(model.tool[0, 3]) < 1e-12 and abs(model.tool[1, 3]) < 1e-12)
+            and abs(model.tool[0, 3]) < 1e-12 and abs(model.tool[1, 3]) < 1e-12
+            and abs(last.dh.a) < 1e-12 and abs(math.sin(last.dh.alpha)) < 1e-12)
 
 
 def solve_automatic(model: RobotModel, xyz: ArrayLike, q_near: ArrayLike | None = None

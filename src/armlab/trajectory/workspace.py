@@ -35,6 +35,7 @@ from scipy.ndimage import binary_erosion
 
 from armlab.errors import InputError
 from armlab.kinematics.kernels import kernel
+from armlab.model import RobotModel
 from armlab.robot import Robot
 from armlab.spatial import invert_transform
 
@@ -376,6 +377,15 @@ def _centre(robot: Robot) -> FloatArray:
     return centre
 
 
+def _puma_shaped(model: RobotModel) -> bool:
+    """The document's PUMA shape: no shoulder (a1, d2, d3), elbow (a3) or wrist (a6, α6)
+    offset, the forearm d4 along the wrist's first axis, the tool on the last axis."""
+    dh = model.dh_table
+    return bool(np.all(np.abs([dh.a[0], dh.d[1], dh.d[2], dh.a[2], dh.a[5], dh.sin_alpha[5],
+                               dh.cos_alpha[2], model.tool[0, 3], model.tool[1, 3]]) < 1e-12)
+                and dh.cos_alpha[5] > 0)
+
+
 def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
                    upper: ArrayLike | None = None) -> AnalyticRadii | None:
     """The founding document's radii (its "Workspace" section) from the model's DH
@@ -387,6 +397,8 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
     The links are rows 0 and 1's a (no other a). Anthropomorphic (5-DOF, no shoulder,
     lateral or pitch offset) and PUMA (upper arm u, forearm f, tool link w): r_max =
     u + f + w, fully stretched; r_min = |(u − w, f)|, elbow and wrist folded to 90°.
+    A spherical-wrist PUMA holds it without offsets (the document's); with a shoulder,
+    elbow or wrist offset (the Puma 560, IRB 140, KR 5) or the Stanford arm's slide: None.
     """
     m = robot.model
     lo = robot.lower if lower is None else np.asarray(lower, dtype=float)
@@ -401,7 +413,7 @@ def analytic_radii(robot: Robot, lower: ArrayLike | None = None,
     if robot.ik_family == "anthropomorphic" and not np.any(
             np.abs([dh.a[0], dh.a[3], dh.d[1], dh.d[2], dh.d[3], dh.alpha[4]]) > 1e-12):
         u, f, w = float(dh.a[1]), float(dh.a[2]), float(dh.d[4]) + tool
-    elif robot.ik_family == "puma":
+    elif robot.ik_family == "puma" and _puma_shaped(m):
         u, f, w = float(dh.a[1]), float(dh.d[3]), float(dh.d[5]) + tool
     else:
         return None
