@@ -55,6 +55,7 @@ FloatArray = NDArray[np.float64]
 BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("up", "down")
                  for w in ("noflip", "flip"))
 POINT = "wrist centre"
+SOLVES = "position and orientation"
 
 # the arm's entries of the geometry array, after the wrist's
 LA, LB, BETA, EPS2, SHIFT2, C23, S23 = range(ARM, ARM + 7)
@@ -180,4 +181,4 @@ def _shoulder_branches(phi1: float, s: int, x: float, y: float, U: FloatArray,
         singular[b + 1] = flag
 
 
-__all__ = ["BRANCHES", "POINT", "axis_reach", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "SOLVES", "axis_reach", "geometry", "reach", "solve"]

@@ -58,6 +58,7 @@ FloatArray = NDArray[np.float64]
 BRANCHES = tuple(f"{s}/{e}/{w}" for s in ("front", "back") for e in ("forward", "reverse")
                  for w in ("noflip", "flip"))
 POINT = "wrist centre"
+SOLVES = "position and orientation"
 
 # the arm's entries of the geometry array: c, b_z, σ2, then Q = (Rz(θ3)·Rx(α3))ᵀ by rows
 C0, BZ, S2 = range(ARM, ARM + 3)
@@ -184,4 +185,4 @@ def _entry(G: FloatArray, V: FloatArray, r: int, col: int) -> float:
     return value
 
 
-__all__ = ["BRANCHES", "POINT", "axis_reach", "geometry", "reach", "solve"]
+__all__ = ["BRANCHES", "POINT", "SOLVES", "axis_reach", "geometry", "reach", "solve"]
