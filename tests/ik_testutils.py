@@ -98,7 +98,7 @@ def check_solution_sets(model: RobotModel, q: FloatArray, *,
     assert worst_r <= rotation_tol, (f"{model.name}: target {k[0]} branch "
                                      f"{s.branches[k[1]]} off by {worst_r:.3g} rad; "
                                      f"q = {q[k[0]].tolist()}")
-    distance = joint_distance(model, np.where(valid[..., None], s.q, np.inf),
+    distance = joint_distance(model, np.where(valid[..., None], s.q, 0.0),
                               np.broadcast_to(q[:, None], s.q.shape)).max(axis=-1)
     found = (np.where(valid, distance, np.inf) <= FOUND_TOL).any(axis=1)
     singular = (s.singular & valid).any(axis=1)
