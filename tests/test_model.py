@@ -702,3 +702,12 @@ def test_inertia_by_named_components_equals_the_array(tmp_path: Path) -> None:
     np.testing.assert_array_equal(tensors["named"], tensors["array"])
     np.testing.assert_allclose(tensors["diagonal"], np.diag([900, 800, 700]) * g_mm2,
                                rtol=1e-15)
+
+
+def test_the_file_accepts_every_closed_form_family_and_no_other() -> None:
+    # the loader's list of `ik` values (the model layer cannot import kinematics) and the
+    # families kinematics has must name the same ones
+    from armlab.kinematics.ik import AUTO, FAMILIES, NUMERIC
+    from armlab.model.loader import IK_FAMILIES
+    assert sorted(IK_FAMILIES) == sorted([AUTO, NUMERIC, *FAMILIES])
+    assert len(set(IK_FAMILIES)) == len(IK_FAMILIES)

@@ -27,6 +27,7 @@ from armlab.kinematics._ik_anthropomorphic import (
     arm_branches,
     arm_geometry,
     plane_azimuth,
+    reach,
     to_frame1,
 )
 from armlab.kinematics._ik_common import REACHABLE, chain_rotation, drive, rotation_angle_of
@@ -48,11 +49,6 @@ def geometry(model: RobotModel) -> FloatArray:
     """The family's geometry for the kernel; raises ShapeError unless the DH table is of
     this family's shape (module doc)."""
     return arm_geometry(model, 4, "any")
-
-
-def reach(P: FloatArray, G: FloatArray) -> tuple[float, float]:
-    l2, l3 = abs(P[A, 1]), abs(P[A, 2])
-    return abs(l2 - l3), l2 + l3
 
 
 @kernel(cache=True)

@@ -59,7 +59,7 @@ from armlab.model import RobotModel
 from armlab.units import format_angle
 
 __all__ = ["FAMILIES", "ClosedFormSolver", "IKSolutions", "OrientationWarning",
-           "closed_form_solver", "describe_family", "family_of", "has_closed_form",
+           "closed_form_solver", "describe_family", "family_of",
            "limit_error", "solve_ik"]
 
 FloatArray = NDArray[np.float64]
@@ -247,10 +247,6 @@ def _nearness(field: str) -> tuple[int, int]:
         return 0, -1
     row = int(rest.split("]")[0])
     return (1 if field.endswith(".type") else 2), row
-
-
-def has_closed_form(model: RobotModel) -> bool:
-    return _solver(model) is not None
 
 
 def closed_form_solver(model: RobotModel) -> ClosedFormSolver:

@@ -414,16 +414,22 @@ class Session:
         the other moves are refused meanwhile, and STOP reaches it. False (and a message
         why) with the port closed or a move running."""
         with self._lock:
-            if not self.connected:
-                self._say(f"the port is closed: open it to run the {kind}", "error")
-                return False
-            if self.moving:
-                self._say(f"a move is running: wait, or stop it ({kind})", "error")
+            if not self._may_move(f"run the {kind}", kind):
                 return False
             self.moving, self._moving_job = True, kind
             generation = self._generation
             self.worker.call(kind, fn, lambda _: self._moved(generation))
         self._changed("moving")
+        return True
+
+    def _may_move(self, action: str, what: str) -> bool:
+        """False, saying why, with the port closed or a move running (under the lock)."""
+        if not self.connected:
+            self._say(f"the port is closed: open it to {action}", "error")
+            return False
+        if self.moving:
+            self._say(f"a move is running: wait, or stop it ({what})", "error")
+            return False
         return True
 
     def _moved(self, generation: int) -> None:
@@ -438,11 +444,7 @@ class Session:
         False (and a message why) with the port closed or a move running. The driver
         checks it again (limits, envelope, a start where the arm is)."""
         with self._lock:
-            if not self.connected:
-                self._say(f"the port is closed: open it to {what}", "error")
-                return False
-            if self.moving:
-                self._say(f"a move is running: wait, or stop it ({what})", "error")
+            if not self._may_move(what, what):
                 return False
             goal = np.array(np.asarray(motion.q, dtype=float)[-1])
             self.moving = True
