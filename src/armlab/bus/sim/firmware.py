@@ -174,6 +174,12 @@ class FirmwareBoard:
             line = stdout.readline().strip()
             if line:
                 return line
+            # End of file: the program is exiting, but the kernel may not have reaped it
+            # yet, and a poll this instant would report it still running.
+            try:
+                self.process.wait(timeout=startup)
+            except subprocess.TimeoutExpired:
+                pass
         self.process.poll()
         how = (f"exited with status {self.process.returncode}"
                if self.process.returncode is not None else f"printed nothing in {startup:g} s")
