@@ -117,6 +117,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("trajectory", ("armlab.trajectory",)),
     ("sim", ("armlab.sim",)),
     ("control", ("armlab.control",)),
+    ("recording", ("armlab.recording",)),
     ("bus", ("armlab.bus",)),
     ("facade", ("armlab",)),
     ("app", ("armlab.app", "armlab.__main__")),

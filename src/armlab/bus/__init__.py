@@ -1,4 +1,4 @@
-"""Layer 8, the bus: the Dynamixel Protocol 1.0 and 2.0 stacks and the arm driver.
+"""Layer 9, the bus: the Dynamixel Protocol 1.0 and 2.0 stacks and the arm driver.
 
 - :mod:`~armlab.bus.protocol` — packets as bytes, a streaming decoder (no I/O)
 - :mod:`~armlab.bus.protocol2`, :mod:`~armlab.bus.instructions2` — the same for Protocol

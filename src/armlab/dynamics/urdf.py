@@ -68,7 +68,7 @@ from armlab.model import Joint, JointKind, RobotModel
 from armlab.spatial import rpy_from_matrix
 
 __all__ = ["BASE_LINK", "PLACEHOLDER_EFFORT", "PLACEHOLDER_VELOCITY", "TOOL_JOINT",
-           "TOOL_LINK", "link_name", "to_urdf"]
+           "TOOL_LINK", "dh_to_link", "link_name", "link_names", "to_urdf"]
 
 FloatArray = NDArray[np.float64]
 
@@ -107,6 +107,24 @@ class _Placement:
 def link_name(joint: Joint) -> str:
     """The URDF link that joint ``joint`` moves."""
     return f"{joint.name}_link"
+
+
+def link_names(model: RobotModel) -> tuple[str, ...]:
+    """The URDF's links in chain order: :data:`BASE_LINK`, one per DH row, :data:`TOOL_LINK`."""
+    return (BASE_LINK, *(link_name(joint) for joint in model.joints), TOOL_LINK)
+
+
+def dh_to_link(model: RobotModel) -> FloatArray:
+    """``(n, 4, 4)``: ``E_i⁻¹``, so that row i's URDF link frame is ``T_world_i · E_i⁻¹``
+    for DH frame ``T_world_i`` (``E_i = RotZ(θc)·TransX(a)·RotX(α)``, the module
+    docstring). Exact: the inverse of a rotation is its transpose."""
+    out = np.empty((model.n, 4, 4))
+    for i, joint in enumerate(model.joints):
+        E = _after(joint, _split(joint)[1]).T
+        out[i] = np.eye(4)
+        out[i, :3, :3] = E[:3, :3].T
+        out[i, :3, 3] = -E[:3, :3].T @ E[:3, 3]
+    return out
 
 
 def to_urdf(model: RobotModel, *, payload: float = 0.0, name: str | None = None) -> str:

@@ -20,6 +20,7 @@ path; closing it stops both. What cannot be found, built or started is a
 from __future__ import annotations
 
 import collections
+import contextlib
 import os
 import select
 import shutil
@@ -176,10 +177,8 @@ class FirmwareBoard:
                 return line
             # End of file: the program is exiting, but the kernel may not have reaped it
             # yet, and a poll this instant would report it still running.
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 self.process.wait(timeout=startup)
-            except subprocess.TimeoutExpired:
-                pass
         self.process.poll()
         how = (f"exited with status {self.process.returncode}"
                if self.process.returncode is not None else f"printed nothing in {startup:g} s")

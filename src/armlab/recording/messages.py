@@ -1,0 +1,232 @@
+"""armlab's data as ROS 2 messages, and their CDR bytes (what a rosbag2 holds).
+
+The message classes and their serialisers are rosbags' typestore for ROS 2 Kilted
+(:data:`TYPESTORE`); the definitions are ROS 2's own, so ``ros2 bag``, Foxglove and a
+ROS 2 node read what is written here. Everything in SI: rad and m for joints, m for
+translations, nanoseconds since the Unix epoch for stamps.
+
+Topics (:data:`TOPICS`, the one place their names and types are written):
+
+- ``/joint_states``: the measured joints (``sensor_msgs/msg/JointState``), names as the
+  model's joints;
+- ``/joint_states/commanded``: the goals the driver sent (same type);
+- ``/tf`` (``tf2_msgs/msg/TFMessage``): one transform per DH row and the tool, from
+  armlab's forward kinematics. A row's child frame is the URDF link that row's joint
+  moves (``<joint>_link``), its parent the previous link (``base_link`` first), and the
+  tool's parent is the last link: the frames ``robot_state_publisher`` would publish from
+  the URDF below, so a URDF viewer draws the arm where armlab computes it. DH frame i is
+  link frame i times the row's constant ``RotZ(θc)·TransX(a)·RotX(α)``
+  (:func:`armlab.dynamics.urdf.dh_to_link`);
+- ``/robot_description`` (``std_msgs/msg/String``): the URDF, offered transient-local
+  (latched: a late subscriber still gets it);
+- ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``): one status per device;
+- ``/planned_trajectory`` (``trajectory_msgs/msg/JointTrajectory``): each move's plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from rosbags.typesys import Stores, get_typestore
+from scipy.spatial.transform import Rotation
+
+from armlab.dynamics.urdf import dh_to_link, link_names
+from armlab.robot import Robot
+
+__all__ = [
+    "COMMANDED",
+    "DESCRIPTION",
+    "DIAGNOSTICS",
+    "JOINT_STATES",
+    "TF",
+    "TOPICS",
+    "TRAJECTORY",
+    "TYPESTORE",
+    "DiagnosticEntry",
+    "Level",
+    "TfBuilder",
+    "deserialize",
+    "diagnostic_array",
+    "joint_state",
+    "joint_trajectory",
+    "robot_description",
+    "serialize",
+    "stamp",
+    "stamp_ns",
+]
+
+FloatArray = NDArray[np.float64]
+
+TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+_T = TYPESTORE.types
+
+JOINT_STATES = "/joint_states"
+COMMANDED = "/joint_states/commanded"
+TF = "/tf"
+DESCRIPTION = "/robot_description"
+DIAGNOSTICS = "/diagnostics"
+TRAJECTORY = "/planned_trajectory"
+
+#: topic → message type, in the order a recording opens them
+TOPICS: dict[str, str] = {
+    DESCRIPTION: "std_msgs/msg/String",
+    JOINT_STATES: "sensor_msgs/msg/JointState",
+    COMMANDED: "sensor_msgs/msg/JointState",
+    TF: "tf2_msgs/msg/TFMessage",
+    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    TRAJECTORY: "trajectory_msgs/msg/JointTrajectory",
+}
+
+_EMPTY = np.zeros(0)
+_NS = 1_000_000_000
+
+
+def stamp(ns: int) -> Any:
+    """``builtin_interfaces/msg/Time`` of ``ns`` nanoseconds since the epoch."""
+    sec, nanosec = divmod(int(ns), _NS)
+    return _T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(time: Any) -> int:
+    """Nanoseconds of a ``Time`` (or the ``header.stamp`` of a message)."""
+    return int(time.sec) * _NS + int(time.nanosec)
+
+
+def _header(ns: int, frame: str = "") -> Any:
+    return _T["std_msgs/msg/Header"](stamp=stamp(ns), frame_id=frame)
+
+
+def _duration(seconds: float) -> Any:
+    sec, nanosec = divmod(round(seconds * _NS), _NS)
+    return _T["builtin_interfaces/msg/Duration"](sec=sec, nanosec=nanosec)
+
+
+def _row(values: ArrayLike | None) -> FloatArray:
+    return _EMPTY if values is None else np.ascontiguousarray(values, dtype=np.float64)
+
+
+def joint_state(ns: int, names: Sequence[str], position: ArrayLike,
+                velocity: ArrayLike | None = None, effort: ArrayLike | None = None) -> Any:
+    """``sensor_msgs/msg/JointState`` at ``ns``: ``position (n,)`` in rad/m, optional
+    velocity (rad/s, m/s) and effort (N·m, N); an omitted one is empty, as ROS allows."""
+    return _T["sensor_msgs/msg/JointState"](
+        header=_header(ns), name=list(names), position=_row(position),
+        velocity=_row(velocity), effort=_row(effort))
+
+
+def robot_description(urdf: str) -> Any:
+    """``std_msgs/msg/String`` holding the URDF text."""
+    return _T["std_msgs/msg/String"](data=urdf)
+
+
+class TfBuilder:
+    """``/tf`` messages of one robot: :meth:`message` of ``q (n,)`` at a stamp.
+
+    The link frames are the DH frames of :meth:`Robot.fk` times each row's constant
+    ``E_i⁻¹``; each transform is the child link in its parent's frame.
+    """
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        names = link_names(robot.model)
+        self.parents, self.children = list(names[:-1]), list(names[1:])
+        self._to_link = dh_to_link(robot.model)
+
+    def link_frames(self, q: ArrayLike) -> FloatArray:
+        """``(..., n + 2, 4, 4)``: ``T_world_link`` of base_link, each row's link, the tool."""
+        frames = self.robot.fk(q, frames=True)
+        out = frames.copy()
+        out[..., 0, :, :] = np.eye(4)         # base_link is armlab's world frame
+        out[..., 1:-1, :, :] = frames[..., 1:-1, :, :] @ self._to_link
+        return out
+
+    def relative(self, q: ArrayLike) -> FloatArray:
+        """``(..., n + 1, 4, 4)``: each child link in its parent link's frame."""
+        L = self.link_frames(q)
+        parent, child = L[..., :-1, :, :], L[..., 1:, :, :]
+        R_t = np.swapaxes(parent[..., :3, :3], -1, -2)
+        out = np.zeros_like(child)
+        out[..., :3, :3] = R_t @ child[..., :3, :3]
+        out[..., :3, 3] = (R_t @ (child[..., :3, 3] - parent[..., :3, 3])[..., None])[..., 0]
+        out[..., 3, 3] = 1.0
+        return out
+
+    def message(self, ns: int, q: ArrayLike) -> Any:
+        """``tf2_msgs/msg/TFMessage`` of the arm at ``q (n,)``, stamped ``ns``."""
+        T = self.relative(q)
+        quat = Rotation.from_matrix(T[:, :3, :3]).as_quat()     # x, y, z, w as ROS
+        V, Q = _T["geometry_msgs/msg/Vector3"], _T["geometry_msgs/msg/Quaternion"]
+        TS, Tr = _T["geometry_msgs/msg/TransformStamped"], _T["geometry_msgs/msg/Transform"]
+        header = _header(ns)
+        out = []
+        for parent, child, T_pc, xyzw in zip(self.parents, self.children, T, quat,
+                                             strict=True):
+            p = T_pc[:3, 3]
+            out.append(TS(header=_T["std_msgs/msg/Header"](stamp=header.stamp,
+                                                           frame_id=parent),
+                          child_frame_id=child,
+                          transform=Tr(translation=V(x=float(p[0]), y=float(p[1]),
+                                                     z=float(p[2])),
+                                       rotation=Q(x=float(xyzw[0]), y=float(xyzw[1]),
+                                                  z=float(xyzw[2]), w=float(xyzw[3])))))
+        return _T["tf2_msgs/msg/TFMessage"](transforms=out)
+
+
+class Level:
+    """``diagnostic_msgs/msg/DiagnosticStatus`` levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+@dataclass(frozen=True)
+class DiagnosticEntry:
+    """One device's condition: ``name`` (e.g. ``"theta1 (ID 1)"``), ``hardware_id``,
+    ``level`` (:class:`Level`), a one-line ``message`` and named ``values`` (strings, as
+    ``diagnostic_msgs/KeyValue`` holds them)."""
+
+    name: str
+    hardware_id: str
+    level: int
+    message: str
+    values: Mapping[str, str] = field(default_factory=dict)
+
+
+def diagnostic_array(ns: int, entries: Sequence[DiagnosticEntry]) -> Any:
+    """``diagnostic_msgs/msg/DiagnosticArray`` of ``entries`` at ``ns``."""
+    KV, Status = _T["diagnostic_msgs/msg/KeyValue"], _T["diagnostic_msgs/msg/DiagnosticStatus"]
+    return _T["diagnostic_msgs/msg/DiagnosticArray"](header=_header(ns), status=[
+        Status(level=int(e.level), name=e.name, message=e.message, hardware_id=e.hardware_id,
+               values=[KV(key=k, value=v) for k, v in e.values.items()]) for e in entries])
+
+
+def joint_trajectory(ns: int, names: Sequence[str], t: ArrayLike, q: ArrayLike,
+                     qd: ArrayLike | None = None) -> Any:
+    """``trajectory_msgs/msg/JointTrajectory`` stamped ``ns`` (its start): ``t (N,)`` s
+    from the start, ``q (N, n)`` and optional ``qd (N, n)``."""
+    Point = _T["trajectory_msgs/msg/JointTrajectoryPoint"]
+    t_arr, q_arr = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
+    qd_arr = None if qd is None else np.asarray(qd, dtype=float)
+    points = [Point(positions=np.ascontiguousarray(q_arr[k]),
+                    velocities=_EMPTY if qd_arr is None else np.ascontiguousarray(qd_arr[k]),
+                    accelerations=_EMPTY, effort=_EMPTY,
+                    time_from_start=_duration(float(t_arr[k] - t_arr[0])))
+              for k in range(len(t_arr))]
+    return _T["trajectory_msgs/msg/JointTrajectory"](header=_header(ns),
+                                                      joint_names=list(names), points=points)
+
+
+def serialize(message: Any) -> bytes:
+    """The CDR bytes of ``message`` (little-endian, with its encapsulation header)."""
+    return bytes(TYPESTORE.serialize_cdr(message, message.__msgtype__))
+
+
+def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
+    """A message of type ``msgtype`` from its CDR bytes."""
+    return TYPESTORE.deserialize_cdr(data, msgtype)
