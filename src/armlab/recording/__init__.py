@@ -6,3 +6,11 @@
   written as the arm moves;
 - :mod:`~armlab.recording.reader`: :func:`load`, a recording's joint samples as arrays.
 """
+
+from armlab.recording.errors import RecordingError, ReplayMismatchError
+from armlab.recording.messages import DiagnosticEntry, Level
+from armlab.recording.reader import Planned, Recorded, Samples, load
+from armlab.recording.writer import Recording
+
+__all__ = ["DiagnosticEntry", "Level", "Planned", "Recorded", "Recording", "RecordingError",
+           "ReplayMismatchError", "Samples", "load"]

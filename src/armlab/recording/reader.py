@@ -1,0 +1,151 @@
+"""A recording read back as arrays, for a notebook, a plot or a replay.
+
+``load(path)`` reads a rosbag2 directory that armlab wrote (or any with armlab's
+topics, :mod:`armlab.recording.messages`) through rosbags' reader and returns a
+:class:`Recorded`: the commanded and measured joint samples as ``(N,)`` stamps and
+``(N, n)`` arrays in SI, the planned trajectories, the diagnostics and the URDF. Every
+joint state must name the recording's joints in order (a bag whose messages disagree is
+refused with the message's topic and index): a recording is one robot's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rosbags.rosbag2 import Reader, ReaderError
+
+from armlab.recording import messages as msg
+from armlab.recording.errors import RecordingError
+
+__all__ = ["Planned", "Recorded", "Samples", "load"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Joint samples: ``stamp_ns (N,)`` int64 ns since the epoch, ``t (N,)`` s since the
+    recording's start, ``q (N, n)`` rad/m (NaN: a joint not read)."""
+
+    stamp_ns: IntArray
+    t: FloatArray
+    q: FloatArray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclass(frozen=True)
+class Planned:
+    """One planned move: it starts at ``stamp_ns``; ``t (N,)`` s from its start,
+    ``q (N, n)``, ``qd (N, n)`` (empty ``(N, 0)`` when not recorded)."""
+
+    stamp_ns: int
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """What :func:`load` returns. ``robot``: the model's name; ``joints``: the joint
+    names in order; ``start_ns``: the recording's first stamp; ``diagnostics``:
+    ``(stamp_ns, [DiagnosticEntry, ...])`` in time order."""
+
+    path: Path
+    robot: str
+    joints: tuple[str, ...]
+    start_ns: int
+    commanded: Samples
+    measured: Samples
+    trajectories: tuple[Planned, ...]
+    diagnostics: tuple[tuple[int, tuple[msg.DiagnosticEntry, ...]], ...]
+    urdf: str
+    custom: dict[str, str]
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+
+def load(path: str | Path) -> Recorded:
+    """Read the recording in directory ``path``; :class:`RecordingError` naming the path
+    when it is no rosbag2 directory, cannot be read or mixes joint lists."""
+    path = Path(path)
+    if not path.is_dir():
+        raise RecordingError(f"{path}: no such recording directory")
+    if not (path / "metadata.yaml").is_file():
+        raise RecordingError(f"{path}: no metadata.yaml: not a rosbag2 directory, or a "
+                             "recording that was never closed")
+    try:
+        with Reader(path) as reader:
+            # the directory's metadata.yaml, as rosbags' directory storage parsed it
+            custom = dict(getattr(getattr(reader.storage, "metadata", None), "custom", None)
+                          or {})
+            by_topic = _messages(reader)
+    except (ReaderError, OSError, KeyError, ValueError) as exc:
+        raise RecordingError(f"{path}: cannot read the recording: {exc}") from exc
+    return _recorded(path, custom, by_topic)
+
+
+def _messages(reader: Reader) -> dict[str, list[tuple[int, Any]]]:
+    wanted = [c for c in reader.connections if msg.TOPICS.get(c.topic) == c.msgtype]
+    out: dict[str, list[tuple[int, Any]]] = {topic: [] for topic in msg.TOPICS}
+    for conn, log_ns, raw in reader.messages(connections=wanted):
+        out[conn.topic].append((log_ns, msg.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def _recorded(path: Path, custom: dict[str, str],
+              by_topic: dict[str, list[tuple[int, Any]]]) -> Recorded:
+    states = by_topic[msg.JOINT_STATES] + by_topic[msg.COMMANDED]
+    joints = tuple(custom["armlab.joints"].split(",")) if custom.get("armlab.joints") else (
+        tuple(states[0][1].name) if states else ())
+    stamps = [ns for items in by_topic.values() for ns, _ in items]
+    start = min(stamps) if stamps else 0
+    descriptions = by_topic[msg.DESCRIPTION]
+    return Recorded(
+        path=path, robot=custom.get("armlab.robot", ""), joints=joints, start_ns=start,
+        commanded=_samples(path, msg.COMMANDED, by_topic[msg.COMMANDED], joints, start),
+        measured=_samples(path, msg.JOINT_STATES, by_topic[msg.JOINT_STATES], joints, start),
+        trajectories=tuple(_planned(path, m, joints) for _, m in by_topic[msg.TRAJECTORY]),
+        diagnostics=tuple((msg.stamp_ns(m.header.stamp), tuple(_entries(m)))
+                          for _, m in by_topic[msg.DIAGNOSTICS]),
+        urdf=descriptions[-1][1].data if descriptions else "", custom=custom)
+
+
+def _samples(path: Path, topic: str, items: list[tuple[int, Any]], joints: tuple[str, ...],
+             start: int) -> Samples:
+    n = len(joints)
+    stamp = np.empty(len(items), dtype=np.int64)
+    q = np.empty((len(items), n))
+    for k, (_, m) in enumerate(items):
+        if tuple(m.name) != joints or len(m.position) != n:
+            raise RecordingError(f"{path}: {topic} message {k} names joints {list(m.name)}, "
+                                 f"not the recording's {list(joints)}")
+        stamp[k] = msg.stamp_ns(m.header.stamp)
+        q[k] = m.position
+    order = np.argsort(stamp, kind="stable")
+    return Samples(stamp_ns=stamp[order], t=(stamp[order] - start) / 1e9, q=q[order])
+
+
+def _planned(path: Path, m: Any, joints: tuple[str, ...]) -> Planned:
+    if tuple(m.joint_names) != joints:
+        raise RecordingError(f"{path}: {msg.TRAJECTORY} names joints {list(m.joint_names)}, "
+                             f"not the recording's {list(joints)}")
+    t = np.array([msg.stamp_ns(p.time_from_start) / 1e9 for p in m.points])
+    q = np.array([p.positions for p in m.points], dtype=float).reshape(len(t), len(joints))
+    with_qd = all(len(p.velocities) == len(joints) for p in m.points) and m.points
+    qd = (np.array([p.velocities for p in m.points], dtype=float) if with_qd
+          else np.zeros((len(t), 0)))
+    return Planned(stamp_ns=msg.stamp_ns(m.header.stamp), t=t, q=q, qd=qd)
+
+
+def _entries(m: Any) -> list[msg.DiagnosticEntry]:
+    return [msg.DiagnosticEntry(s.name, s.hardware_id, int(s.level), s.message,
+                                {kv.key: kv.value for kv in s.values}) for s in m.status]
