@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -45,6 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from armlab import checks
 from armlab.bus import arguments as args
 from armlab.bus import conversions as cv
+from armlab.bus import recorder
 from armlab.bus import torque as tq
 from armlab.bus.clock import Clock
 from armlab.bus.control_table import BOARD_ID, ControlTable, Register
@@ -57,6 +59,7 @@ from armlab.bus.errors import (
     MoveStopped,
     NotAtStartError,
     PacketError,
+    RecordingStopped,
     ServoError,
 )
 from armlab.bus.goals import Goals
@@ -68,6 +71,7 @@ from armlab.bus.scheduler import MAX_MISSED, Deadlines, FollowReport, Watch
 from armlab.bus.settling import rest_units
 from armlab.errors import InputError
 from armlab.model import Motion, RobotModel, SampledMotion
+from armlab.recording import Recording
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import point_to_point
 from armlab.units import format_joint
@@ -105,6 +109,8 @@ class Arm:
         self._records = goal_records(self.regs, [*self.map.servo_ids,
                                                  *([BOARD_ID] if self.drives_axis else [])])
         self.last_goal: FloatArray | None = None
+        #: the recording the driver writes to (:meth:`record`), or None
+        self.recording: Recording | None = None
         self.torque_on = False       # as far as this driver knows
         #: the joints this driver switched limp (:meth:`limp`, :meth:`torque` off)
         self.limp_joints: frozenset[int] = frozenset()
@@ -154,7 +160,18 @@ class Arm:
             self.group_read = _fastest_read(self)
 
     def close(self) -> None:
+        """Close the recording, if any, then the bus."""
+        if self.recording is not None:
+            self.recording.close()
         self.link.close()
+
+    def record(self, path: str | Path, **options: Any) -> Recording:
+        """Record this arm to a new rosbag2 directory ``path`` (MCAP storage) until the
+        returned :class:`~armlab.recording.Recording` (a context manager) or the arm
+        closes: goals sent, joints read and their frames, plans, diagnostics
+        (:mod:`armlab.bus.recorder`). ``options``: the recording's ``epoch_ns``,
+        ``reserve``, ``free_space``. Reads every device's condition once."""
+        return recorder.start(self, path, **options)
 
     def __enter__(self) -> Arm:
         return self
@@ -174,6 +191,8 @@ class Arm:
         for address, size, ids in self._records:
             self.link.sync_write(address, size, {sid: payloads[sid] for sid in ids})
         self.last_goal = q.copy()
+        if self.recording is not None:
+            self.recording.commanded(self.clock.now(), q)
 
     # --- reading ----------------------------------------------------------------------
     def _read_device(self, sid: int, alerted: bool = False) -> int:
@@ -211,7 +230,13 @@ class Arm:
         length = None
         if self.drives_axis:
             length = self._read_device(BOARD_ID, alerted) * cv.BOARD_LENGTH_UNIT
-        return self.map.joints_from_raw(raw, length)
+        q = self.map.joints_from_raw(raw, length)
+        if self.recording is not None:
+            self.recording.measured(self.clock.now(), q)
+        return q
+
+    def _read_joints(self) -> None:
+        self._joints()
 
     def _joints_retrying(self) -> FloatArray:
         """:meth:`joints`, tried again (up to :data:`MAX_MISSED` times) when a read fails
@@ -296,12 +321,16 @@ class Arm:
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
             self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
         tol = None if tolerance is None else np.full(self.model.n, tolerance)
+        if self.recording is not None and self.recording.error is not None:
+            raise self._recording_stopped("the move was not started")
         if not from_here:
             self._check_start(q[0], tol)
         t = samples.t - samples.t[0]
         dt = np.diff(samples.t, prepend=samples.t[0] - 1.0)
         speed = np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
         measure = None if on_measure is None else (lambda: on_measure(self.joints()))
+        if self.recording is not None:
+            self.recording.trajectory(self.clock.now(), t, q, samples.qd)
         report = self._stream(t, q, speed, settle, tol, measure, measure_period)
         if on_measure is not None:
             on_measure(report.final)
@@ -330,12 +359,15 @@ class Arm:
         """Send ``q[k]`` at ``t[k]``, then settle; a failure holds the arm."""
         stats = self.link.stats
         retries0, timeouts0 = stats.retries, stats.timeouts
+        recording = self.recording is not None
         if self.group_read is None:
+            if recording and measure is None:     # full readings for the recording
+                measure, measure_period = self._read_joints, recorder.MEASURE_PERIOD
             watch = Watch(self.clock, self.map.servo_ids, self._read_device, measure,
                           measure_period)
-        else:    # every servo in one transaction a tick
-            watch = Watch(self.clock, self.map.servo_ids[:1],
-                          lambda _: self._read_servos(), measure, measure_period)
+        else:    # every servo in one transaction a tick (converted when recorded)
+            read = (lambda _: self._joints()) if recording else (lambda _: self._read_servos())
+            watch = Watch(self.clock, self.map.servo_ids[:1], read, measure, measure_period)
         sent = 0
         try:
             if not self.torque_on and self.can.supports(Feature.TORQUE):
@@ -359,6 +391,7 @@ class Arm:
                               f"{len(t)}: {exc}; {_after(exc, held)}") from exc
         finally:
             self._stop.clear()     # a stop request ends with the move it stopped
+            recorder.record_diagnostics(self)
         return FollowReport(
             samples=len(t), sent=sent, ticks=ticks.stats, duration=self.clock.now() - start,
             final=final, goal=q[-1], arrived=arrived,
@@ -369,6 +402,17 @@ class Arm:
         if self._stop.is_set():
             held = self.stop()
             raise MoveStopped(robot=self.model.name, sample=sample, time=t, held=held)
+        if self.recording is not None and self.recording.error is not None:
+            self.stop()
+            raise self._recording_stopped(f"the move stopped at sample {sample} "
+                                          f"(t = {t:.3f} s) and the arm holds where it is")
+
+    def _recording_stopped(self, what: str) -> RecordingStopped:
+        """The error of a recording that stopped early; the driver lets it go."""
+        recording, self.recording = self.recording, None
+        assert recording is not None and recording.error is not None
+        return RecordingStopped(f"{self.model.name}: {recording.error}; {what}",
+                                cause=recording.error)
 
     @property
     def tolerance(self) -> FloatArray:

@@ -40,13 +40,14 @@ from armlab.bus.errors import BusTimeoutError, PacketError, ServoError, Unsuppor
 from armlab.bus.link import Feature, Link
 from armlab.bus.protocol import ErrorBit
 from armlab.errors import InputError
+from armlab.recording.messages import DiagnosticEntry, Level
 
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
 
 __all__ = ["STATUS_REGISTERS", "Cleared", "ServoStatus", "arm_status", "bus_status",
-           "clear_error", "device_table", "devices_status", "read_status", "reboot",
-           "status_span"]
+           "clear_error", "device_table", "devices_status", "diagnostic_entry", "read_status",
+           "reboot", "status_span"]
 
 #: what a status row reads, where the device's table has it
 STATUS_REGISTERS = (
@@ -174,6 +175,26 @@ def arm_status(arm: Arm) -> list[ServoStatus]:
     return devices_status(arm.link, {
         sid: regs.table for sid, regs in arm.regs.items()
         if sid in arm.map.servo_ids or arm.board_present})
+
+
+def diagnostic_entry(status: ServoStatus, name: str) -> DiagnosticEntry:
+    """``status`` as a ROS diagnostic (``/diagnostics`` of a recording): ``name`` (the
+    joint it drives, or "board"), hardware id ``dynamixel:<ID>``, level ERROR with any
+    error bit or no reply, else OK; voltage (V), temperature (°C), load (fraction of the
+    stall torque) and the error bits as values."""
+    values = {"model": status.model, "errors": ", ".join(status.errors) or "none"}
+    for key, value in (("voltage", status.voltage), ("temperature", status.temperature),
+                       ("load", status.load), ("torque_enable", status.torque_enabled)):
+        if value is not None:
+            values[key] = f"{value:.3g}" if isinstance(value, float) else str(value)
+    if status.missing is not None:
+        level, message = Level.ERROR, f"no reply: {status.missing}"
+    elif status.errors:
+        level, message = Level.ERROR, ", ".join(status.errors)
+    else:
+        level, message = Level.OK, "OK"
+    return DiagnosticEntry(f"{name} (ID {status.servo_id})", f"dynamixel:{status.servo_id}",
+                           level, message, values)
 
 
 def bus_status(link: Link, ids: Iterable[int]) -> list[ServoStatus]:

@@ -25,9 +25,11 @@
             │                            (never sent): ``.violation``, EnvelopeViolation
             ├── NotAtStartError          a trajectory that does not start where the arm
             │                            is (nothing sent): ``.here``, ``.start``
-            └── ServoSetupError          at connect, the devices contradict the model:
-                                         absent, another model, or an EEPROM setting
-                                         (servo, register, value)
+            ├── ServoSetupError          at connect, the devices contradict the model:
+            │                            absent, another model, or an EEPROM setting
+            │                            (servo, register, value)
+            └── RecordingStopped         the move's recording stopped early (a full
+                                         disk): the move stopped, the arm holds
     MoveStopped                          the user stopped a move (Arm.request_stop, the
                                          GUI's STOP): no failure, the arm holds
 
@@ -63,6 +65,7 @@ __all__ = [
     "NotAtStartError",
     "PacketError",
     "ProtocolMismatchError",
+    "RecordingStopped",
     "ServoError",
     "ServoSetupError",
     "TransportError",
@@ -236,6 +239,17 @@ class ServoSetupError(DriverError):
     def __init__(self, url: str, problems: Sequence[str]):
         self.url, self.problems = url, tuple(problems)
         super().__init__(f"{url}: " + "; ".join(self.problems))
+
+
+class RecordingStopped(DriverError):  # noqa: N818 (named for what happened to the move)
+    """The recording attached to the arm stopped early (``.cause``, its
+    :class:`~armlab.recording.RecordingError`): a streaming move stops at its next tick
+    and the arm holds where it is; a move is not started. The recording is closed and
+    readable up to where it stopped."""
+
+    def __init__(self, message: str, *, cause: Exception):
+        self.cause = cause
+        super().__init__(message)
 
 
 class MoveStopped(ArmlabError):  # noqa: N818 (a user's stop is no error, hence no suffix)

@@ -1,0 +1,66 @@
+"""What the driver records while a :class:`~armlab.recording.Recording` is attached.
+
+:meth:`armlab.bus.Arm.record` starts one on the arm's clock. From then on the driver
+writes, without extra bus traffic except where said:
+
+- every goal it sends (streamed samples, settling re-sends, holds) on
+  ``/joint_states/commanded``, at the time it sends it;
+- every full reading of the joints (:meth:`~armlab.bus.Arm.joints`, the settling
+  reads, a GUI's measured arm) on ``/joint_states`` with its ``/tf``; while it streams,
+  it reads all joints every :data:`MEASURE_PERIOD` s (on a
+  Protocol 2.0 bus the one group read each tick already does: every tick);
+- each move's plan on ``/planned_trajectory``;
+- every device's condition (``/diagnostics``: voltage, temperature, load, error bits; one
+  READ per device) when the recording starts and after each move, or on a servo error.
+
+When the recording stops early (a nearly full disk), the driver stops the move it is
+streaming at the next tick and holds the arm, as a stop request does, and raises
+:class:`~armlab.bus.errors.RecordingStopped` naming the cause. A move never starts with a
+recording that has stopped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from armlab.bus.diagnostics import arm_status, diagnostic_entry
+from armlab.bus.errors import BusError, UnsupportedError
+from armlab.bus.link import Feature
+from armlab.recording import Recording
+
+if TYPE_CHECKING:
+    from armlab.bus.arm import Arm
+
+__all__ = ["MEASURE_PERIOD", "record_diagnostics", "start"]
+
+#: s between full readings while a recorded move streams on a link without a group read
+MEASURE_PERIOD = 0.02
+
+
+def start(arm: Arm, path: str | Path, **options: Any) -> Recording:
+    """A new recording of ``arm`` in ``path`` (:class:`~armlab.recording.Recording`'s
+    ``options``), attached: the driver writes to it until it closes."""
+    if arm.recording is not None and not arm.recording.closed:
+        from armlab.errors import InputError
+        raise InputError(f"{arm.model.name}: already recording to {arm.recording.path}; "
+                         "close that recording first")
+    recording = Recording(path, arm.robot, clock=arm.clock.now, **options)
+    arm.recording = recording
+    record_diagnostics(arm)
+    return recording
+
+
+def record_diagnostics(arm: Arm) -> None:
+    """Every device's condition into the attached recording (none: nothing read)."""
+    recording = arm.recording
+    if recording is None or recording.closed or not arm.can.supports(Feature.DIAGNOSTICS):
+        return
+    try:
+        statuses = arm_status(arm)
+    except (BusError, UnsupportedError):      # the move's own error says more
+        return
+    names = {sid: arm.model.joints[j].name
+             for sid, j in zip(arm.map.servo_ids, arm.map.servo_joints, strict=True)}
+    recording.diagnostics(arm.clock.now(), [
+        diagnostic_entry(s, names.get(s.servo_id, "board")) for s in statuses])
