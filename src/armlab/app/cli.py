@@ -180,6 +180,8 @@ COMMANDS: dict[str, Command] = {
                        "to an armlab model file, or a model file to the Toolbox's Python"),
     "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
     "move": Command("cmd_bus", "move an arm to joint values (default: the simulated arm)"),
+    "record": Command("cmd_record", "record an arm that something else moves: joints, /tf, "
+                      "the URDF and diagnostics into a new rosbag2 directory (MCAP)"),
     "run": Command("cmd_run", "run a program of a project file on an arm, planned and "
                    "checked whole before anything is sent (default: the simulated arm)"),
     "teach": Command("cmd_teach", "teach poses by hand: limp joints, move the arm, save "

@@ -16,6 +16,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -40,6 +41,7 @@ from armlab.bus.registers import device_registers
 from armlab.bus.transport import latency_timer, latency_warning, set_latency_timer
 from armlab.checks import quote
 from armlab.errors import InputError
+from armlab.recording.writer import check_destination
 from armlab.robot import Robot, load_robot
 from armlab.units import format_joint, joints_from_user, joints_to_user, length_from_user
 
@@ -125,6 +127,7 @@ class MoveReport:
     late_ticks: int
     summary: str
     gripper_mm: float | None = field(default=None, metadata=OMIT_NONE)  # set after the move
+    recording: str | None = field(default=None, metadata=OMIT_NONE)   # its summary
 
 
 def register(sub: Subcommands) -> None:
@@ -187,6 +190,9 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--control", choices=("position", "current"), default="position",
                    help="current: computed torque with the servos in current mode "
                    "(X-series servos that measure current), then position mode holds")
+    p.add_argument("--record", type=Path, default=None, metavar="DIR",
+                   help="record the session to DIR, a new rosbag2 directory (MCAP): joints "
+                   "commanded and measured, /tf, the URDF, diagnostics, the plan")
 
 
 def _url(p: argparse.ArgumentParser) -> None:
@@ -451,28 +457,37 @@ def _latency(args: argparse.Namespace) -> tuple[Latency, str]:
 
 def move(robot: Robot, q_user: list[float], period: float | None = None,
          url: str | None = None, baud: int | None = None,
-         gripper_mm: float | None = None, control: str = "position") -> MoveReport:
+         gripper_mm: float | None = None, control: str = "position",
+         record: Path | None = None) -> MoveReport:
     """Move ``robot`` to ``q_user`` (degrees, mm) on ``url`` (default: the simulated arm),
     then, with ``gripper_mm``, open the gripper to that aperture (mm; 0 = closed);
-    ``control`` "current": computed torque in current mode (X-series servos)."""
+    ``control`` "current": computed torque in current mode (X-series servos);
+    ``record``: a new directory to record the session to (checked before connecting)."""
     if len(q_user) != robot.n:
         raise InputError(f"{robot.name} has {robot.n} joints, --to gave {len(q_user)} values")
     goal = joints_from_user(q_user, robot.model.prismatic)
     aperture = None if gripper_mm is None else float(length_from_user(gripper_mm))
     if aperture is not None:
         gripper_degrees(robot.model, aperture)      # refused here, before anything is sent
+    if record is not None:
+        check_destination(record)
     if url is not None and url.startswith("legacy+"):
         print(f"armlab: note: {LEGACY_NOTICE}", file=sys.stderr)
     warning = None if url is None else latency_warning(url)
     if warning:
         print(f"armlab: note: {warning}", file=sys.stderr)
     with Arm.connect(robot, url, baud=baud) as arm, on_ctrl_c(arm.request_stop):
+        recording = None if record is None else arm.record(record)
         start = arm.joints()
         try:
             report = (move_in_current_mode(arm, goal, period) if control == "current"
                       else arm.move_to(goal, period))
         except MoveStopped as exc:
             raise _stopped_by_the_user(robot, exc) from None
+        finally:
+            if recording is not None:
+                recording.close()
+                print(f"armlab: {recording.summary()}", file=sys.stderr)
         if aperture is not None:
             arm.gripper(aperture)
     prismatic = robot.model.prismatic
@@ -481,7 +496,7 @@ def move(robot: Robot, q_user: list[float], period: float | None = None,
     return MoveReport(robot.name, arm.link.url, user(start), user(report.goal),
                       user(report.final), report.arrived, report.duration, report.samples,
                       report.sent, report.ticks.skipped, report.ticks.late, report.summary(),
-                      gripper_mm)
+                      gripper_mm, None if recording is None else recording.summary())
 
 
 def _stopped_by_the_user(robot: Robot, exc: MoveStopped) -> MoveStopped:
@@ -498,7 +513,8 @@ def _stopped_by_the_user(robot: Robot, exc: MoveStopped) -> MoveStopped:
 
 def _move(args: argparse.Namespace) -> tuple[MoveReport, str]:
     robot = load_robot(args.robot)
-    data = move(robot, args.to, args.period, args.bus, args.baud, args.gripper, args.control)
+    data = move(robot, args.to, args.period, args.bus, args.baud, args.gripper, args.control,
+                args.record)
     fmt = ", ".join(f"{v:.1f}" for v in data.final)
     text = f"{robot.name} on {data.bus}: {data.summary}\nfinal joints: {fmt}"
     if data.gripper_mm is not None:

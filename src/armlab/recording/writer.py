@@ -45,7 +45,7 @@ from armlab.recording import messages as msg
 from armlab.recording.errors import RecordingError
 from armlab.robot import Robot
 
-__all__ = ["CHECK_BYTES", "RESERVE", "Recording"]
+__all__ = ["CHECK_BYTES", "RESERVE", "Recording", "check_destination"]
 
 #: free bytes below which a recording stops and closes (its summary needs far less)
 RESERVE = 16 * 1024 * 1024
@@ -98,11 +98,8 @@ class Recording:
 
     # --- opening ----------------------------------------------------------------------
     def _open(self) -> tuple[Writer, dict[str, Any]]:
-        if self.path.exists() or self.path.is_symlink():
-            raise RecordingError(f"{self.path}: already exists; a recording never "
-                                 "overwrites one (choose a new directory)")
-        where = _existing_parent(self.path)
-        self._check_space(where, before=True)
+        check_destination(self.path)
+        self._check_space(_existing_parent(self.path), before=True)
         writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         for key, value in (("armlab.robot", self.robot.name),
                            ("armlab.joints", ",".join(self.names)),
@@ -170,6 +167,7 @@ class Recording:
             data = msg.serialize(message)
             try:
                 self._writer.write(self._conn[topic], ns, data)
+                self.counts[topic] += 1
                 self._since_check += len(data)
                 if self._since_check >= CHECK_BYTES:
                     self._since_check = 0
@@ -180,8 +178,6 @@ class Recording:
             except OSError as exc:
                 self._stop(RecordingError(f"{self.path}: cannot write: "
                                           f"{exc.strerror or exc}; the recording stopped"))
-                return
-            self.counts[topic] += 1
 
     def _stop(self, error: RecordingError) -> None:
         """Stop early: keep the error, close what was written (called under the lock)."""
@@ -219,9 +215,22 @@ class Recording:
         self.close()
 
 
+def check_destination(path: str | Path) -> None:
+    """A recording can be made in ``path``: it does not exist (not even as a dangling
+    link) and the nearest directory above it is one; else :class:`RecordingError`. A
+    command checks this before it connects to an arm, so a bad path sends nothing."""
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        raise RecordingError(f"{path}: already exists; a recording never overwrites one "
+                             "(choose a new directory)")
+    _existing_parent(path)
+
+
 def _existing_parent(path: Path) -> Path:
     """The nearest directory of ``path`` that exists (where its bytes will go)."""
     for parent in path.absolute().parents:
         if parent.is_dir():
             return parent
+        if parent.exists():
+            raise RecordingError(f"{path}: {parent} is a file, not a directory")
     raise RecordingError(f"{path}: no existing directory above it")     # pragma: no cover
