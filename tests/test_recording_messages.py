@@ -94,3 +94,18 @@ def test_topic_types_are_in_the_typestore() -> None:
     for topic, msgtype in msg.TOPICS.items():
         assert topic.startswith("/")
         assert msgtype in msg.TYPESTORE.types
+
+
+def test_the_fast_paths_write_the_same_bytes_as_rosbags_serialiser() -> None:
+    robot = load_robot("puma")
+    builder = msg.TfBuilder(robot)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(robot.lower, robot.upper, size=(20, robot.n))
+    stamps = [1_765_000_000_000_000_000 + 10_000_000 * k + k for k in range(20)]
+    fast = builder.cdr(stamps, q)
+    assert fast == [msg.serialize(builder.message(ns, q_k)) for ns, q_k in zip(stamps, q,
+                                                                               strict=True)]
+    names = [j.name for j in robot.joints]
+    states = msg.JointStates(names)
+    for ns, q_k in zip(stamps, q, strict=True):
+        assert states.cdr(ns, q_k) == msg.serialize(msg.joint_state(ns, names, q_k))

@@ -175,6 +175,27 @@ def test_rpy_closed_forms_match_scipy() -> None:
                                atol=1e-11)
 
 
+def test_quaternions_match_scipy_with_w_never_negative() -> None:
+    from scipy.spatial.transform import Rotation
+    R = Rotation.random(20000, random_state=8)
+    got = spatial.quaternion_from_matrix(R.as_matrix())
+    want = R.as_quat()                      # x, y, z, w
+    want = np.where(want[:, 3:] < 0, -want, want)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15 * 4)
+    assert np.all(got[:, 3] >= 0) and got.shape == (20000, 4)
+    # half turns (w = 0: the sign is free, the axis is not) and the identity, batched
+    axes = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [1, -1, 0], [0, 1, -1],
+                     [1, -1, 1]], dtype=float)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    half = Rotation.from_rotvec(math.pi * axes).as_matrix()
+    q = spatial.quaternion_from_matrix(np.stack([half, half]))
+    assert q.shape == (2, 7, 4)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", q[0, :, :3], axes)), 1.0,
+                               atol=1e-15 * 4)
+    np.testing.assert_allclose(q[..., 3], 0.0, atol=1e-15 * 4)
+    assert spatial.quaternion_from_matrix(np.eye(3)).tolist() == [0.0, 0.0, 0.0, 1.0]
+
+
 @pytest.mark.parametrize("pitch", [math.pi / 2, -math.pi / 2])
 def test_rpy_at_gimbal_lock_sets_yaw_to_zero_as_scipy(pitch: float) -> None:
     rng = np.random.default_rng(12)

@@ -17,6 +17,7 @@ __all__ = [
     "invert_transform",
     "matrix_from_rpy",
     "pose_from_transform",
+    "quaternion_from_matrix",
     "rotation_angle",
     "rpy_from_matrix",
     "transform_from_pose",
@@ -91,6 +92,35 @@ def invert_transform(T: ArrayLike) -> FloatArray:
     out[..., :3, :3] = Rt
     out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
     out[..., 3, 3] = 1.0
+    return out
+
+
+def quaternion_from_matrix(R: ArrayLike) -> FloatArray:
+    """Unit quaternions ``(..., 4)`` as ``(x, y, z, w)`` (ROS's order, scipy's
+    ``as_quat``) of rotation matrices ``(..., 3, 3)``, with ``w ≥ 0``.
+
+    Shepperd's method: of ``4w², 4x², 4y², 4z²`` (from the trace and the diagonal) take
+    the largest, so the one division is by at least half the norm, and read the other
+    three from the off-diagonal sums or differences."""
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], \
+        R[..., 1, 0] - R[..., 0, 1]
+    s10, s02, s21 = R[..., 1, 0] + R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], \
+        R[..., 2, 1] + R[..., 1, 2]
+    squares = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22,
+                        1 + m00 + m11 + m22], axis=-1)          # 4x², 4y², 4z², 4w²
+    pick = np.argmax(squares, axis=-1)
+    big = np.sqrt(np.maximum(np.take_along_axis(squares, pick[..., None], -1)[..., 0],
+                             0.0))                               # 2·|that component|
+    rows = np.stack([
+        np.stack([big * big, s10, s02, d21], axis=-1),           # x largest: 4x·(x,y,z,w)
+        np.stack([s10, big * big, s21, d02], axis=-1),
+        np.stack([s02, s21, big * big, d10], axis=-1),
+        np.stack([d21, d02, d10, big * big], axis=-1)], axis=-2)
+    q = np.take_along_axis(rows, pick[..., None, None], -2)[..., 0, :] / (2.0 * big[..., None])
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    out: FloatArray = np.where(q[..., 3:4] < 0.0, -q, q)
     return out
 
 

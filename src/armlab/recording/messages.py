@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from rosbags.typesys import Stores, get_typestore
-from scipy.spatial.transform import Rotation
 
 from armlab.dynamics.urdf import dh_to_link, link_names
 from armlab.robot import Robot
+from armlab.spatial import invert_transform, quaternion_from_matrix
 
 __all__ = [
     "COMMANDED",
@@ -124,7 +124,9 @@ def robot_description(urdf: str) -> Any:
 
 
 class TfBuilder:
-    """``/tf`` messages of one robot: :meth:`message` of ``q (n,)`` at a stamp.
+    """``/tf`` messages of one robot: :meth:`message` (a new message at ``q (n,)``) and
+    :meth:`cdr` (the bytes of a batch of them, from one message object refilled: the
+    recorder's fast path, equal to ``serialize(message(...))``, tested).
 
     The link frames are the DH frames of :meth:`Robot.fk` times each row's constant
     ``E_i⁻¹``; each transform is the child link in its parent's frame.
@@ -135,6 +137,7 @@ class TfBuilder:
         names = link_names(robot.model)
         self.parents, self.children = list(names[:-1]), list(names[1:])
         self._to_link = dh_to_link(robot.model)
+        self._reused = self.message(0, robot.home)
 
     def link_frames(self, q: ArrayLike) -> FloatArray:
         """``(..., n + 2, 4, 4)``: ``T_world_link`` of base_link, each row's link, the tool."""
@@ -147,33 +150,55 @@ class TfBuilder:
     def relative(self, q: ArrayLike) -> FloatArray:
         """``(..., n + 1, 4, 4)``: each child link in its parent link's frame."""
         L = self.link_frames(q)
-        parent, child = L[..., :-1, :, :], L[..., 1:, :, :]
-        R_t = np.swapaxes(parent[..., :3, :3], -1, -2)
-        out = np.zeros_like(child)
-        out[..., :3, :3] = R_t @ child[..., :3, :3]
-        out[..., :3, 3] = (R_t @ (child[..., :3, 3] - parent[..., :3, 3])[..., None])[..., 0]
-        out[..., 3, 3] = 1.0
-        return out
+        return invert_transform(L[..., :-1, :, :]) @ L[..., 1:, :, :]
+
+    def _values(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(..., n + 1, 3)`` translations and ``(..., n + 1, 4)`` quaternions (x, y, z,
+        w) of each child link in its parent's frame."""
+        T = self.relative(q)
+        return T[..., :3, 3], quaternion_from_matrix(T[..., :3, :3])
 
     def message(self, ns: int, q: ArrayLike) -> Any:
         """``tf2_msgs/msg/TFMessage`` of the arm at ``q (n,)``, stamped ``ns``."""
-        T = self.relative(q)
-        quat = Rotation.from_matrix(T[:, :3, :3]).as_quat()     # x, y, z, w as ROS
+        p, quat = (v.tolist() for v in self._values(q))
         V, Q = _T["geometry_msgs/msg/Vector3"], _T["geometry_msgs/msg/Quaternion"]
         TS, Tr = _T["geometry_msgs/msg/TransformStamped"], _T["geometry_msgs/msg/Transform"]
-        header = _header(ns)
+        return _T["tf2_msgs/msg/TFMessage"](transforms=[
+            TS(header=_header(ns, parent), child_frame_id=child,
+               transform=Tr(translation=V(x=xyz[0], y=xyz[1], z=xyz[2]),
+                            rotation=Q(x=xyzw[0], y=xyzw[1], z=xyzw[2], w=xyzw[3])))
+            for parent, child, xyz, xyzw in zip(self.parents, self.children, p, quat,
+                                                strict=True)])
+
+    def cdr(self, stamps: Sequence[int], q: ArrayLike) -> list[bytes]:
+        """``[serialize(self.message(ns, q_k)) ...]`` for ``q (N, n)`` stamped
+        ``stamps (N,)``, faster: the frames of all N in one batch, one message object
+        refilled."""
+        P, QUAT = (v.tolist() for v in self._values(np.asarray(q, dtype=np.float64)))
         out = []
-        for parent, child, T_pc, xyzw in zip(self.parents, self.children, T, quat,
-                                             strict=True):
-            p = T_pc[:3, 3]
-            out.append(TS(header=_T["std_msgs/msg/Header"](stamp=header.stamp,
-                                                           frame_id=parent),
-                          child_frame_id=child,
-                          transform=Tr(translation=V(x=float(p[0]), y=float(p[1]),
-                                                     z=float(p[2])),
-                                       rotation=Q(x=float(xyzw[0]), y=float(xyzw[1]),
-                                                  z=float(xyzw[2]), w=float(xyzw[3])))))
-        return _T["tf2_msgs/msg/TFMessage"](transforms=out)
+        for ns, p, quat in zip(stamps, P, QUAT, strict=True):
+            sec, nanosec = divmod(int(ns), _NS)
+            for ts, xyz, xyzw in zip(self._reused.transforms, p, quat, strict=True):
+                ts.header.stamp.sec, ts.header.stamp.nanosec = sec, nanosec
+                v, r = ts.transform.translation, ts.transform.rotation
+                v.x, v.y, v.z = xyz
+                r.x, r.y, r.z, r.w = xyzw
+            out.append(serialize(self._reused))
+        return out
+
+
+class JointStates:
+    """Joint states of fixed ``names`` as bytes: :meth:`cdr` refills one message object
+    (the recorder's fast path, equal to ``serialize(joint_state(ns, names, q))``)."""
+
+    def __init__(self, names: Sequence[str]):
+        self._reused = joint_state(0, names, np.zeros(len(names)))
+
+    def cdr(self, ns: int, position: ArrayLike) -> bytes:
+        stamp = self._reused.header.stamp
+        stamp.sec, stamp.nanosec = divmod(int(ns), _NS)
+        self._reused.position = _row(position)
+        return serialize(self._reused)
 
 
 class Level:

@@ -3,7 +3,8 @@
 ``Recording(path, robot)`` creates ``path`` (it must not exist: a recording never
 overwrites one), writes the URDF on ``/robot_description`` and then takes what the driver
 sends and reads: :meth:`~Recording.commanded` and :meth:`~Recording.measured` joints (the
-measured ones with their ``/tf``), :meth:`~Recording.diagnostics`, planned
+measured ones with their ``/tf``, computed and written :data:`TF_BATCH` readings at a time,
+each with its own stamp), :meth:`~Recording.diagnostics`, planned
 :meth:`~Recording.trajectory`\\ s. :meth:`~Recording.close` writes the MCAP summary and
 ``metadata.yaml``. The topics and messages are :mod:`armlab.recording.messages`'.
 
@@ -36,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime as _QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
@@ -45,12 +46,16 @@ from armlab.recording import messages as msg
 from armlab.recording.errors import RecordingError
 from armlab.robot import Robot
 
-__all__ = ["CHECK_BYTES", "RESERVE", "Recording", "check_destination"]
+__all__ = ["CHECK_BYTES", "RESERVE", "TF_BATCH", "Recording", "check_destination"]
+
+FloatArray = NDArray[np.float64]
 
 #: free bytes below which a recording stops and closes (its summary needs far less)
 RESERVE = 16 * 1024 * 1024
 #: message bytes written between two checks of the free space
 CHECK_BYTES = 1024 * 1024
+#: readings whose /tf is computed and written together (they keep their own stamps)
+TF_BATCH = 16
 
 _FOREVER = _QosTime(sec=2_147_483_647, nsec=4_294_967_295)   # rmw's "infinite"
 #: a latched topic: a late subscriber (``ros2 bag play``) still gets the last message
@@ -93,8 +98,12 @@ class Recording:
         self._lock = threading.Lock()
         self._since_check = 0
         self._tf = msg.TfBuilder(robot)
+        self._pending_tf: list[tuple[int, FloatArray]] = []
+        self._states = {topic: msg.JointStates(self.names)
+                        for topic in (msg.COMMANDED, msg.JOINT_STATES)}
         self._writer, self._conn = self._open()
-        self._write(msg.DESCRIPTION, self.stamp(), msg.robot_description(robot.to_urdf()))
+        self._write(msg.DESCRIPTION, self.stamp(),
+                    msg.serialize(msg.robot_description(robot.to_urdf())))
 
     # --- opening ----------------------------------------------------------------------
     def _open(self) -> tuple[Writer, dict[str, Any]]:
@@ -138,33 +147,48 @@ class Recording:
     # --- what the driver records ------------------------------------------------------
     def commanded(self, t: float, q: ArrayLike) -> None:
         """The goals ``q (n,)`` (rad, m) sent at clock time ``t``."""
-        self._write(msg.COMMANDED, ns := self.stamp(t), msg.joint_state(ns, self.names, q))
+        ns = self.stamp(t)
+        self._write(msg.COMMANDED, ns, self._states[msg.COMMANDED].cdr(ns, q))
 
     def measured(self, t: float, q: ArrayLike) -> None:
         """The joints ``q (n,)`` read at clock time ``t`` (NaN: a joint not read), and
         the frames there (skipped when a joint is unread)."""
         ns = self.stamp(t)
         q_arr = np.asarray(q, dtype=np.float64)
-        self._write(msg.JOINT_STATES, ns, msg.joint_state(ns, self.names, q_arr))
+        self._write(msg.JOINT_STATES, ns, self._states[msg.JOINT_STATES].cdr(ns, q_arr))
         if not np.isnan(q_arr).any():
-            self._write(msg.TF, ns, self._tf.message(ns, q_arr))
+            self._pending_tf.append((ns, q_arr.copy()))
+            if len(self._pending_tf) >= TF_BATCH:
+                self._flush_tf()
+
+    def _flush_tf(self) -> None:
+        """Write the frames of the readings waiting (one batch: the FK and the rotations
+        of up to :data:`TF_BATCH` readings cost about what one does)."""
+        if not self._pending_tf:
+            return
+        stamps = [ns for ns, _ in self._pending_tf]
+        blobs = self._tf.cdr(stamps, np.array([q for _, q in self._pending_tf]))
+        self._pending_tf.clear()
+        for ns, data in zip(stamps, blobs, strict=True):
+            self._write(msg.TF, ns, data)
 
     def diagnostics(self, t: float, entries: Sequence[msg.DiagnosticEntry]) -> None:
         """Every device's condition read at clock time ``t``."""
-        self._write(msg.DIAGNOSTICS, ns := self.stamp(t), msg.diagnostic_array(ns, entries))
+        ns = self.stamp(t)
+        self._write(msg.DIAGNOSTICS, ns, msg.serialize(msg.diagnostic_array(ns, entries)))
 
     def trajectory(self, t: float, times: ArrayLike, q: ArrayLike,
                    qd: ArrayLike | None = None) -> None:
         """A move planned to start at clock time ``t``: samples ``times (N,)`` s,
         ``q (N, n)`` and optional ``qd (N, n)``."""
-        self._write(msg.TRAJECTORY, ns := self.stamp(t),
-                    msg.joint_trajectory(ns, self.names, times, q, qd))
+        ns = self.stamp(t)
+        self._write(msg.TRAJECTORY, ns,
+                    msg.serialize(msg.joint_trajectory(ns, self.names, times, q, qd)))
 
-    def _write(self, topic: str, ns: int, message: Any) -> None:
+    def _write(self, topic: str, ns: int, data: bytes) -> None:
         with self._lock:
             if self.closed or self.error is not None:
                 return
-            data = msg.serialize(message)
             try:
                 self._writer.write(self._conn[topic], ns, data)
                 self.counts[topic] += 1
@@ -186,7 +210,8 @@ class Recording:
 
     # --- closing ----------------------------------------------------------------------
     def close(self) -> None:
-        """Write the summary and ``metadata.yaml``; idempotent."""
+        """Write the frames still waiting, the summary and ``metadata.yaml``; idempotent."""
+        self._flush_tf()
         with self._lock:
             self._close_writer()
 
