@@ -180,9 +180,10 @@ class Robot:
         """H(q, q̇) ``(..., n)``: centrifugal and Coriolis torques (the document's H)."""
         return _dyn.coriolis_torques(self.model, q, qd, payload=payload)
 
-    def to_urdf(self, payload: float = 0.0) -> str:
-        """The arm as URDF text (SI), for Pinocchio, ROS and friends."""
-        return to_urdf(self.model, payload=payload)
+    def to_urdf(self, payload: float = 0.0, *, visuals: bool = False) -> str:
+        """The arm as URDF text (SI), for Pinocchio, ROS and friends; ``visuals``: with the
+        link shapes as ``<visual>`` geometry, for viewers (Foxglove, RViz)."""
+        return to_urdf(self.model, payload=payload, visuals=visuals)
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *,
                          gravity: float = _dyn.G, payload: float = 0.0,

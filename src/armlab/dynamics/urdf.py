@@ -48,8 +48,18 @@ Inertials and limits
   A joint without a rated rotary servo (the SCARA's prismatic axis, driven by the
   controller board) gets the placeholders :data:`PLACEHOLDER_EFFORT` and
   :data:`PLACEHOLDER_VELOCITY`, flagged in an XML comment: they are not data.
-- Not exported: the servos' armature (URDF has no standard field for it), the gripper,
-  visuals and collisions.
+- Not exported: the servos' armature (URDF has no standard field for it), the gripper
+  and collisions; visuals only when asked.
+
+Visuals
+-------
+``to_urdf(model, visuals=True)`` adds each link's shapes (:func:`armlab.model.link_shapes`,
+what the GUI draws and MuJoCo collides with) as ``<visual>`` elements, so a viewer that
+draws a URDF's geometry (Foxglove's 3D panel, RViz) shows the arm and not only its
+frames: a capsule becomes a ``<cylinder>`` between its end centres and a ``<sphere>`` on
+each end (URDF has no capsule), a servo case a ``<box>``. The shapes are given in link
+i's DH frame, so each visual's origin is ``E_i`` times the shape's placement there. The
+default export has none.
 """
 
 from __future__ import annotations
@@ -64,7 +74,7 @@ from numpy.typing import NDArray
 
 from armlab.dynamics.inertia import LinkInertia, link_inertia, positive_inertia
 from armlab.errors import InputError
-from armlab.model import Joint, JointKind, RobotModel
+from armlab.model import Joint, JointKind, LinkShapes, RobotModel, link_shapes
 from armlab.spatial import rpy_from_matrix
 
 __all__ = ["BASE_LINK", "PLACEHOLDER_EFFORT", "PLACEHOLDER_VELOCITY", "TOOL_JOINT",
@@ -127,14 +137,21 @@ def dh_to_link(model: RobotModel) -> FloatArray:
     return out
 
 
-def to_urdf(model: RobotModel, *, payload: float = 0.0, name: str | None = None) -> str:
+def to_urdf(model: RobotModel, *, payload: float = 0.0, name: str | None = None,
+            visuals: bool = False) -> str:
     """URDF text for ``model``, with ``payload`` kg at the tool origin lumped into the last
-    link; ``name`` is the robot's name in the file (default: the model's). See the module
-    docstring for the frames."""
+    link; ``name`` is the robot's name in the file (default: the model's); ``visuals``:
+    each link's shapes as ``<visual>`` elements (default: none). See the module docstring
+    for the frames."""
     links = link_inertia(model, payload)
     _check_names(model)
     robot = ET.Element("robot", name=model.name if name is None else name)
-    _comment(robot, _header(model, links))
+    _comment(robot, _header(model, links, visuals))
+    if visuals:
+        for material, rgba in _MATERIALS.items():
+            ET.SubElement(ET.SubElement(robot, "material", name=material), "color",
+                          rgba=rgba)
+    shapes = link_shapes(model) if visuals else None
     ET.SubElement(robot, "link", name=BASE_LINK)
     parent = BASE_LINK
     before = _Placement.of(np.asarray(model.base, dtype=float))   # base, then E_{i−1}
@@ -142,7 +159,9 @@ def to_urdf(model: RobotModel, *, payload: float = 0.0, name: str | None = None)
         dc, theta_c = _split(joint)
         _joint(robot, model, joint, parent, before.then(_trans_z(dc)))
         after = _after(joint, theta_c)
-        _link(robot, joint, i, links, after)
+        link = _link(robot, joint, i, links, after)
+        if shapes is not None:
+            _visuals(link, shapes[i], after)
         parent, before = link_name(joint), after
     _comment(robot, f"tool frame: E_{model.n} of the last DH row, then the model's tool "
              "transform")
@@ -211,7 +230,7 @@ def _comment(parent: ET.Element, text: str) -> None:
     parent.append(ET.Comment(f" {text} "))
 
 
-def _header(model: RobotModel, links: LinkInertia) -> str:
+def _header(model: RobotModel, links: LinkInertia, visuals: bool) -> str:
     lines = [f"armlab model {model.name!r}" + (f" ({model.title})" if model.title else ""),
              "exported by armlab.dynamics.urdf.to_urdf; SI units (m, rad, kg, kg m^2).",
              f"{BASE_LINK} is armlab's world frame; <joint>_link frames are NOT the DH "
@@ -221,7 +240,10 @@ def _header(model: RobotModel, links: LinkInertia) -> str:
              "is that DH frame moved to the link's COM (axes of the DH frame). Joint values "
              "equal armlab's q.",
              f"payload: {links.payload!r} kg lumped into the last link at the tool origin.",
-             "not exported: servo armature, gripper, visuals, collisions."]
+             ("visuals: armlab's link shapes (capsules as a cylinder and two spheres, "
+              "servo cases as boxes); not exported: servo armature, gripper, collisions."
+              if visuals else
+              "not exported: servo armature, gripper, visuals, collisions.")]
     if model.placeholders:
         lines.append("the model's placeholder parameters (not given by its source): "
                      + ", ".join(model.placeholders) + ".")
@@ -264,7 +286,7 @@ def _effort_velocity(model: RobotModel, joint: Joint) -> tuple[float, float, str
 
 
 def _link(robot: ET.Element, joint: Joint, i: int, links: LinkInertia,
-          dh_frame: _Placement) -> None:
+          dh_frame: _Placement) -> ET.Element:
     el = ET.SubElement(robot, "link", name=link_name(joint))
     mass, inertia = float(links.mass[i]), links.inertia[i]
     if mass <= 0.0:
@@ -272,7 +294,7 @@ def _link(robot: ET.Element, joint: Joint, i: int, links: LinkInertia,
             raise InputError(f"link of joint {joint.name}: mass is 0 but its inertia is "
                              "not; URDF needs a positive mass for an <inertial>")
         _comment(el, "massless link: no <inertial> (URDF needs a positive mass)")
-        return
+        return el
     inertial = ET.SubElement(el, "inertial")
     com = np.eye(4)
     com[:3, 3] = links.com[i]
@@ -281,6 +303,52 @@ def _link(robot: ET.Element, joint: Joint, i: int, links: LinkInertia,
     tensor = positive_inertia(inertia)
     ET.SubElement(inertial, "inertia",
                   {key: _fmt([tensor[r, c]]) for key, (r, c) in _INERTIA_KEYS.items()})
+    return el
+
+
+#: the visuals' materials, by name (RGBA, 0..1): aluminium links, dark servo cases
+_MATERIALS = {"armlab_link": "0.75 0.75 0.78 1", "armlab_servo": "0.15 0.15 0.17 1"}
+
+
+def _visuals(link: ET.Element, shapes: LinkShapes, dh_frame: _Placement) -> None:
+    """``link``'s shapes as ``<visual>`` elements; ``dh_frame`` is ``E_i``, the link's DH
+    frame in its URDF frame, where the shapes are given."""
+    for capsule in shapes.capsules:
+        r = _fmt([capsule.radius])
+        middle = _pose(0.5 * (capsule.start + capsule.end),
+                       _z_along(capsule.end - capsule.start))
+        _visual(link, dh_frame.then(middle), "cylinder", "armlab_link", radius=r,
+                length=_fmt([capsule.length]))
+        for end in (capsule.start, capsule.end):
+            _visual(link, dh_frame.then(_pose(end, np.eye(3))), "sphere", "armlab_link",
+                    radius=r)
+    box = shapes.box
+    if box is not None:
+        _visual(link, dh_frame.then(_pose(box.centre, box.rotation)), "box", "armlab_servo",
+                size=_fmt(box.size))
+
+
+def _visual(link: ET.Element, origin: _Placement, shape: str, material: str,
+            **size: str) -> None:
+    el = ET.SubElement(link, "visual")
+    _origin(el, origin)
+    ET.SubElement(ET.SubElement(el, "geometry"), shape, size)
+    ET.SubElement(el, "material", name=material)
+
+
+def _pose(p: FloatArray, R: FloatArray) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def _z_along(u: FloatArray) -> FloatArray:
+    """A rotation whose z axis points along ``u`` (3,) (a URDF cylinder's axis)."""
+    z = u / np.linalg.norm(u)
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]     # the axis farthest from z
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
 
 
 _INERTIA_KEYS = {"ixx": (0, 0), "ixy": (0, 1), "ixz": (0, 2),
