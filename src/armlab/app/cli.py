@@ -192,6 +192,9 @@ COMMANDS: dict[str, Command] = {
                        "TCP; prints the device path or URL on its first line"),
     "gui": Command("cmd_gui", "the lab GUI in the browser: IK, FK, planning, moving the "
                    "arm (the simulated arm unless --bus names a port)"),
+    "foxglove": Command("cmd_foxglove", "the live view in Foxglove: serve an arm's measured "
+                        "joints, /tf and URDF on a local websocket (needs "
+                        "armlab[foxglove])"),
 }
 
 

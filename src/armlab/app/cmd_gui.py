@@ -6,7 +6,9 @@ simulated arm (``sim://ROBOT`` in this process) unless ``--bus`` names a port. T
 selector offers the shipped arms and the model files named here (the first ROBOT is the
 one shown at start). Only the page's own origin may open the GUI's websocket
 (``--allow-origin`` adds others); a tab's port URL reaches TCP on this machine only
-(``--allow-remote-bus`` for another host). Ctrl-C stops it.
+(``--allow-remote-bus`` for another host). ``--foxglove`` also serves the Foxglove live
+view of the measured arm (:mod:`armlab.app.foxglove`, on 127.0.0.1, ``--foxglove-port``,
+default 8765) and prints its websocket URL on the second line. Ctrl-C stops it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from typing import TYPE_CHECKING
 from armlab.app.cli import Count, Subcommands, add_command
 
 if TYPE_CHECKING:
+    from armlab.app.foxglove import LiveView
     from armlab.app.gui.session import Session
+    from armlab.robot import Robot
 
 __all__ = ["Served", "register"]
 
@@ -55,6 +59,11 @@ def register(sub: Subcommands) -> None:
                    help="the first arm's poses and programs (default: beside its model "
                         "file; ROBOT.project.toml here for a shipped arm)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also serve the measured arm to Foxglove (needs armlab[foxglove])")
+    p.add_argument("--foxglove-port", type=Count(0), default=8765, metavar="N",
+                   help="the Foxglove websocket's port on 127.0.0.1 (default 8765; 0: any "
+                        "free port)")
 
 
 def _run(args: argparse.Namespace) -> tuple[Served, str]:
@@ -68,15 +77,26 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
     origins = [check_origin(o) for o in args.allow_origin]
     robots = [load_robot(r) for r in args.robot]
     offer = Offer(robots, bus=args.bus, allow_remote_bus=args.allow_remote_bus)
-    session = Session(robots[0], args.bus, offer=offer, project=args.project)
+    view = _live_view(args, robots[0])      # the extra and the port, before the arm
+    try:
+        session = Session(robots[0], args.bus, offer=offer, project=args.project)
+    except BaseException:
+        _close(view)
+        raise
     stop = threading.Event()
     try:
         app = serve_gui(session, host=args.host, port=args.http_port,
                         open_browser=not args.no_browser, allow_origins=origins)
     except BaseException:
         session.close()
+        _close(view)
         raise
     print(app.url, flush=True)
+    if view is not None:
+        from armlab.app.foxglove import follow_session
+        follow_session(view, session)
+        print(view.url, flush=True)
+        print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr, flush=True)
     print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
           flush=True)
     try:
@@ -86,7 +106,21 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
     finally:
         app.stop()
         session.close()
+        _close(view)
     return Served(app.url), "armlab gui: stopped"
+
+
+def _live_view(args: argparse.Namespace, robot: Robot) -> LiveView | None:
+    """The Foxglove live view ``--foxglove`` asks for (None without it)."""
+    if not args.foxglove:
+        return None
+    from armlab.app.foxglove import LiveView, check_port
+    return LiveView(robot, port=check_port(args.foxglove_port, "--foxglove-port"))
+
+
+def _close(view: LiveView | None) -> None:
+    if view is not None:
+        view.close()
 
 
 def _port_line(session: Session, bus: str | None) -> str:

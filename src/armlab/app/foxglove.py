@@ -1,0 +1,229 @@
+"""The live view in Foxglove: an arm's measured joints served over Foxglove's websocket.
+
+:class:`LiveView` starts a Foxglove server (``foxglove-sdk``, the optional extra
+``pip install 'armlab[foxglove]'``; without it an :class:`~armlab.errors.InputError`
+names the extra) on 127.0.0.1, subprotocol ``foxglove.sdk.v1``, and advertises three
+channels, each as its ROS 2 message type (schema encoding ``ros2msg``, the definition
+rosbags' typestore writes) with CDR messages, the same bytes a rosbag2 holds
+(:mod:`armlab.recording.messages` builds them):
+
+- ``/joint_states`` (``sensor_msgs/msg/JointState``): the measured joints, names as the
+  model's, rad and m;
+- ``/tf`` (``tf2_msgs/msg/TFMessage``): every URDF link in its parent's frame, from
+  armlab's forward kinematics;
+- ``/robot_description`` (``std_msgs/msg/String``): the URDF with the link shapes as
+  visuals (:func:`armlab.dynamics.to_urdf` ``visuals=True``: Foxglove's 3D panel draws a
+  URDF's geometry and shows nothing for a link without it), sent to every client as it
+  subscribes (latched), and again to all when the arm changes.
+
+Foxglove's 3D panel then shows the moving arm: its URDF layer reads the description
+from the topic and poses the links by ``/tf``. Stamps are the wall clock (ns since the
+epoch), as a live source has them. A joint the arm could not read (NaN) is sent as NaN
+in ``/joint_states``; ``/tf`` keeps that joint's last value read (the arm's home before
+any), since a transform cannot be NaN.
+
+Two feeds: :func:`watch` reads an :class:`~armlab.bus.Arm` at a rate (``armlab
+foxglove``), :func:`follow_session` publishes a GUI session's measured arm as it
+arrives (``armlab gui --foxglove``).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from armlab import checks
+from armlab.errors import InputError
+from armlab.recording import messages as msg
+from armlab.robot import Robot
+
+if TYPE_CHECKING:
+    from armlab.app.gui.session import Session
+    from armlab.bus import Arm
+
+__all__ = ["DEFAULT_PORT", "FOXGLOVE_EXTRA", "HOST", "MAX_RATE", "SUBPROTOCOL", "LiveView",
+           "check_port", "check_rate", "follow_session", "import_foxglove", "watch"]
+
+FloatArray = NDArray[np.float64]
+
+#: what to install for the live view
+FOXGLOVE_EXTRA = "pip install 'armlab[foxglove]'"
+#: the websocket subprotocol the server speaks
+SUBPROTOCOL = "foxglove.sdk.v1"
+#: the address the server binds: this machine only
+HOST = "127.0.0.1"
+#: Foxglove's usual port for a live connection
+DEFAULT_PORT = 8765
+#: Hz, the fastest :func:`watch` reads the arm (a bus read of every servo takes ms)
+MAX_RATE = 100.0
+_TOPICS = (msg.JOINT_STATES, msg.TF, msg.DESCRIPTION)
+
+
+def import_foxglove() -> Any:
+    """The ``foxglove`` module (foxglove-sdk 0.30), or an InputError naming the extra."""
+    try:
+        import foxglove
+        import foxglove.websocket
+    except ImportError:
+        raise InputError(f"the live view needs the Foxglove SDK: {FOXGLOVE_EXTRA}") from None
+    return foxglove
+
+
+def check_port(port: object, option: str = "port") -> int:
+    """A server port: a whole number 0..65535 (0: any free port)."""
+    value = checks.count(option, port, minimum=0)
+    if value > 65535:
+        raise InputError(f"{option} takes 0..65535 (0: any free port); got {value}")
+    return value
+
+
+def check_rate(rate: object, option: str = "rate") -> float:
+    """A reading rate: a real number in (0, :data:`MAX_RATE`] Hz."""
+    return checks.real(option, rate, positive=True, hi=MAX_RATE, unit="Hz")
+
+
+class LiveView:
+    """A Foxglove server showing one arm (see the module doc); :meth:`close` stops it.
+
+    ``port``: 0..65535, 0 for any free port (:attr:`port` says which). One that cannot be
+    bound (in use) is an InputError naming it. A context manager.
+    """
+
+    def __init__(self, robot: Robot, *, port: int = DEFAULT_PORT, name: str = "armlab"):
+        port = check_port(port)
+        fox = import_foxglove()
+        self._lock = threading.Lock()
+        self._context = fox.Context()
+        self._channels = {topic: _channel(fox, self._context, topic) for topic in _TOPICS}
+        self._set_robot(robot)
+        try:
+            self._server = fox.start_server(name=name, host=HOST, port=port,
+                                            context=self._context,
+                                            server_listener=_latch(fox, self))
+        except RuntimeError as exc:     # the SDK's error: "Failed to bind port: ..."
+            self._close_channels()
+            raise InputError(f"cannot serve the live view on {HOST}:{port}: "
+                             f"{str(exc).removeprefix('FoxgloveError: ')}") from None
+        self.port: int = self._server.port
+        self.published = 0      # JointState messages sent
+
+    @property
+    def url(self) -> str:
+        """The websocket URL a Foxglove client opens."""
+        return f"ws://{HOST}:{self.port}"
+
+    def app_url(self) -> str | None:
+        """The Foxglove app's address that opens this server (None once stopped)."""
+        url: str | None = self._server.app_url()
+        return url
+
+    def set_robot(self, robot: Robot) -> None:
+        """Show ``robot`` from now on: its URDF goes to every client."""
+        self._set_robot(robot)
+        self._channels[msg.DESCRIPTION].log(self.description)
+
+    def _set_robot(self, robot: Robot) -> None:
+        with self._lock:
+            self.robot = robot
+            self._tf = msg.TfBuilder(robot)
+            self._last = np.array(robot.home, dtype=float)
+            self.description = msg.serialize(msg.robot_description(
+                robot.to_urdf(visuals=True)))
+
+    def subscribed(self, topic: str) -> bool:
+        """Whether a client subscribes to ``topic`` now."""
+        return bool(self._channels[topic].has_sinks())
+
+    def publish(self, q: ArrayLike, stamp_ns: int | None = None) -> None:
+        """The arm measured at ``q (n,)`` (rad, m; NaN: not read), stamped ``stamp_ns``
+        (default: now): one ``/joint_states`` and one ``/tf`` message, each built only
+        when a client subscribes to it (:attr:`published` counts the readings sent)."""
+        ns = time.time_ns() if stamp_ns is None else int(stamp_ns)
+        states, tf = (self._channels[t] for t in (msg.JOINT_STATES, msg.TF))
+        with self._lock:
+            q_arr = np.asarray(q, dtype=float)
+            if q_arr.shape != (self.robot.n,):
+                raise InputError(f"q: expected {self.robot.n} joint values of "
+                                 f"{self.robot.name}, got shape {q_arr.shape}")
+            read = ~np.isnan(q_arr)
+            self._last[read] = q_arr[read]
+            names, q_tf, builder = self.robot.model.joint_names, self._last.copy(), self._tf
+        if states.has_sinks():
+            states.log(msg.serialize(msg.joint_state(ns, names, q_arr)), log_time=ns)
+        if tf.has_sinks():
+            tf.log(msg.serialize(builder.message(ns, q_tf)), log_time=ns)
+        self.published += 1
+
+    def close(self) -> None:
+        """Stop the server (its clients are disconnected) and close the channels."""
+        self._server.stop()
+        self._close_channels()
+
+    def _close_channels(self) -> None:
+        for channel in self._channels.values():
+            channel.close()
+
+    def __enter__(self) -> LiveView:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _channel(fox: Any, context: Any, topic: str) -> Any:
+    """A CDR channel of ``topic``'s ROS 2 type, its schema the ros2msg definition."""
+    msgtype = msg.TOPICS[topic]
+    text, _ = msg.TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+    schema = fox.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
+    return fox.Channel(topic, schema=schema, message_encoding="cdr", context=context)
+
+
+def _latch(fox: Any, view: LiveView) -> Any:
+    """The server's listener: a client that subscribes to ``/robot_description`` is sent
+    the URDF at once, to it alone (a live server keeps no history). The SDK's
+    ``ServerListener`` answers every other callback with nothing."""
+
+    class Latch(fox.websocket.ServerListener):  # type: ignore[misc]
+        def on_subscribe(self, client: Any, channel: Any) -> None:
+            if channel.topic == msg.DESCRIPTION:
+                view._channels[msg.DESCRIPTION].log(view.description, sink_id=client.id)
+
+    return Latch()
+
+
+def watch(arm: Arm, view: LiveView, rate: float, stop: threading.Event) -> int:
+    """Read ``arm``'s joints ``rate`` times a second on the arm's clock and publish each
+    reading on ``view``, until ``stop`` is set; returns how many were read. A tick missed
+    (a slow read) is skipped, not made up."""
+    period = 1.0 / check_rate(rate)
+    clock = arm.clock
+    due, count = clock.now(), 0
+    while not stop.is_set():
+        view.publish(arm.joints())
+        count += 1
+        due += period
+        now = clock.now()
+        if due < now:
+            due = now
+        clock.sleep_until(due)
+    return count
+
+
+def follow_session(view: LiveView, session: Session) -> Callable[[], None]:
+    """Publish ``session``'s measured arm on ``view`` each time it arrives, and the new
+    arm when the session switches; returns the function that stops this."""
+    def on_change(what: str) -> None:
+        if what == "robot":
+            view.set_robot(session.robot)
+        elif what == "measured":
+            q = session.measured
+            if q is not None and q.shape == (view.robot.n,):
+                view.publish(q)
+
+    session.subscribe(on_change)
+    return lambda: session.unsubscribe(on_change)
