@@ -24,12 +24,12 @@ from scipy.spatial.transform import Rotation
 pytest.importorskip("foxglove", reason="the live view needs the Foxglove SDK (armlab[foxglove])")
 pytest.importorskip("websockets", reason="the test client speaks websocket")
 
-import armlab  # noqa: E402
-from armlab.app import cli  # noqa: E402
-from armlab.app import foxglove as fox  # noqa: E402
-from armlab.errors import InputError  # noqa: E402
-from armlab_testutils import DEADLINE, STARTUP, stop_process  # noqa: E402
-from foxglove_testutils import SUBPROTOCOL, Client  # noqa: E402
+import armlab
+from armlab.app import cli
+from armlab.app import foxglove as fox
+from armlab.errors import InputError
+from armlab_testutils import DEADLINE, STARTUP, stop_process
+from foxglove_testutils import SUBPROTOCOL, Client
 
 TOPICS = {"/joint_states": "sensor_msgs/msg/JointState", "/tf": "tf2_msgs/msg/TFMessage",
           "/robot_description": "std_msgs/msg/String"}
@@ -260,20 +260,38 @@ def test_watch_reads_at_the_rate_and_publishes_each_reading(view: fox.LiveView,
                                rtol=0, atol=1e-12)
 
 
+def _wait_measured(session: Any, robot: str) -> None:
+    deadline = time.monotonic() + STARTUP       # the physics' kernels may compile first
+    while session.measured is None or session.robot.name != robot:
+        assert time.monotonic() < deadline, f"the session read no joints of {robot}"
+        time.sleep(0.005)
+
+
 @pytest.mark.slow
-def test_gui_session_publishes_its_measured_arm(puma: armlab.Robot) -> None:
+def test_gui_session_publishes_its_measured_arm_and_a_new_one(puma: armlab.Robot) -> None:
     from armlab.app.gui.session import Session
     from armlab.bus.sim import VirtualClock
     session = Session("puma", connect_options={"clock": VirtualClock()})
     try:
+        _wait_measured(session, "puma")
         with fox.LiveView(session.robot, port=0) as view, Client(view.url) as client:
-            subscribe(client, view, "/joint_states")
+            subscribe(client, view, "/joint_states", "/robot_description")
             stop = fox.follow_session(view, session)
-            _, _, state = client.message("/joint_states", timeout=STARTUP)
+            state = client.message("/joint_states")[2]
+            assert state.name == list(puma.model.joint_names)
+            # the simulated arm powers up held at home, resting in its gravity sag
+            np.testing.assert_allclose(state.position, puma.home, rtol=0, atol=0.05)
+            assert session.set_robot("scara")
+            _wait_measured(session, "scara")
+            while True:             # the URDFs: the first subscriber's, then the new arm's
+                description = client.message("/robot_description")[2]
+                if _urdf_of(description).get("name") == "scara":
+                    break
+            scara = armlab.load_robot("scara")
+            while (state := client.message("/joint_states")[2]).name != list(
+                    scara.model.joint_names):
+                assert state.name == list(puma.model.joint_names)
             stop()
-        assert state.name == list(puma.model.joint_names)
-        # the simulated arm powers up held at home, resting in its gravity sag
-        np.testing.assert_allclose(state.position, puma.home, rtol=0, atol=0.05)
     finally:
         session.close()
 

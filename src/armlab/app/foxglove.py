@@ -216,14 +216,68 @@ def watch(arm: Arm, view: LiveView, rate: float, stop: threading.Event) -> int:
 
 def follow_session(view: LiveView, session: Session) -> Callable[[], None]:
     """Publish ``session``'s measured arm on ``view`` each time it arrives, and the new
-    arm when the session switches; returns the function that stops this."""
+    arm when the session switches; returns the function that stops this.
+
+    The session calls its listeners holding its lock, so the listener only leaves the
+    latest reading (or arm) and a thread of this feed builds and sends the messages: a
+    slow view never holds the GUI up, and a reading superseded before it is sent is
+    dropped.
+    """
+    feed = _Feed(view)
+
     def on_change(what: str) -> None:
         if what == "robot":
-            view.set_robot(session.robot)
+            feed.post(robot=session.robot)
         elif what == "measured":
             q = session.measured
-            if q is not None and q.shape == (view.robot.n,):
-                view.publish(q)
+            if q is not None:
+                feed.post(q=q)
 
     session.subscribe(on_change)
-    return lambda: session.unsubscribe(on_change)
+
+    def stop() -> None:
+        session.unsubscribe(on_change)
+        feed.close()
+
+    return stop
+
+
+class _Feed:
+    """The latest reading and arm for a view, published on a thread of their own."""
+
+    def __init__(self, view: LiveView):
+        self._view = view
+        self._lock = threading.Lock()
+        self._ready = threading.Event()
+        self._closed = False
+        self._q: FloatArray | None = None
+        self._robot: Robot | None = None
+        self._thread = threading.Thread(target=self._run, name="armlab-foxglove",
+                                        daemon=True)
+        self._thread.start()
+
+    def post(self, *, q: FloatArray | None = None, robot: Robot | None = None) -> None:
+        with self._lock:
+            if robot is not None:
+                self._robot, self._q = robot, None      # a reading of the old arm: gone
+            if q is not None:
+                self._q = np.array(q, dtype=float)
+        self._ready.set()
+
+    def close(self) -> None:
+        self._closed = True
+        self._ready.set()
+        self._thread.join()
+
+    def _run(self) -> None:
+        while True:
+            self._ready.wait()
+            if self._closed:
+                return
+            with self._lock:
+                self._ready.clear()
+                robot, q, self._robot, self._q = self._robot, self._q, None, None
+            if robot is not None:
+                self._view.set_robot(robot)
+            if q is not None and q.shape == (self._view.robot.n,):
+                self._view.publish(q)
