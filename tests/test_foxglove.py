@@ -235,6 +235,8 @@ class _FakeClock:
 class _FakeArm:
     """Joint readings from a list; the last one sets ``stop``."""
 
+    recording = None
+
     def __init__(self, readings: list[np.ndarray], stop: threading.Event):
         self.clock = _FakeClock()
         self._readings, self._stop = list(readings), stop
@@ -253,7 +255,8 @@ def test_watch_reads_at_the_rate_and_publishes_each_reading(view: fox.LiveView,
     arm = _FakeArm(readings, stop)
     with Client(view.url) as client:
         subscribe(client, view, "/joint_states")
-        assert fox.watch(arm, view, 20.0, stop) == 4     # type: ignore[arg-type]
+        watched = fox.watch(arm, view, 20.0, stop)      # type: ignore[arg-type]
+        assert (watched.readings, watched.missed) == (4, 0)
         got = [client.message("/joint_states")[2].position for _ in readings]
     np.testing.assert_array_equal(got, readings)
     np.testing.assert_allclose(arm.clock.sleeps, 100.0 + 0.05 * np.arange(1, 5),

@@ -27,11 +27,13 @@ DEFAULT_RATE = 25.0
 
 @dataclass(frozen=True)
 class Watched:
-    """What the live view served: where, which arm on which bus, how many readings."""
+    """What the live view served: where, which arm on which bus, how many readings
+    (and reads that failed, skipped)."""
     url: str
     robot: str
     bus: str
     readings: int
+    missed: int
 
 
 def register(sub: Subcommands) -> None:
@@ -66,9 +68,10 @@ def _run(args: argparse.Namespace) -> tuple[Watched, str]:
               f"(or connect Foxglove to {view.url}); Ctrl-C stops", file=sys.stderr,
               flush=True)
         with on_ctrl_c(stop.set):
-            readings = watch(arm, view, rate, stop)
+            watched = watch(arm, view, rate, stop)
     finally:
         view.close()
         arm.close()
-    return (Watched(view.url, robot.name, bus, readings),
-            f"armlab foxglove: stopped after {readings} readings")
+    return (Watched(view.url, robot.name, bus, watched.readings, watched.missed),
+            f"armlab foxglove: stopped after {watched.readings} readings "
+            f"({watched.missed} missed)")

@@ -22,8 +22,8 @@ epoch), as a live source has them. A joint the arm could not read (NaN) is sent 
 in ``/joint_states``; ``/tf`` keeps that joint's last value read (the arm's home before
 any), since a transform cannot be NaN.
 
-Two feeds: :func:`watch` reads an :class:`~armlab.bus.Arm` at a rate (``armlab
-foxglove``), :func:`follow_session` publishes a GUI session's measured arm as it
+Two feeds: :func:`watch` reads an :class:`~armlab.bus.Arm` at a rate, never writing to
+it (``armlab foxglove``), :func:`follow_session` publishes a GUI session's measured arm as it
 arrives (``armlab gui --foxglove``).
 """
 
@@ -38,6 +38,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab import checks
+from armlab.bus.watching import Watched
+from armlab.bus.watching import watch as watch_arm
 from armlab.errors import InputError
 from armlab.recording import messages as msg
 from armlab.robot import Robot
@@ -196,22 +198,12 @@ def _latch(fox: Any, view: LiveView) -> Any:
     return Latch()
 
 
-def watch(arm: Arm, view: LiveView, rate: float, stop: threading.Event) -> int:
-    """Read ``arm``'s joints ``rate`` times a second on the arm's clock and publish each
-    reading on ``view``, until ``stop`` is set; returns how many were read. A tick missed
-    (a slow read) is skipped, not made up."""
+def watch(arm: Arm, view: LiveView, rate: float, stop: threading.Event) -> Watched:
+    """Publish ``arm``'s joints on ``view``, read ``rate`` times a second on the arm's
+    clock, until ``stop`` is set: :func:`armlab.bus.watching.watch`, which only reads
+    (a read that fails is counted and the watch goes on)."""
     period = 1.0 / check_rate(rate)
-    clock = arm.clock
-    due, count = clock.now(), 0
-    while not stop.is_set():
-        view.publish(arm.joints())
-        count += 1
-        due += period
-        now = clock.now()
-        if due < now:
-            due = now
-        clock.sleep_until(due)
-    return count
+    return watch_arm(arm, period, stop=stop, on_reading=lambda t, q: view.publish(q))
 
 
 def follow_session(view: LiveView, session: Session) -> Callable[[], None]:
