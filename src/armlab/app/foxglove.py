@@ -133,6 +133,7 @@ class LiveView:
         with self._lock:
             self.robot = robot
             self._tf = msg.TfBuilder(robot)
+            self._states = msg.JointStates(robot.model.joint_names)
             self._last = np.array(robot.home, dtype=float)
             self.description = msg.serialize(msg.robot_description(
                 robot.to_urdf(visuals=True)))
@@ -147,18 +148,17 @@ class LiveView:
         when a client subscribes to it (:attr:`published` counts the readings sent)."""
         ns = time.time_ns() if stamp_ns is None else int(stamp_ns)
         states, tf = (self._channels[t] for t in (msg.JOINT_STATES, msg.TF))
-        with self._lock:
+        with self._lock:        # the builders refill one message object each
             q_arr = np.asarray(q, dtype=float)
             if q_arr.shape != (self.robot.n,):
                 raise InputError(f"q: expected {self.robot.n} joint values of "
                                  f"{self.robot.name}, got shape {q_arr.shape}")
             read = ~np.isnan(q_arr)
             self._last[read] = q_arr[read]
-            names, q_tf, builder = self.robot.model.joint_names, self._last.copy(), self._tf
-        if states.has_sinks():
-            states.log(msg.serialize(msg.joint_state(ns, names, q_arr)), log_time=ns)
-        if tf.has_sinks():
-            tf.log(msg.serialize(builder.message(ns, q_tf)), log_time=ns)
+            if states.has_sinks():
+                states.log(self._states.cdr(ns, q_arr), log_time=ns)
+            if tf.has_sinks():
+                tf.log(self._tf.cdr([ns], self._last[None])[0], log_time=ns)
         self.published += 1
 
     def close(self) -> None:
