@@ -184,6 +184,10 @@ COMMANDS: dict[str, Command] = {
                       "the URDF and diagnostics into a new rosbag2 directory (MCAP)"),
     "run": Command("cmd_run", "run a program of a project file on an arm, planned and "
                    "checked whole before anything is sent (default: the simulated arm)"),
+    "replay": Command("cmd_replay", "drive an arm with a recording's commanded joints, "
+                      "checked against its limits first (default: the simulated arm)"),
+    "plot": Command("cmd_replay", "plot a recording: each joint commanded against measured "
+                    "(deg; mm for prismatic joints)"),
     "teach": Command("cmd_teach", "teach poses by hand: limp joints, move the arm, save "
                      "named poses into the project file; the arm holds at the end"),
     "jog": Command("cmd_jog", "jog an arm from the keyboard: a joint, or the tool in the "

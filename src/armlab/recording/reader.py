@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,6 +73,18 @@ class Recorded:
     def n(self) -> int:
         return len(self.joints)
 
+    @property
+    def prismatic(self) -> tuple[bool, ...]:
+        """Each joint's kind from the recording's URDF: True for a length (m), False for
+        an angle (rad); :class:`RecordingError` when the URDF does not describe one."""
+        kinds = _joint_kinds(self.urdf)
+        missing = [name for name in self.joints if name not in kinds]
+        if missing:
+            raise RecordingError(f"{self.path}: its URDF ({msg.DESCRIPTION}) does not "
+                                 f"describe joint {missing[0]!r}: whether it is an angle "
+                                 "or a length is unknown")
+        return tuple(kinds[name] == "prismatic" for name in self.joints)
+
 
 def load(path: str | Path) -> Recorded:
     """Read the recording in directory ``path``; :class:`RecordingError` naming the path
@@ -93,8 +106,19 @@ def load(path: str | Path) -> Recorded:
     return _recorded(path, custom, by_topic)
 
 
+def _joint_kinds(urdf: str) -> dict[str, str]:
+    """``{joint name: URDF type}`` of a URDF text (none when it is empty or not XML)."""
+    try:
+        root = ElementTree.fromstring(urdf)
+    except ElementTree.ParseError:
+        return {}
+    return {j.get("name", ""): j.get("type", "") for j in root.iter("joint")}
+
+
 def _messages(reader: Reader) -> dict[str, list[tuple[int, Any]]]:
-    wanted = [c for c in reader.connections if msg.TOPICS.get(c.topic) == c.msgtype]
+    # /tf is left unread: nothing here returns it, and it is the bulk of a recording
+    wanted = [c for c in reader.connections if msg.TOPICS.get(c.topic) == c.msgtype
+              and c.topic != msg.TF]
     out: dict[str, list[tuple[int, Any]]] = {topic: [] for topic in msg.TOPICS}
     for conn, log_ns, raw in reader.messages(connections=wanted):
         out[conn.topic].append((log_ns, msg.deserialize(raw, conn.msgtype)))
