@@ -225,16 +225,16 @@ def test_armlab_replay_drives_the_arm_and_records_the_replay(
     code, out, err = run_cli(capsys, "replay", str(recorded), "--bus", tcp_puma.url,
                              "--record", str(again))
     assert code == 0, err
+    assert err.startswith(f"armlab: recorded {again}: ") and err.count("\n") == 1, err
     lines = out.splitlines()
     plan = replay_plan(load(recorded), load_robot("puma"))
     assert lines[0].startswith("moving to the first sample: theta1 0.0°")
     assert lines[1].startswith(f"replaying {len(plan.rows)} samples over ")
-    assert lines[2].startswith(f"recorded {again}: ")
-    assert lines[3].startswith(f"replayed {recorded} on {tcp_puma.url}: ")
+    assert lines[2].startswith(f"replayed {recorded} on {tcp_puma.url}: ")
     # real time: a busy machine skips a late sample (counted); whatever was streamed,
     # and the settling after it, is one of the recording's goals
     sent, samples, skipped = map(int, re.search(
-        r"(\d+) of (\d+) samples sent .*, (\d+) skipped", lines[3]).groups())
+        r"(\d+) of (\d+) samples sent .*, (\d+) skipped", lines[2]).groups())
     assert samples == len(plan.rows) and sent + skipped == samples and sent > 0
     replay_of = load(again)
     start = replay_of.trajectories[-1].stamp_ns

@@ -5,7 +5,8 @@ joint samples streamed to the arm at their recorded times (:mod:`armlab.app.repl
 what is replayed, and the checks, all made before anything is sent). ROBOT defaults to
 the recording's (``armlab.robot`` in its metadata), the bus to its simulated arm,
 ``sim://ROBOT``. The arm first moves to the first sample with a planned move, and says
-so. ``--record DIR2`` records the replay. Ctrl-C stops it; the arm holds (exit 130).
+so. ``--record DIR2`` records the replay (its summary on stderr, as ``armlab move
+--record`` says it). Ctrl-C stops it; the arm holds (exit 130).
 
 ``plot DIR [-o FILE] [--joints NAME...]``: each joint commanded against measured, one
 panel per joint, degrees (mm for a prismatic joint), written to FILE (``.png`` or
@@ -31,6 +32,7 @@ from armlab.app.text import format_joints
 from armlab.bus import Arm, MoveStopped
 from armlab.bus.transport import latency_warning
 from armlab.recording import Recorded, RecordingError, load
+from armlab.recording.writer import check_destination
 from armlab.robot import Robot, load_robot
 
 __all__ = ["PlotReport", "plot", "register", "replay_recording"]
@@ -45,8 +47,8 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--robot", default=None, metavar="ROBOT",
                    help="the arm (default: the recording's robot); its joints must be "
                    "the recording's")
-    p.add_argument("--record", default=None, metavar="DIR2",
-                   help="record the replay to a new directory DIR2")
+    p.add_argument("--record", type=Path, default=None, metavar="DIR2",
+                   help="record the replay to DIR2, a new rosbag2 directory (MCAP)")
     p = add_command(sub, "plot", _plot)
     p.add_argument("dir", metavar="DIR", help="the recording (a rosbag2 directory)")
     p.add_argument("-o", "--output", default=None, metavar="FILE",
@@ -75,24 +77,26 @@ def replay_recording(path: str | Path, url: str | None = None, robot: str | None
     if recorded.robot and arm_robot.name != recorded.robot:
         tell(f"note: a recording of {recorded.robot} replayed on {arm_robot.name} "
              "(the same joints)")
+    if record is not None:
+        check_destination(record)
     warning = None if url is None else latency_warning(url)
     if warning:
         print(f"armlab: note: {warning}", file=sys.stderr)
-    recording = None
     with Arm.connect(arm_robot, url, baud=baud) as arm:
         if record is not None:
             check_plan(arm, plan)            # a refused replay starts no recording
-            recording = arm.record(record)
-        with on_ctrl_c(arm.request_stop):
-            try:
+        recording = None if record is None else arm.record(record)
+        try:
+            with on_ctrl_c(arm.request_stop):
                 approach, stream = replay(arm, plan, say=tell)
-            except MoveStopped as exc:
-                raise _stopped(arm, recorded.path, exc) from None
-        data = replay_report(plan, arm, approach, stream,
-                             None if record is None else str(record))
-    if recording is not None:
-        tell(recording.summary())
-    return data
+        except MoveStopped as exc:
+            raise _stopped(arm, recorded.path, exc) from None
+        finally:
+            if recording is not None:
+                recording.close()
+                print(f"armlab: {recording.summary()}", file=sys.stderr)
+        return replay_report(plan, arm, approach, stream,
+                             None if recording is None else recording.summary())
 
 
 def _stopped(arm: Arm, path: Path, exc: MoveStopped) -> MoveStopped:

@@ -23,13 +23,14 @@ The CLI (``armlab replay``) and a GUI call these alike.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from armlab import units
+from armlab.app.results import OMIT_NONE
 from armlab.app.text import format_joints
 from armlab.bus import Arm, FollowReport, GoalEnvelopeError, GoalLimitError, MoveStopped
 from armlab.model import SampledMotion, sampled_motion
@@ -68,7 +69,8 @@ class ReplayPlan:
 @dataclass(frozen=True)
 class ReplayReport:
     """A replay as run: joint values in degrees (mm), the approach to the first sample
-    and the replayed stream's statistics; ``recorded_to``: the replay's own recording."""
+    and the replayed stream's statistics; ``recording``: the replay's own recording's
+    summary (``--record``)."""
     path: str
     robot: str
     bus: str
@@ -82,7 +84,7 @@ class ReplayReport:
     skipped: int
     late_ticks: int
     summary: str
-    recorded_to: str | None = None
+    recording: str | None = field(default=None, metadata=OMIT_NONE)
 
 
 def replay_plan(recorded: Recorded, robot: Robot) -> ReplayPlan:
@@ -154,10 +156,10 @@ def replay(arm: Arm, plan: ReplayPlan, *,
 
 
 def replay_report(plan: ReplayPlan, arm: Arm, approach: FollowReport, stream: FollowReport,
-           recorded_to: str | None = None) -> ReplayReport:
+           recording: str | None = None) -> ReplayReport:
     """The :class:`ReplayReport` of a replay that ran."""
     first = units.joints_to_user(plan.motion.q[0], arm.model.prismatic)
     return ReplayReport(
         str(plan.path), arm.model.name, arm.link.url, len(plan.commanded), len(plan.rows),
         plan.motion.duration, [float(v) for v in first], approach.summary(), stream.arrived,
-        stream.sent, stream.ticks.skipped, stream.ticks.late, stream.summary(), recorded_to)
+        stream.sent, stream.ticks.skipped, stream.ticks.late, stream.summary(), recording)
