@@ -19,6 +19,7 @@ from ruamel.yaml import YAML
 
 from armlab import load_robot
 from armlab.bus import Arm, Instruction, RecordingStopped
+from armlab.bus.recorder import MEASURE_PERIOD
 from armlab.bus.sim import VirtualClock
 from armlab.bus.watching import watch
 from armlab.recording import Recording, RecordingError, load
@@ -226,8 +227,8 @@ def test_a_recorded_move_keeps_every_goal_sent_and_the_arm_read(name: str,
     assert np.all(np.diff(data.measured.stamp_ns) >= 0)     # the virtual clock: reads take no time
     streaming = ((data.measured.stamp_ns >= plan.stamp_ns)
                  & (data.measured.stamp_ns < plan.stamp_ns + round(plan.t[-1] * 1e9)))
-    # all joints every 20 ms as it streams; every 10 ms tick on a group-read bus
-    assert streaming.sum() >= plan.t[-1] / (0.01 if arm.group_read else 0.02)
+    # all joints every MEASURE_PERIOD as it streams; every 10 ms tick on a group-read bus
+    assert streaming.sum() >= plan.t[-1] / (0.01 if arm.group_read else MEASURE_PERIOD)
     assert [len(d[1]) for d in data.diagnostics] == [len(arm.map.servo_ids)
                                                      + arm.board_present] * 2
     assert {e.hardware_id for e in data.diagnostics[0][1]} >= {

@@ -96,11 +96,13 @@ def test_topic_types_are_in_the_typestore() -> None:
         assert msgtype in msg.TYPESTORE.types
 
 
-def test_the_fast_paths_write_the_same_bytes_as_rosbags_serialiser() -> None:
-    robot = load_robot("puma")
+@pytest.mark.parametrize("name", ["puma", "scara"])
+def test_the_fast_paths_write_the_same_bytes_as_rosbags_serialiser(name: str) -> None:
+    robot = load_robot(name)
     builder = msg.TfBuilder(robot)
     rng = np.random.default_rng(5)
     q = rng.uniform(robot.lower, robot.upper, size=(20, robot.n))
+    q[3] = -0.0                            # signed zeros keep their sign
     stamps = [1_765_000_000_000_000_000 + 10_000_000 * k + k for k in range(20)]
     fast = builder.cdr(stamps, q)
     assert fast == [msg.serialize(builder.message(ns, q_k)) for ns, q_k in zip(stamps, q,

@@ -35,7 +35,9 @@ if TYPE_CHECKING:
 __all__ = ["MEASURE_PERIOD", "record_diagnostics", "start"]
 
 #: s between full readings while a recorded move streams on a link without a group read
-MEASURE_PERIOD = 0.02
+#: (one READ per device each: 25 a second, as the GUI's measured arm, adds about 1.5
+#: transactions a 10 ms tick to the PUMA's one)
+MEASURE_PERIOD = 0.04
 
 
 def start(arm: Arm, path: str | Path, **options: Any) -> Recording:

@@ -25,7 +25,9 @@ Topics (:data:`TOPICS`, the one place their names and types are written):
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import functools
+import struct
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -47,6 +49,7 @@ __all__ = [
     "TRAJECTORY",
     "TYPESTORE",
     "DiagnosticEntry",
+    "JointStates",
     "Level",
     "TfBuilder",
     "deserialize",
@@ -57,6 +60,7 @@ __all__ = [
     "serialize",
     "stamp",
     "stamp_ns",
+    "warm",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -125,8 +129,8 @@ def robot_description(urdf: str) -> Any:
 
 class TfBuilder:
     """``/tf`` messages of one robot: :meth:`message` (a new message at ``q (n,)``) and
-    :meth:`cdr` (the bytes of a batch of them, from one message object refilled: the
-    recorder's fast path, equal to ``serialize(message(...))``, tested).
+    :meth:`cdr` (the bytes of a batch of them: the recorder's fast path, equal to
+    ``serialize(message(...))``, tested).
 
     The link frames are the DH frames of :meth:`Robot.fk` times each row's constant
     ``E_i⁻¹``; each transform is the child link in its parent's frame.
@@ -137,7 +141,8 @@ class TfBuilder:
         names = link_names(robot.model)
         self.parents, self.children = list(names[:-1]), list(names[1:])
         self._to_link = dh_to_link(robot.model)
-        self._reused = self.message(0, robot.home)
+        self._template = _Template(self.message(0, robot.home), _fill_tf,
+                                   "iIddddddd" * (robot.n + 1))
 
     def link_frames(self, q: ArrayLike) -> FloatArray:
         """``(..., n + 2, 4, 4)``: ``T_world_link`` of base_link, each row's link, the tool."""
@@ -172,33 +177,97 @@ class TfBuilder:
 
     def cdr(self, stamps: Sequence[int], q: ArrayLike) -> list[bytes]:
         """``[serialize(self.message(ns, q_k)) ...]`` for ``q (N, n)`` stamped
-        ``stamps (N,)``, faster: the frames of all N in one batch, one message object
-        refilled."""
-        P, QUAT = (v.tolist() for v in self._values(np.asarray(q, dtype=np.float64)))
+        ``stamps (N,)``, faster: the frames of all N in one batch, the numbers written
+        into the message's bytes in place (:class:`_Template`)."""
+        P, QUAT = self._values(np.asarray(q, dtype=np.float64))
+        rows = np.concatenate([P, QUAT], axis=-1).tolist()       # (N, n + 1, 7)
         out = []
-        for ns, p, quat in zip(stamps, P, QUAT, strict=True):
+        for ns, row in zip(stamps, rows, strict=True):
             sec, nanosec = divmod(int(ns), _NS)
-            for ts, xyz, xyzw in zip(self._reused.transforms, p, quat, strict=True):
-                ts.header.stamp.sec, ts.header.stamp.nanosec = sec, nanosec
-                v, r = ts.transform.translation, ts.transform.rotation
-                v.x, v.y, v.z = xyz
-                r.x, r.y, r.z, r.w = xyzw
-            out.append(serialize(self._reused))
+            out.append(self._template.fill(
+                [v for values in row for v in (sec, nanosec, *values)]))
         return out
 
 
+def _fill_tf(message: Any, values: Sequence[Any]) -> None:
+    """Set a TFMessage's stamps and numbers from ``values``, 9 a transform: sec,
+    nanosec, x, y, z of the translation, x, y, z, w of the rotation."""
+    for k, ts in enumerate(message.transforms):
+        v = values[9 * k:9 * k + 9]
+        ts.header.stamp.sec, ts.header.stamp.nanosec = v[0], v[1]
+        t, r = ts.transform.translation, ts.transform.rotation
+        t.x, t.y, t.z, r.x, r.y, r.z, r.w = v[2:]
+
+
 class JointStates:
-    """Joint states of fixed ``names`` as bytes: :meth:`cdr` refills one message object
-    (the recorder's fast path, equal to ``serialize(joint_state(ns, names, q))``)."""
+    """Joint states of fixed ``names`` as bytes: :meth:`cdr` writes the stamp and the
+    positions into the message's bytes in place (the recorder's fast path, equal to
+    ``serialize(joint_state(ns, names, q))``, tested)."""
 
     def __init__(self, names: Sequence[str]):
-        self._reused = joint_state(0, names, np.zeros(len(names)))
+        self._n = len(names)
+        self._template = _Template(joint_state(0, names, np.zeros(self._n)), _fill_state,
+                                   "iI" + "d" * self._n)
 
     def cdr(self, ns: int, position: ArrayLike) -> bytes:
-        stamp = self._reused.header.stamp
-        stamp.sec, stamp.nanosec = divmod(int(ns), _NS)
-        self._reused.position = _row(position)
-        return serialize(self._reused)
+        sec, nanosec = divmod(int(ns), _NS)
+        return self._template.fill([sec, nanosec, *np.asarray(position, dtype=float).tolist()])
+
+
+def _fill_state(message: Any, values: Sequence[Any]) -> None:
+    message.header.stamp.sec, message.header.stamp.nanosec = values[0], values[1]
+    message.position = np.array(values[2:], dtype=np.float64)
+
+
+class _Template:
+    """The CDR bytes of one message whose strings and array lengths never change, with
+    its numbers written in place: one ``struct`` call instead of rosbags' serialiser.
+
+    Where each number goes is found, not computed: rosbags serialises the message once
+    with a distinct sentinel in every number (``fill(message, values)`` puts ``values``,
+    of struct ``formats``, into it), and each sentinel's bytes are found exactly once in
+    the result, in order. So the layout is rosbags', and a test holds :meth:`fill` to
+    ``serialize`` for random values."""
+
+    def __init__(self, message: Any, fill: Callable[[Any, Sequence[Any]], None],
+                 formats: str):
+        sentinels = [0x3A5C0000 + k if f in "iI" else 1.2345678901234567e-200 * (k + 2)
+                     for k, f in enumerate(formats)]
+        fill(message, sentinels)
+        data = serialize(message)
+        order = "<" if data[1] == 1 else ">"       # the encapsulation header's byte order
+        offsets = []
+        for f, value in zip(formats, sentinels, strict=True):
+            packed = struct.pack(order + f, value)
+            at = data.find(packed)
+            if at < 0 or data.find(packed, at + 1) >= 0:
+                raise AssertionError(f"{message.__msgtype__}: sentinel {value!r} found "
+                                     f"{data.count(packed)} times")     # pragma: no cover
+            offsets.append(at)
+        if offsets != sorted(offsets):
+            raise AssertionError(f"{message.__msgtype__}: fields out of order")  # pragma: no cover
+        # runs of adjacent numbers, one struct each (a pad byte would overwrite a string)
+        self._runs: list[tuple[int, struct.Struct, int, int]] = []
+        first, end = 0, offsets[0]
+        for k, (f, at) in enumerate(zip(formats, offsets, strict=True)):
+            if at != end:
+                self._runs.append(self._run(order, formats, offsets, first, k))
+                first = k
+            end = at + struct.calcsize(order + f)
+        self._runs.append(self._run(order, formats, offsets, first, len(formats)))
+        self._bytes = data
+
+    @staticmethod
+    def _run(order: str, formats: str, offsets: list[int], first: int, stop: int
+             ) -> tuple[int, struct.Struct, int, int]:
+        return offsets[first], struct.Struct(order + formats[first:stop]), first, stop
+
+    def fill(self, values: Sequence[Any]) -> bytes:
+        """The message's bytes with ``values`` (in the ``formats``' order) in place."""
+        out = bytearray(self._bytes)
+        for at, packer, first, stop in self._runs:
+            packer.pack_into(out, at, *values[first:stop])
+        return bytes(out)
 
 
 class Level:
@@ -245,6 +314,18 @@ def joint_trajectory(ns: int, names: Sequence[str], t: ArrayLike, q: ArrayLike,
               for k in range(len(t_arr))]
     return _T["trajectory_msgs/msg/JointTrajectory"](header=_header(ns),
                                                       joint_names=list(names), points=points)
+
+
+@functools.cache
+def warm() -> None:
+    """Serialise one message of every topic's type but ``/tf`` (:class:`TfBuilder` does
+    its own) once: rosbags generates each type's serialiser on first use (tens of ms),
+    which must not happen inside a streaming tick."""
+    names, q = ["a"], np.zeros(1)
+    for message in (joint_state(0, names, q), robot_description(""),
+                    diagnostic_array(0, [DiagnosticEntry("a", "a", Level.OK, "OK", {"k": "v"})]),
+                    joint_trajectory(0, names, [0.0], [q], [q])):
+        serialize(message)
 
 
 def serialize(message: Any) -> bytes:

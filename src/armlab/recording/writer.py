@@ -97,6 +97,7 @@ class Recording:
         self.closed = False
         self._lock = threading.Lock()
         self._since_check = 0
+        msg.warm()
         self._tf = msg.TfBuilder(robot)
         self._pending_tf: list[tuple[int, FloatArray]] = []
         self._states = {topic: msg.JointStates(self.names)
