@@ -227,6 +227,13 @@ EXPLICIT: list[list[str]] = [
     ["jog"], ["jog", "robotx"], ["jog", "puma", "--step", "x"], ["jog", "puma", "--step", "-1"],
     ["jog", "puma", "--speed", "nan"], ["jog", "puma", "--baud", "x"],
     ["jog", "puma", "--bus", "nosuch://x"],
+    ["ros2-control"], ["ros2-control", "robotx"], ["ros2-control", "puma", "-o"],
+    ["ros2-control", "puma", "-o", f"{MISSING}/p.urdf"],
+    ["ros2-control", "puma", "--controllers", f"{MISSING}/c.yaml"],
+    ["ros2-control", "puma", "--plugin", "two words"],
+    ["ros2"], ["ros2", "robotx"], ["ros2", "puma", "--rate", "0"],
+    ["ros2", "puma", "--rate", "nan"], ["ros2", "puma", "--duration", "-1"],
+    ["ros2", "puma", "--bus", "nosuch://x"],
 ]
 
 

@@ -176,6 +176,8 @@ COMMANDS: dict[str, Command] = {
                     "SI units)"),
     "mjcf": Command("cmd_mjcf", "export an arm as a MuJoCo model (MJCF: links, shapes, "
                     "inertials, DC-motor actuators, table; needs armlab[mujoco])"),
+    "ros2-control": Command("cmd_ros2", "export an arm for ros2_control: the URDF with a "
+                            "<ros2_control> block, and the controllers' YAML"),
     "convert": Command("cmd_convert", "convert a Robotics Toolbox DH robot (rtb:Puma560) "
                        "to an armlab model file, or a model file to the Toolbox's Python"),
     "bus": Command("cmd_bus", "talk to the devices on a Dynamixel bus (Protocol 1.0)"),
@@ -199,6 +201,9 @@ COMMANDS: dict[str, Command] = {
     "foxglove": Command("cmd_foxglove", "the live view in Foxglove: serve an arm's measured "
                         "joints, /tf and URDF on a local websocket (needs "
                         "armlab[foxglove])"),
+    "ros2": Command("cmd_ros2", "experimental ROS 2 bridge: /joint_states, "
+                    "/robot_description, and JointTrajectory goals through the driver's "
+                    "checks (needs armlab[ros2])"),
 }
 
 
