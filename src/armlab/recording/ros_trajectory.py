@@ -32,6 +32,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from armlab.errors import InputError
 from armlab.model import RobotModel, SampledMotion, sampled_motion
+from armlab.recording.messages import stamp_ns
 
 __all__ = ["DEFAULT_DT", "MAX_POINTS", "point_positions", "trajectory_motion"]
 
@@ -41,7 +42,6 @@ FloatArray = NDArray[np.float64]
 DEFAULT_DT = 0.01
 #: the most points a message may carry (an hour at 100 Hz)
 MAX_POINTS = 360_000
-_NS = 1e-9
 
 
 def _order(message: Any, model: RobotModel, source: str) -> list[int]:
@@ -63,8 +63,7 @@ def _order(message: Any, model: RobotModel, source: str) -> list[int]:
 
 
 def _times(points: Sequence[Any], source: str) -> FloatArray:
-    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * _NS for p in points],
-                 dtype=float)
+    t = np.array([stamp_ns(p.time_from_start) for p in points], dtype=float) / 1e9
     if t[0] < 0:
         raise InputError(f"{source}: point 0 has time_from_start {t[0]:g} s; times are "
                          f"not negative")
