@@ -3,7 +3,7 @@ classes: an encoder and a decoder independent of armlab's).
 
 ``python ros2_peer.py listen``: prints ``state <stamp ns> <position,...>`` for each
 ``/joint_states`` message and ``description <characters>`` for ``/robot_description``,
-one line each, until its standard input closes (or 600 s pass).
+one line each, until its standard input closes (or a scaled 600 s pass).
 
 ``python ros2_peer.py send TOPIC``: prints ``matched`` once a subscriber has matched, then
 for each line of its standard input publishes one ``JointTrajectory``
@@ -25,6 +25,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from armlab_testutils import DEADLINE, STARTUP, scaled
+
 RELIABLE = ReliabilityPolicy.RELIABLE
 
 
@@ -42,7 +44,7 @@ def listen(node: rclpy.node.Node) -> None:
     closed = threading.Event()
     threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
     print("ready", flush=True)
-    end = time.monotonic() + 600
+    end = time.monotonic() + scaled(600.0)
     while not closed.is_set() and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
 
@@ -71,7 +73,7 @@ def send(node: rclpy.node.Node, topic: str) -> None:
     pub = node.create_publisher(JointTrajectory, topic,
                                 QoSProfile(depth=10, reliability=RELIABLE),
                                 event_callbacks=PublisherEventCallbacks(matched=on_match))
-    end = time.monotonic() + 120
+    end = time.monotonic() + STARTUP
     while not matched.is_set():
         if time.monotonic() > end:
             sys.exit("no subscriber matched")
@@ -79,7 +81,7 @@ def send(node: rclpy.node.Node, topic: str) -> None:
     print("matched", flush=True)
     for line in sys.stdin:
         pub.publish(trajectory(json.loads(line)))
-        if not pub.wait_for_all_acked(rclpy.duration.Duration(seconds=60)):
+        if not pub.wait_for_all_acked(rclpy.duration.Duration(seconds=DEADLINE)):
             sys.exit("not acknowledged")
         print("sent", flush=True)
 
