@@ -214,3 +214,23 @@ def test_an_overload_alert_falls_back_and_names_the_servo_left_limp(arm: Arm) ->
     assert _byte(arm, 2, ADDR_TORQUE) == 0
     assert all(_byte(arm, s, ADDR_MODE) == 3 and _byte(arm, s, ADDR_TORQUE) == 1
                for s in arm.map.servo_ids if s != 2)
+
+
+def test_a_recorded_current_mode_move_keeps_its_reference_and_every_cycles_reading(
+        arm: Arm, tmp_path: object) -> None:
+    from pathlib import Path
+
+    from armlab.recording import load
+    path = Path(str(tmp_path)) / "bag"
+    with arm.record(path), CurrentControl(arm) as cc:
+        plan = point_to_point(arm.robot, arm.joints(), GOAL, 1.5, profile="quintic", dt=0.01)
+        run = cc.track(plan)
+    data = load(path)
+    (planned,) = data.trajectories
+    np.testing.assert_array_equal(planned.q, run.q_ref)
+    # each cycle: the reference as the commanded joints, the group read as the measured
+    # (then the hold in position mode, commanded too)
+    cycles = len(run.t)
+    for samples, want in ((data.commanded.q, run.q_ref), (data.measured.q, run.q)):
+        assert any(np.array_equal(samples[i:i + cycles], want)
+                   for i in range(len(samples) - cycles + 1))

@@ -33,12 +33,13 @@ from numpy.typing import NDArray
 from armlab.bus import torque as tq
 from armlab.bus.control_table import ControlTable
 from armlab.bus.conversions import current_torque_unit
-from armlab.bus.errors import BusError, CurrentControlError, ServoError
+from armlab.bus.errors import BusError, CurrentControlError, RecordingStopped, ServoError
 from armlab.bus.protocol2 import ErrorStatus
 from armlab.bus.scheduler import Deadlines, FollowReport, TickStats
 from armlab.control.torque import computed_torque_fast, equal_pd_gains, pd_gravity_fast
 from armlab.dynamics import G
 from armlab.errors import InputError
+from armlab.recording import Recording
 
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
@@ -244,6 +245,9 @@ class CurrentControl:
             kp, kd = equal_pd_gains(self.arm.model, q_ref[0], kp=self.kp, kd=self.kd,
                                     payload=self.payload)
         clipped, k = 0, 0
+        recording = self.arm.recording
+        if recording is not None:
+            recording.trajectory(self.arm.clock.now(), t, q_ref, qd_ref)
         ticks = Deadlines(t.tolist(), self.arm.clock)
         try:
             self._check_watchdogs()
@@ -251,6 +255,8 @@ class CurrentControl:
                 if self.arm.clock.now() - self._sent > self.watchdog_units * WATCHDOG_UNIT:
                     self._check_watchdogs()     # late past the watchdog: they have stopped
                 q[k], qd = self._state()
+                if recording is not None:       # the reference as commanded, the state read
+                    self._record(recording, q_ref[k], q[k], k, t.size)
                 self._check_limits(q[k])
                 tau[k] = (pd_gravity_fast(self.arm.model, q[k], qd, q_ref[k], qd_ref[k], kp,
                                           kd, self.payload, G) if gravity_only else
@@ -260,10 +266,24 @@ class CurrentControl:
                 clipped += hit
                 cur[k] = raw
                 self._send(raw)
+        except RecordingStopped:
+            raise
         except BusError as exc:
             raise self._failed(f"at cycle {k + 1} of {t.size}", exc) from exc
         return CurrentRun(t=t, q_ref=q_ref, q=q, tau=tau, current=cur, clipped=clipped,
                           ticks=ticks.stats)
+
+    def _record(self, recording: Recording, q_ref: FloatArray, q: FloatArray, k: int,
+                cycles: int) -> None:
+        """Cycle ``k``'s reference and reading into the arm's recording; a recording that
+        stopped early stops the run (the servos then hold in position mode)."""
+        if recording.error is not None:
+            raise self.arm._recording_stopped(
+                f"current control stopped at cycle {k + 1} of {cycles} and the arm holds "
+                "in position mode")
+        now = self.arm.clock.now()
+        recording.measured(now, q)
+        recording.commanded(now, q_ref)
 
     def _state(self) -> tuple[FloatArray, FloatArray]:
         """Present joints and joint velocities ``(n,)``: one group read."""
