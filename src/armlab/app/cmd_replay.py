@@ -132,7 +132,7 @@ def plot(path: str | Path, output: str | Path | None = None,
     # matplotlib is imported only when a plot is asked for
     from armlab.recording.plots import plot_recording, selected_joints
     from armlab.trajectory.plots import plot_format
-    target = Path(output) if output is not None else Path(f"{Path(path)}.png")
+    target = Path(output) if output is not None else _beside(Path(path))
     plot_format(target)
     check_writable(target, "plot")
     recorded = load(path)
@@ -140,6 +140,13 @@ def plot(path: str | Path, output: str | Path | None = None,
     write_with(target, "plot", lambda: plot_recording(recorded, target, joints=chosen))
     return PlotReport(str(recorded.path), str(target), chosen, len(recorded.commanded),
                       len(recorded.measured))
+
+
+def _beside(path: Path) -> Path:
+    """``DIR.png`` beside the directory (``.`` or ``..``: the one they name)."""
+    if path.name in ("", "..") or path == Path("."):
+        path = path.resolve()
+    return path.parent / f"{path.name}.png"
 
 
 def _plot(args: argparse.Namespace) -> tuple[PlotReport, str]:
