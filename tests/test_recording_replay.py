@@ -29,7 +29,7 @@ from armlab.bus import Arm, Decoder, GoalLimitError, Instruction, MoveStopped
 from armlab.bus.conversions import JointMap
 from armlab.bus.sim import VirtualClock
 from armlab.recording import Recording, RecordingError, ReplayMismatchError, load
-from armlab_testutils import run_cli
+from armlab_testutils import run_cli, shipped_model_text
 from bus_testutils import DEADLINE, STARTUP, Tcp, serve_tcp
 
 EPOCH = 1_765_000_000_000_000_000
@@ -215,6 +215,22 @@ def test_armlab_replay_refuses_bad_recordings_in_one_line_sending_nothing(
     refused(capsys, str(tmp_path / "far"), "--bus", tcp_puma.url, "--record",
             str(tmp_path / "kept"))
     assert not (tmp_path / "kept").exists()
+
+
+def test_a_model_files_recording_asks_for_the_file(capsys: pytest.CaptureFixture[str],
+                                                  tmp_path: Path) -> None:
+    """A recording names its robot by the model's name; a model file's arm is not found
+    by it, so the message asks for the file, which then replays it."""
+    model = tmp_path / "lab_arm.toml"
+    model.write_text(shipped_model_text("puma").replace('name = "puma"', 'name = "lab_arm"',
+                                                        1))
+    robot = load_robot(str(model))
+    with Recording(tmp_path / "lab", robot, clock=lambda: 0.0, epoch_ns=EPOCH) as rec:
+        rec.commanded(0.0, robot.home)
+    err = refused(capsys, str(tmp_path / "lab"))
+    assert f"{tmp_path / 'lab'}: recorded on lab_arm: no robot 'lab_arm'" in err
+    assert err.endswith("give its model file with --robot FILE\n"), err
+    assert len(replay_plan(load(tmp_path / "lab"), robot).rows) == 1
 
 
 @pytest.mark.slow

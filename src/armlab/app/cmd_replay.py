@@ -31,6 +31,7 @@ from armlab.app.replay import ReplayReport, check_plan, replay, replay_plan, rep
 from armlab.app.text import format_joints
 from armlab.bus import Arm, MoveStopped
 from armlab.bus.transport import latency_warning
+from armlab.errors import InputError
 from armlab.recording import Recorded, RecordingError, load
 from armlab.recording.writer import check_destination
 from armlab.robot import Robot, load_robot
@@ -58,10 +59,18 @@ def register(sub: Subcommands) -> None:
 
 
 def _robot(recorded: Recorded, name: str | None) -> Robot:
-    if name is None and not recorded.robot:
+    """``name``'s robot, else the recording's (a model file's arm is named by its model,
+    not its file: then --robot gives the file)."""
+    if name is not None:
+        return load_robot(name)
+    if not recorded.robot:
         raise RecordingError(f"{recorded.path}: the recording does not name its robot "
                              "(no armlab.robot in its metadata.yaml); give --robot")
-    return load_robot(name or recorded.robot)
+    try:
+        return load_robot(recorded.robot)
+    except InputError as exc:
+        raise InputError(f"{recorded.path}: recorded on {recorded.robot}: {exc}; give "
+                         "its model file with --robot FILE") from None
 
 
 def replay_recording(path: str | Path, url: str | None = None, robot: str | None = None, *,

@@ -5,6 +5,8 @@
 - :mod:`~armlab.recording.writer`: :class:`Recording`, a rosbag2 directory (MCAP storage)
   written as the arm moves;
 - :mod:`~armlab.recording.reader`: :func:`load`, a recording's joint samples as arrays.
+- :mod:`~armlab.recording.plots`: a recording's figures, commanded against measured
+  (matplotlib, imported only when a figure is asked for).
 """
 
 from armlab.recording.errors import RecordingError, ReplayMismatchError
