@@ -322,3 +322,30 @@ def test_cli_serves_the_simulated_arm_until_ctrl_c() -> None:
     assert proc.returncode == 0, err
     assert out.splitlines()[-1].startswith("armlab foxglove: stopped after "), out
     assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_gui_foxglove_serves_the_measured_arm_until_ctrl_c() -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "armlab", "gui", "puma", "--no-browser",
+                             "--http-port", "0", "--foxglove", "--foxglove-port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    try:
+        lines = []
+        for _ in range(2):
+            if not select.select([proc.stdout], [], [], STARTUP)[0]:
+                pytest.fail(f"armlab gui printed {lines} in {STARTUP:.0f} s")
+            lines.append(proc.stdout.readline().strip())
+        assert lines[0].startswith("http://127.0.0.1:"), (lines, proc.poll())
+        assert lines[1].startswith("ws://127.0.0.1:"), (lines, proc.poll())
+        with Client(lines[1]) as client:
+            client.subscribe("/joint_states")
+            state = client.message("/joint_states", timeout=STARTUP)[2]
+        assert state.name == list(armlab.load_robot("puma").model.joint_names)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=DEADLINE)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, err
+    assert out.splitlines()[-1] == "armlab gui: stopped", out
+    assert "Traceback" not in err

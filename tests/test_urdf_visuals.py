@@ -107,3 +107,13 @@ def test_default_export_has_no_visuals(name: str) -> None:
     ET.indent(plain)
     assert ([ET.tostring(e) for e in with_visuals if not callable(e.tag)]
             == [ET.tostring(e) for e in plain if not callable(e.tag)])
+
+
+def test_the_command_exports_the_visuals_when_asked(capsys: pytest.CaptureFixture[str]
+                                                    ) -> None:
+    from armlab.app.cli import main
+    assert main(["urdf", "scara", "--visuals"]) == 0
+    text = capsys.readouterr().out
+    assert text == armlab.load_robot("scara").to_urdf(visuals=True)
+    assert main(["urdf", "scara"]) == 0
+    assert "<visual" not in capsys.readouterr().out

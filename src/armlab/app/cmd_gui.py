@@ -16,10 +16,11 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from armlab.app.cli import Count, Subcommands, add_command
+from armlab.app.results import OMIT_NONE
 
 if TYPE_CHECKING:
     from armlab.app.foxglove import LiveView
@@ -35,8 +36,9 @@ OPEN_WAIT = 30.0
 
 @dataclass(frozen=True)
 class Served:
-    """Where the GUI was served."""
+    """Where the GUI was served (and the Foxglove live view, with ``--foxglove``)."""
     url: str
+    foxglove: str | None = field(default=None, metadata=OMIT_NONE)
 
 
 def register(sub: Subcommands) -> None:
@@ -92,9 +94,10 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         _close(view)
         raise
     print(app.url, flush=True)
+    unfollow = None
     if view is not None:
         from armlab.app.foxglove import follow_session
-        follow_session(view, session)
+        unfollow = follow_session(view, session)
         print(view.url, flush=True)
         print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr, flush=True)
     print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
@@ -104,10 +107,12 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
     except KeyboardInterrupt:
         pass
     finally:
+        if unfollow is not None:
+            unfollow()
         app.stop()
         session.close()
         _close(view)
-    return Served(app.url), "armlab gui: stopped"
+    return Served(app.url, None if view is None else view.url), "armlab gui: stopped"
 
 
 def _live_view(args: argparse.Namespace, robot: Robot) -> LiveView | None:
