@@ -6,6 +6,7 @@ client as it subscribes, bad input."""
 
 from __future__ import annotations
 
+import queue
 import select
 import signal
 import socket
@@ -330,22 +331,36 @@ def test_gui_foxglove_serves_the_measured_arm_until_ctrl_c() -> None:
                              "--http-port", "0", "--foxglove", "--foxglove-port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None
+    stdout = proc.stdout
+    lines: queue.Queue[str] = queue.Queue()
+    # a thread reads the lines: both may arrive in one read, which select cannot see
+    threading.Thread(target=lambda: [lines.put(line.strip()) for line in stdout],
+                     daemon=True).start()
     try:
-        lines = []
+        got = []
         for _ in range(2):
-            if not select.select([proc.stdout], [], [], STARTUP)[0]:
-                pytest.fail(f"armlab gui printed {lines} in {STARTUP:.0f} s")
-            lines.append(proc.stdout.readline().strip())
-        assert lines[0].startswith("http://127.0.0.1:"), (lines, proc.poll())
-        assert lines[1].startswith("ws://127.0.0.1:"), (lines, proc.poll())
-        with Client(lines[1]) as client:
+            try:
+                got.append(lines.get(timeout=STARTUP))
+            except queue.Empty:
+                pytest.fail(f"armlab gui printed {got} in {STARTUP:.0f} s")
+        lines_ = got
+        assert lines_[0].startswith("http://127.0.0.1:"), (lines_, proc.poll())
+        assert lines_[1].startswith("ws://127.0.0.1:"), (lines_, proc.poll())
+        with Client(lines_[1]) as client:
             client.subscribe("/joint_states")
             state = client.message("/joint_states", timeout=STARTUP)[2]
         assert state.name == list(armlab.load_robot("puma").model.joint_names)
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=DEADLINE)
+        proc.wait(timeout=DEADLINE)
+        last = ""
+        while last != "armlab gui: stopped":     # the result line, after any others
+            try:
+                last = lines.get(timeout=DEADLINE)
+            except queue.Empty:
+                pytest.fail(f"armlab gui ended without its result line (last: {last!r})")
+        assert proc.stderr is not None
+        err = proc.stderr.read()
     finally:
         stop_process(proc)
     assert proc.returncode == 0, err
-    assert out.splitlines()[-1] == "armlab gui: stopped", out
     assert "Traceback" not in err
