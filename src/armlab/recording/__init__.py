@@ -4,7 +4,7 @@
   typestore), the topics' names and types;
 - :mod:`~armlab.recording.writer`: :class:`Recording`, a rosbag2 directory (MCAP storage)
   written as the arm moves;
-- :mod:`~armlab.recording.reader`: :func:`load`, a recording's joint samples as arrays.
+- :mod:`~armlab.recording.reader`: :func:`load`, a recording's joint samples as arrays;
 - :mod:`~armlab.recording.plots`: a recording's figures, commanded against measured
   (matplotlib, imported only when a figure is asked for).
 """
