@@ -76,6 +76,10 @@ class Served:
 
     def __init__(self, rate: float):
         self.arm = Arm.connect(ROBOT)
+        # holding its home pose (torque on): the SCARA's ultrasonic axis, unpowered,
+        # drifts and its readings scatter by a mm, more than a start is allowed to differ
+        self.arm.home()
+        self.home = np.array(self.arm.model.home, dtype=float)
         self.states: queue.Queue[tuple[int, np.ndarray]] = queue.Queue()
         self.bridge = Ros2Bridge(self.arm, rate=rate,
                                  on_state=lambda ns, q: self.states.put((ns, q.copy())))
@@ -92,11 +96,6 @@ class Served:
             self.states.get_nowait()
         return self.states.get(timeout=STARTUP)[1]
 
-    def start(self) -> np.ndarray:
-        """Where a client plans from: the latest state, inside the limits (the SCARA's
-        ultrasonic axis may read a fraction of a mm below its lowest)."""
-        model = self.arm.model
-        return np.clip(self.latest(), model.lower, model.upper)
 
     def close(self) -> None:
         self.bridge.stop()
@@ -129,7 +128,7 @@ def sender(served: Served) -> Iterator[Peer]:
 def test_a_trajectory_from_another_process_moves_the_arm(served: Served,
                                                          sender: Peer) -> None:
     model = served.arm.model
-    start = served.start()
+    start = served.home                   # where the arm holds
     goal = start + np.array([0.4, -0.3, 0.05, 0.2])
     names = list(model.joint_names)
     order = [2, 0, 3, 1]             # any order of the model's joints
@@ -141,7 +140,10 @@ def test_a_trajectory_from_another_process_moves_the_arm(served: Served,
     assert outcome.report is not None and outcome.report.arrived
     np.testing.assert_allclose(served.arm.last_goal, goal, atol=1e-12)
     here = served.latest()
+    # the servos' own arrival rule (a loaded servo rests short by up to its sag), and
+    # nearer the goal than the start by far: the arm moved
     assert np.all(np.abs(here - goal) <= served.arm.sag_tolerance), (here, goal)
+    assert np.all(np.abs(here - goal) < 0.1 * np.abs(goal - start)), (here, goal, start)
 
 
 @pytest.mark.slow
@@ -149,7 +151,8 @@ def test_bad_trajectories_are_refused_and_the_arm_stays(served: Served,
                                                         sender: Peer) -> None:
     model = served.arm.model
     measured = served.latest()
-    here = served.start()
+    here = served.home
+    held = served.arm.last_goal
     names = list(model.joint_names)
     beyond = here.copy()
     beyond[0] = model.joints[0].upper + 0.1
@@ -174,7 +177,7 @@ def test_bad_trajectories_are_refused_and_the_arm_stays(served: Served,
         for word in words:
             assert word in outcome.reason, (word, outcome.reason)
         assert "\n" not in outcome.reason
-        assert served.arm.last_goal is None            # nothing was ever sent
+        assert served.arm.last_goal is held            # no goal was sent since home
     assert np.all(np.abs(served.latest() - measured) <= served.arm.tolerance)
 
 
@@ -235,3 +238,15 @@ def test_the_command_serves_for_its_duration_and_says_what_it_did() -> None:
     assert serving["trajectory"] == f"/{ROBOT}/joint_trajectory"
     assert serving["discovery"] == "LOCALHOST" and serving["rate_hz"] == 10
     assert report["joint_states"] >= 10 and report["followed"] == report["refused"] == 0
+
+
+def test_a_read_that_fails_is_skipped_and_the_bridge_serves_on() -> None:
+    # a lossy line with no retries: some readings time out; none may end the bridge
+    arm = Arm.connect(ROBOT, check=False, faults="drop=0.05", retries=0, seed=7)
+    published: list[int] = []
+    try:
+        with Ros2Bridge(arm, rate=25.0, on_state=lambda ns, q: published.append(ns)) as b:
+            b.run(duration=2.0)
+            assert b.missed > 0 and b.published == len(published) > 0, (b.missed, published)
+    finally:
+        arm.close()

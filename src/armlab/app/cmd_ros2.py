@@ -3,9 +3,9 @@
 ``armlab ros2 ROBOT [--bus URL] [--rate HZ] [--duration S]`` runs the experimental bridge
 (:mod:`armlab.app.ros2_bridge`, the ``ros2`` extra): it prints one line naming the node
 and its topics (with ``--json``, a one-line JSON object), serves until Ctrl-C (or
-``--duration``) and ends with the counts of joint states published and trajectories
-followed and refused. Without the extra it says what to install in one line, exit 2,
-before it connects to the arm.
+``--duration``) and ends with the counts of joint states published (and of reads that
+failed and were skipped) and of trajectories followed and refused. Without the extra it
+says what to install in one line, exit 2, before it connects to the arm.
 
 ``armlab ros2-control ROBOT [-o FILE] [--controllers FILE] [--plugin NAME]`` exports the
 URDF with its ``<ros2_control>`` block and the controllers' YAML
@@ -63,6 +63,7 @@ class BridgeReport:
     bus: str
     node: str
     joint_states: int
+    missed_reads: int
     followed: int
     refused: int
 
@@ -138,8 +139,8 @@ def _bridge(args: argparse.Namespace) -> tuple[BridgeReport, str]:
             bridge.run(args.duration)
         outcomes = [bridge.outcomes.get() for _ in range(bridge.outcomes.qsize())]
         followed = sum(o.followed for o in outcomes)
-        report = BridgeReport(robot.name, bus, where.node, bridge.published, followed,
-                              len(outcomes) - followed)
-    return report, (f"{report.node}: {report.joint_states} joint states published, "
-                    f"{report.followed} trajectories followed, {report.refused} refused "
-                    f"or failed")
+        report = BridgeReport(robot.name, bus, where.node, bridge.published, bridge.missed,
+                              followed, len(outcomes) - followed)
+    return report, (f"{report.node}: {report.joint_states} joint states published "
+                    f"({report.missed_reads} reads missed), {report.followed} trajectories "
+                    f"followed, {report.refused} refused or failed")

@@ -5,7 +5,8 @@ Kilted), imported only when a bridge starts.
 :class:`Ros2Bridge` runs node ``armlab_<robot>``, which
 
 - publishes ``/joint_states`` (``sensor_msgs/msg/JointState``): the measured joints, names
-  as the model's, SI, every ``1/rate`` s, while the arm rests and while it moves;
+  as the model's, SI, every ``1/rate`` s, while the arm rests (read as
+  :func:`armlab.bus.watching.watch` reads, a failed read skipped) and while it moves;
 - offers ``/robot_description`` (``std_msgs/msg/String``, the URDF of
   :meth:`armlab.Robot.to_urdf`) transient-local, so a late subscriber gets it (latched);
 - follows ``trajectory_msgs/msg/JointTrajectory`` on ``/<robot>/joint_trajectory``: the
@@ -41,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armlab.bus import Arm, FollowReport
+from armlab.bus.watching import watch
 from armlab.errors import ArmlabError, InputError
 from armlab.recording import messages
 from armlab.recording.ros_trajectory import trajectory_motion
@@ -112,6 +114,9 @@ class Ros2Bridge:
         self.published = 0
         self._inbox: queue.Queue[bytes] = queue.Queue(maxsize=1)
         self._stopped = threading.Event()
+        self._wake = threading.Event()    # ends a watch: a message came, or stop()
+        #: joint reads that failed while watching (skipped, not published)
+        self.missed = 0
         self._busy = threading.Lock()     # held from a message's arrival to its end
         os.environ.setdefault(DISCOVERY_RANGE, "LOCALHOST")
         with warnings.catch_warnings():
@@ -168,6 +173,7 @@ class Ros2Bridge:
             self._refuse("a trajectory is being followed; send the next one when it ends")
             return
         self._inbox.put(bytes(data))
+        self._wake.set()
 
     def _refuse(self, reason: str) -> None:
         self.log.warning(f"{self.topic}: refused, nothing sent: {reason}")
@@ -206,29 +212,34 @@ class Ros2Bridge:
 
     def run(self, duration: float | None = None) -> None:
         """Serve until :meth:`stop` (or for ``duration`` s): the URDF once, then joint
-        states on absolute deadlines (a late one is published at once; ticks lost to a
-        stall are skipped, not sent in a burst), and each trajectory as it arrives."""
+        states read by :func:`armlab.bus.watching.watch` (on the period's grid, a failed
+        read counted in :attr:`missed` and skipped) until a trajectory arrives, which is
+        followed (its states published as it runs), and watching again."""
         self._description.publish(messages.serialize(
             messages.robot_description(self.arm.robot.to_urdf())))
         end = None if duration is None else time.monotonic() + duration
-        due = time.monotonic()
-        while not self._stopped.is_set() and (end is None or time.monotonic() < end):
+        while not self._stopped.is_set():
+            left = None if end is None else end - time.monotonic()
+            if left is not None and left <= 0:
+                return
+            watched = watch(self.arm, self.period, duration=left, stop=self._wake,
+                            on_reading=lambda _, q: self._publish_state(q))
+            self.missed += watched.missed
+            self._wake.clear()
             try:
-                data = self._inbox.get(timeout=max(0.0, due - time.monotonic()))
+                data = self._inbox.get_nowait()
             except queue.Empty:
-                self._publish_state(self.arm.joints())
-                due = max(due + self.period, time.monotonic() - self.period)
-                continue
+                continue                   # woken to stop, or the duration ran out
             try:
                 self._follow(data)
             finally:
                 self._busy.release()
-            due = time.monotonic()
 
     def stop(self) -> None:
         """End :meth:`run` (from any thread); a move under way stops at its next tick and
         the arm holds where it is."""
         self._stopped.set()
+        self._wake.set()
         self.arm.request_stop()
 
     def close(self) -> None:
