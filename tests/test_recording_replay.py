@@ -25,7 +25,14 @@ import pytest
 
 from armlab import load_robot
 from armlab.app.replay import replay, replay_plan
-from armlab.bus import Arm, Decoder, GoalLimitError, Instruction, MoveStopped
+from armlab.bus import (
+    Arm,
+    Decoder,
+    GoalLimitError,
+    Instruction,
+    MoveStopped,
+    UnsupportedError,
+)
 from armlab.bus.conversions import JointMap
 from armlab.bus.sim import VirtualClock
 from armlab.recording import Recording, RecordingError, ReplayMismatchError, load
@@ -136,6 +143,27 @@ def test_a_sample_outside_the_limits_names_joint_sample_and_time_and_sends_nothi
     assert re.search(rf"puma: goal theta2 = 90\.286° at sample {row} \(t = {t:.3f} s\) is "
                      r"0\.286° outside its limits \[-90\.000, 90\.000\]°.*; nothing was sent",
                      str(info.value)), str(info.value)
+
+
+def test_a_replay_that_moves_the_axis_behind_the_legacy_board_sends_nothing(
+        tmp_path: Path) -> None:
+    """The legacy board neither drives nor reads the SCARA's prismatic axis: a recording
+    that moves it after a first sample at home is refused whole, not after the approach."""
+    robot = load_robot("scara")
+    with Recording(tmp_path / "axis", robot, clock=lambda: 0.0, epoch_ns=EPOCH) as rec:
+        for k in range(10):
+            q = robot.home.copy()
+            q[2] += 0.002 * k                     # l5 moves from its home value
+            rec.commanded(0.01 * k, q)
+    plan = replay_plan(load(tmp_path / "axis"), robot)
+    with Arm.connect("scara", "legacy+sim://scara", clock=VirtualClock()) as arm:
+        sent: list[bytes] = []                    # the board's own protocol: every byte
+        transport = arm.link.transport
+        original = transport.write
+        transport.write = lambda data: (sent.append(data), original(data))[1]  # type: ignore[method-assign]
+        with pytest.raises(UnsupportedError, match="l5"):
+            replay(arm, plan)
+        assert sent == []
 
 
 def test_a_recording_without_commanded_samples_is_refused(tmp_path: Path) -> None:

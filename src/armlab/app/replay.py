@@ -114,11 +114,12 @@ def replay_plan(recorded: Recorded, robot: Robot) -> ReplayPlan:
 
 
 def check_plan(arm: Arm, plan: ReplayPlan) -> None:
-    """Every commanded sample inside ``arm``'s limits and envelope (its own check); the
-    error names the sample's row and recorded time."""
+    """Every commanded sample inside ``arm``'s limits and envelope (its own check; the
+    error names the sample's row and recorded time), and a link that drives the
+    prismatic axis where the samples move it."""
     t = plan.commanded.t
     try:
-        arm.check_goals(plan.commanded.q, first_sample=0)
+        arm.check_axis(arm.check_goals(plan.commanded.q, first_sample=0))
     except GoalLimitError as exc:
         k = exc.violation.sample
         if k is None:                                  # pragma: no cover - always set

@@ -186,6 +186,14 @@ class Arm:
             first_sample = checks.count("first_sample", first_sample)
         return self.goals.check(q, first_sample=first_sample, name="q")
 
+    def check_axis(self, q: FloatArray) -> None:
+        """Samples ``q (N, n)`` that move the board's prismatic axis need a link that
+        drives it (not the legacy board): else :class:`~armlab.bus.errors.UnsupportedError`
+        naming the joint, and nothing sent. :meth:`follow` checks this itself."""
+        bj = self.map.board_joint
+        if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
+            self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
+
     def _send(self, q: FloatArray, speed: FloatArray) -> None:
         payloads = self.goals.payloads(q, speed)
         for address, size, ids in self._records:
@@ -317,9 +325,7 @@ class Arm:
         if refusal is not None:
             raise refusal
         q = self.goals.check(samples.q, first_sample=0, name="the trajectory")
-        bj = self.map.board_joint
-        if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
-            self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
+        self.check_axis(q)
         tol = None if tolerance is None else np.full(self.model.n, tolerance)
         if self.recording is not None and self.recording.error is not None:
             raise self._recording_stopped("the move was not started")
