@@ -125,7 +125,7 @@ def test_the_urdf_is_latched_and_the_metadata_is_what_ros2_bag_info_reads(
     assert info["custom_data"]["armlab.robot"] == "puma"
     assert info["custom_data"]["armlab.joints"] == ",".join(j.name for j in robot.joints)
     (urdf,) = [d for topic, *_, d in found if topic == msg.DESCRIPTION]
-    assert TYPES.deserialize_cdr(urdf, "std_msgs/msg/String").data == robot.to_urdf()
+    assert TYPES.deserialize_cdr(urdf, "std_msgs/msg/String").data == robot.to_urdf(visuals=True)
 
 
 def test_load_gives_a_notebook_the_samples_as_arrays(tmp_path: Path) -> None:
@@ -141,7 +141,7 @@ def test_load_gives_a_notebook_the_samples_as_arrays(tmp_path: Path) -> None:
     np.testing.assert_array_equal(data.commanded.q[7], robot.home + 0.007)
     (plan,) = data.trajectories
     assert plan.q.shape == (50, 6) and plan.t[-1] == pytest.approx(0.49)
-    assert data.urdf == robot.to_urdf()
+    assert data.urdf == robot.to_urdf(visuals=True)     # shapes: a viewer draws the arm
 
 
 def test_a_directory_that_exists_is_refused_and_left_alone(tmp_path: Path) -> None:

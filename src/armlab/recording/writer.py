@@ -1,7 +1,8 @@
 """A recording being made: a rosbag2 directory (MCAP storage) that ``ros2 bag`` opens.
 
 ``Recording(path, robot)`` creates ``path`` (it must not exist: a recording never
-overwrites one), writes the URDF on ``/robot_description`` and then takes what the driver
+overwrites one), writes the URDF (with the links' shapes as visuals, so a viewer such as
+Foxglove draws the arm) on ``/robot_description`` and then takes what the driver
 sends and reads: :meth:`~Recording.commanded` and :meth:`~Recording.measured` joints (the
 measured ones with their ``/tf``, computed and written :data:`TF_BATCH` readings at a time,
 each with its own stamp), :meth:`~Recording.diagnostics`, planned
@@ -104,7 +105,7 @@ class Recording:
                         for topic in (msg.COMMANDED, msg.JOINT_STATES)}
         self._writer, self._conn = self._open()
         self._write(msg.DESCRIPTION, self.stamp(),
-                    msg.serialize(msg.robot_description(robot.to_urdf())))
+                    msg.serialize(msg.robot_description(robot.to_urdf(visuals=True))))
 
     # --- opening ----------------------------------------------------------------------
     def _open(self) -> tuple[Writer, dict[str, Any]]:
