@@ -8,7 +8,9 @@ one shown at start). Only the page's own origin may open the GUI's websocket
 (``--allow-origin`` adds others); a tab's port URL reaches TCP on this machine only
 (``--allow-remote-bus`` for another host). ``--foxglove`` also serves the Foxglove live
 view of the measured arm (:mod:`armlab.app.foxglove`, on 127.0.0.1, ``--foxglove-port``,
-default 8765) and prints its websocket URL on the second line. Ctrl-C stops it.
+default 8765) and prints its websocket URL on the second line. The Record toggle records
+the arm to a new directory under ``--record-dir`` (default ``./recordings``), named by the
+GUI; each closed recording's summary is printed when the GUI stops. Ctrl-C stops it.
 """
 
 from __future__ import annotations
@@ -60,6 +62,9 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--project", default=None, metavar="FILE",
                    help="the first arm's poses and programs (default: beside its model "
                         "file; ROBOT.project.toml here for a shipped arm)")
+    p.add_argument("--record-dir", default=None, metavar="PATH",
+                   help="the folder the Record toggle's recordings go in, one new "
+                        "directory ROBOT-UTCTIME each (default ./recordings)")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument("--foxglove", action="store_true",
                    help="also serve the measured arm to Foxglove (needs armlab[foxglove])")
@@ -71,7 +76,7 @@ def register(sub: Subcommands) -> None:
 def _run(args: argparse.Namespace) -> tuple[Served, str]:
     from armlab.app.gui.offer import Offer
     from armlab.app.gui.server import check_origin, check_port, parse_host
-    from armlab.app.gui.session import Session
+    from armlab.app.gui.session import RECORD_DIR, Session
     from armlab.app.gui.view import serve_gui
     from armlab.robot import load_robot
     parse_host(args.host)                   # before the arms load: a typo fails at once
@@ -81,7 +86,8 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
     offer = Offer(robots, bus=args.bus, allow_remote_bus=args.allow_remote_bus)
     view = _live_view(args, robots[0])      # the extra and the port, before the arm
     try:
-        session = Session(robots[0], args.bus, offer=offer, project=args.project)
+        session = Session(robots[0], args.bus, offer=offer, project=args.project,
+                          record_dir=args.record_dir or RECORD_DIR)
     except BaseException:
         _close(view)
         raise
@@ -112,6 +118,8 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         app.stop()
         session.close()
         _close(view)
+        for line in session.recorded:
+            print(f"armlab gui: {line}", file=sys.stderr, flush=True)
     return Served(app.url, None if view is None else view.url), "armlab gui: stopped"
 
 

@@ -1,5 +1,6 @@
 """The GUI's panels: the controls on the right (robot, port, inverse and forward kinematics,
-move) and the arm's status on the left (stop, state, message, joints, plots).
+move) and the arm's status on the left (stop, the Record toggle, state, message, joints,
+plots).
 
 :class:`Panels` builds the viser handles and shows a :class:`~armlab.app.gui.session.Session`
 in them (``show_*``); what the controls *do* is wired by :mod:`armlab.app.gui.view`. Values
@@ -163,6 +164,10 @@ class Panels:
     def _build_status(self, gui: viser.GuiApi) -> None:
         self.stop = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                    hint="stop the arm now; it holds where it is")
+        self.record = gui.add_checkbox(
+            "Record", False, hint="record the arm to a new rosbag2 directory (MCAP): goals "
+            "sent, joints read, /tf, plans, diagnostics; off: closed, its summary shown")
+        self.record_state = gui.add_markdown("")
         self.status = gui.add_markdown("")
         self.message = gui.add_html("")
         self.readout = gui.add_markdown("")
@@ -286,7 +291,7 @@ class Panels:
         assign(self.robot, session.robot.name)
         for show in (self.show_target, self.show_solutions, self.show_commanded,
                      self.show_plan, self.show_port, self.show_measured, self.show_ready,
-                     self.show_busy):
+                     self.show_busy, self.show_recording):
             show(session)
         self.show_message(session.message)
 
@@ -296,7 +301,7 @@ class Panels:
         return [self.robot, self.url, self.x, self.y, self.z, self.orientation, self.roll,
                 self.pitch, self.yaw, self.calculate, self.clear, self.solution, self.period,
                 self.gripper, self.payload, self.move, *self.joints, self.apply_fk,
-                self.show_workspace, self.show_frames]
+                self.show_workspace, self.show_frames, self.record]
 
     def _enable(self, handle: Any, wanted: bool) -> None:
         """``handle`` enabled when ``wanted`` and the session is ready."""
@@ -335,6 +340,16 @@ class Panels:
             else f"**not connected**: {session.port_error}" if session.port_error
             else "**closed**")
         self._enable(self.move, session.can_move)
+
+    def show_recording(self, session: Session) -> None:
+        """The Record toggle as the session has it (enabled with the port open or a
+        recording on) and, beside it, where it records."""
+        path = session.recording
+        assign(self.record, path is not None)
+        self._enable(self.record, session.connected or path is not None)
+        self.record_state.content = (
+            "" if path is None else f"● **recording** to `{path}`"
+            if session.recording_started else f"starting a recording in `{path}` …")
 
     def show_target(self, session: Session) -> None:
         inputs = session.inputs

@@ -19,13 +19,22 @@ with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``
 ``"plan"``, ``"measured"``, ``"connection"``, ``"moving"``, ``"message"``, ``"payload"``,
 ``"project"`` (the arm's poses and programs, :attr:`Session.project`, saved), ``"ready"``
 (:attr:`Session.ready` changed), ``"busy"`` (:attr:`Session.busy_with` changed),
-``"sent"`` (:attr:`Session.sent`, the goal of the last motion sent to the arm);
+``"sent"`` (:attr:`Session.sent`, the goal of the last motion sent to the arm),
+``"recording"`` (:attr:`Session.recording`, the Record toggle);
 listeners run on the caller's thread, on the bus worker's or on the session's publisher.
 
 The simulated arm is physical (servos on the arm's dynamics): :meth:`Session.set_payload`
 gives it a payload (its ``sim://`` URL's ``payload`` option), and
 :meth:`Session.tracking_data` sets the measured joints against the commanded ones since
 the last move started (the tracking error q − q_ref, live).
+
+Recording. :meth:`Session.set_recording` is the Record toggle: on, the worker attaches a
+recording (:meth:`armlab.bus.Arm.record`) in a new directory the session names under
+:attr:`Session.record_dir` (``ROBOT-YYYYMMDDTHHMMSSZ``, UTC; a tab never names a path), so
+every move, jog and program the GUI streams from then on is recorded by the driver; off,
+it is closed and its summary is the message. A recording that stops by itself (a nearly
+full disk: the move it stopped holds the arm), or with the port, sets the toggle off and
+says why; each closed recording's summary is kept in :attr:`Session.recorded`.
 
 Threads. Every write to the session's state happens under its lock (the actions, and the
 worker's events); a listener is called with the lock held, so it sees one consistent
@@ -47,11 +56,14 @@ a starting GUI is lost. While an action runs :attr:`~Session.busy_with` says wha
 from __future__ import annotations
 
 import contextlib
+import re
 import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,20 +82,22 @@ from armlab.app.gui.worker import (
     JobFailed,
     Measured,
     Moving,
+    RecordEnded,
+    RecordStarted,
     Stopped,
 )
 from armlab.bus import Arm
 from armlab.bus.arm import FollowReport
 from armlab.bus.transport import latency_warning
-from armlab.errors import ArmlabError
+from armlab.errors import ArmlabError, InputError
 from armlab.model import Motion, SampledMotion
 from armlab.model.geometry import LinkShapes, link_shapes
 from armlab.model.project import Project, load_project, project_path, save_project
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import point_to_point
 
-__all__ = ["PAYLOAD_RANGE", "TRACK_AFTER", "TRACK_READINGS", "Message", "PlotData", "Session",
-           "TrackingData", "with_payload"]
+__all__ = ["PAYLOAD_RANGE", "RECORD_DIR", "TRACK_AFTER", "TRACK_READINGS", "Message",
+           "PlotData", "Session", "TrackingData", "with_payload"]
 
 FloatArray = NDArray[np.float64]
 Listener = Callable[[str], None]
@@ -146,6 +160,8 @@ TRACK_READINGS = 3000
 TRACK_AFTER = 2.0
 #: the payload the simulated arm may be given, kg (beyond any of these arms' servos)
 PAYLOAD_RANGE = (0.0, 5.0)
+#: where the Record toggle's recordings go unless told (relative to the working directory)
+RECORD_DIR = Path("recordings")
 
 
 @dataclass
@@ -164,13 +180,16 @@ class Session:
     ``bus``: a URL, or None for the simulated arm (``sim://ROBOT``, in this process).
     ``offer``: what a tab may choose (default: the shipped arms, ``robot`` and ``bus``).
     ``connect``: open the port at start. ``connect_options`` go to
-    :meth:`armlab.bus.Arm.connect` (e.g. ``clock=`` for tests).
+    :meth:`armlab.bus.Arm.connect` (e.g. ``clock=`` for tests). ``record_dir``: the
+    folder the Record toggle's recordings go in; ``record_options`` go to
+    :meth:`armlab.bus.Arm.record` (a test's ``free_space``).
     """
 
     def __init__(self, robot: str | Robot = "puma", bus: str | None = None, *,
                  offer: Offer | None = None, connect: bool = True,
                  connect_options: ConnectOptions | None = None,
-                 project: Path | str | None = None):
+                 project: Path | str | None = None, record_dir: Path | str = RECORD_DIR,
+                 record_options: dict[str, Any] | None = None):
         self._lock = threading.RLock()
         self._measured_lock = threading.Lock()
         self._listeners: list[Listener] = []
@@ -202,6 +221,10 @@ class Session:
         first = load_robot(robot) if isinstance(robot, str) else robot
         # the first arm's project file (its default path when None); ModelError at once
         self._first_project = load_project(first.model, project)
+        self.record_dir = _record_dir(record_dir)
+        self.record_options = dict(record_options or {})
+        #: the summary of each recording closed so far, oldest first
+        self.recorded: list[str] = []
         self.offer = Offer([first], bus=bus) if offer is None else offer
         self._start_thread(self._publish_measured, "armlab-measured")
         with self._lock:
@@ -230,6 +253,9 @@ class Session:
         self.plan: Motion | None = None
         self._given_plan = False        # set_plan's motion: moved along, never re-planned
         self.connected_url: str | None = None
+        #: the directory being recorded (the Record toggle on), and whether it started
+        self.recording: Path | None = None
+        self.recording_started = False
         self._generation += 1
         generation = self._generation
         self.worker = ArmWorker(robot, lambda event: self._on_worker(generation, event),
@@ -503,14 +529,17 @@ class Session:
                 return False
             if robot.name == self.robot.name:
                 return True
-            was_connected = self.connected
-            old = self.worker
+            was_connected, recorded = self.connected, len(self.recorded)
+            old, old_name = self.worker, self.robot.name
             self._setup(robot)
-            self._changed("robot", "target", "solutions", "commanded", "plan", "connection")
+            self._changed("robot", "target", "solutions", "commanded", "plan", "connection",
+                          "recording")
         old.close()        # outside the lock: its thread may be waiting for it
         if was_connected:
             self.open_port()
-        self._say(f"{robot.model.title}")
+        closed = (f"; the recording closed with the {old_name}'s port: {self.recorded[-1]}"
+                  if len(self.recorded) > recorded else "")
+        self._say(f"{robot.model.title}{closed}")
         return True
 
     def open_port(self, url: str | None = None) -> bool:
@@ -856,6 +885,9 @@ class Session:
     # --- the worker's events (its thread) -----------------------------------------------
     def _on_worker(self, generation: int, event: Event) -> None:
         if generation != self._generation:
+            if isinstance(event, RecordEnded):  # a replaced worker's recording: kept
+                with self._lock:
+                    self._record_ended(event)
             return                              # a replaced worker's farewell
         if isinstance(event, Measured):
             # the bus thread only drops the pose off: drawing it is not its business
@@ -911,8 +943,18 @@ class Session:
             case Stopped(text=text):         # the move that STOP ended: no failure
                 self._say(text, "warning")
                 self._stopped()
+            case RecordStarted(path=path):
+                if str(self.recording) == path:
+                    self.recording_started = True
+                    self._changed("recording")
+                    self._say(f"recording to {path}")
+            case RecordEnded() as ended:
+                self._record_ended(ended)
             case JobFailed(job=job, text=text):
                 self._say(text, "error")
+                if job == "record":         # the recording did not start: the toggle off
+                    self.recording, self.recording_started = None, False
+                    self._changed("recording")
                 # other jobs' errors leave a running move alone
                 if job == "follow" or (job == self._moving_job and job is not None):
                     self.moving, self._moving_job = False, None
@@ -929,9 +971,64 @@ class Session:
         self.moving = False
         self._changed("moving")
 
+    # --- recording ----------------------------------------------------------------------
+    def set_recording(self, on: bool) -> bool:
+        """The Record toggle (module docstring). False (and a message why) when it
+        cannot go on: the port is closed."""
+        with self._lock:
+            if on == (self.recording is not None):
+                return True
+            if on and not self.connected:
+                self._say("the port is closed: open it to record", "error")
+                self._changed("recording")          # the toggle shown off again
+                return False
+            if on:
+                self.recording = self._new_recording_path()
+                self.worker.record(self.recording, self.record_options)
+                self._say(f"starting a recording in {self.recording} …")
+            else:
+                self.recording, self.recording_started = None, False
+                self.worker.stop_recording()        # its summary follows
+            self._changed("recording")
+        return True
+
+    def _new_recording_path(self) -> Path:
+        """``record_dir/ROBOT-YYYYMMDDTHHMMSSZ`` (UTC now), ``-2``, ``-3`` … when taken."""
+        name = re.sub(r"[^A-Za-z0-9_-]", "_", self.robot.name)
+        base = f"{name}-{datetime.now(UTC):%Y%m%dT%H%M%SZ}"
+        path, k = self.record_dir / base, 1
+        while path.exists() or path.is_symlink():
+            k += 1
+            path = self.record_dir / f"{base}-{k}"
+        return path
+
+    def _record_ended(self, ended: RecordEnded) -> None:
+        """A recording closed (under the lock): its summary said and kept."""
+        self.recorded.append(ended.summary)
+        if str(self.recording) == ended.path:
+            self.recording, self.recording_started = None, False
+            self._changed("recording")
+        if ended.error is not None:
+            held = ("; the move stopped and the arm holds where it is"
+                    if ended.move_stopped else "")
+            self._say(f"recording stopped early: {ended.summary}{held}", "error")
+        elif ended.with_port:
+            self._say(f"the recording closed with the port: {ended.summary}")
+        else:
+            self._say(ended.summary)
+
 
 def _fmt(values: Sequence[float]) -> str:
     return ", ".join(f"{v:.1f}" for v in values)
+
+
+def _record_dir(path: Path | str) -> Path:
+    """The recordings' folder, absolute; one that is a file: InputError."""
+    folder = Path(path).absolute()
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--record-dir {folder}: not a directory (the folder the "
+                         "recordings go in)")
+    return folder
 
 
 def with_payload(url: str, kg: float) -> str:

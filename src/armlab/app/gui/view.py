@@ -422,6 +422,8 @@ class GuiApp:
         p, s = self.panels, self.session
         self._wire_checks()
         p.stop.on_click(self._control(lambda _: s.stop()))
+        p.record.on_update(self._control(
+            lambda _: s.set_recording(bool(self._value(p.record)))))
         p.robot.on_update(self._control(lambda _: s.set_robot(str(self._value(p.robot)))))
         p.port.on_click(self._control(self._on_port))
         for handle in (p.x, p.y, p.z, p.roll, p.pitch, p.yaw, p.orientation):
@@ -441,7 +443,7 @@ class GuiApp:
         p.url.on_update(self._control(lambda _: None))     # read by Open; watchers undone
         remembered: tuple[object, ...] = (
             p.url, p.robot, p.x, p.y, p.z, p.roll, p.pitch, p.yaw, p.orientation, p.solution,
-            p.period, p.gripper, p.payload, p.show_workspace, p.show_frames)
+            p.period, p.gripper, p.payload, p.show_workspace, p.show_frames, p.record)
         for control in remembered:
             self._remember(control)
 
@@ -462,7 +464,7 @@ class GuiApp:
         c[id(p.port)] = widgets.choice("Open/close", lambda: PORT_ACTIONS)
         c[id(p.go_to)] = widgets.choice("Go to", lambda: POSES)
         c[id(p.url)] = widgets.text("URL")
-        for box in (p.show_workspace, p.show_frames):
+        for box in (p.show_workspace, p.show_frames, p.record):
             c[id(box)] = widgets.flag(box.label)
         c[id(self.scene.gizmo)] = widgets.position("the target", far / 1000.0)
 
@@ -575,6 +577,7 @@ class GuiApp:
             elif what in ("connection", "moving"):
                 p.show_port(s)
                 p.show_status(s)
+                p.show_recording(s)
                 if what == "connection" and not s.connected:
                     self._drawn_measured = None
                     self.scene.draw_measured(None)
@@ -584,6 +587,8 @@ class GuiApp:
                 p.show_ready(s)
             elif what == "busy":
                 p.show_busy(s)
+            elif what == "recording":
+                p.show_recording(s)
 
     def _on_measured(self) -> None:
         s, q = self.session, self.session.measured

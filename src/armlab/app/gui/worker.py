@@ -6,6 +6,14 @@ own thread and, between jobs, reads the arm's joints at :data:`READ_PERIOD` (25 
 measured arm stays live. :meth:`ArmWorker.stop` is the exception: it reaches into a
 running move at once (:meth:`armlab.bus.Arm.request_stop`), from any thread.
 
+Recording: :meth:`ArmWorker.record` attaches a recording to the arm
+(:meth:`armlab.bus.Arm.record`, on the bus thread like every call to the arm): from then
+on the driver writes each goal sent, each joint reading, each plan. The worker looks at it
+after every job and every idle read: one that stopped early (a nearly full disk, a write
+that failed; a move it stopped raised :class:`~armlab.bus.errors.RecordingStopped`) is
+closed and reported, as is one that :meth:`ArmWorker.stop_recording` or the port's
+closing ends (:class:`RecordStarted`, :class:`RecordEnded`).
+
 Everything the worker learns goes to ``listener(event)`` (called on the worker's thread,
 or on the caller's for :class:`Cancelled`), one of the :data:`Event` values. Joint
 readings (:class:`Measured`) and the start of a move (:class:`Moving`) carry the arm's
@@ -19,6 +27,7 @@ import queue
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypedDict
 
 import numpy as np
@@ -28,12 +37,15 @@ from armlab.bus import Arm, BusError, MoveStopped
 from armlab.bus.arm import FollowReport
 from armlab.errors import ArmlabError
 from armlab.model import Motion, SampledMotion
+from armlab.recording import Recording
 from armlab.robot import Robot
 
 __all__ = ["READ_PERIOD", "ArmWorker", "Cancelled", "ConnectOptions", "Connected",
-           "Disconnected", "Done", "Event", "JobFailed", "Measured", "Moving", "Stopped"]
+           "Disconnected", "Done", "Event", "JobFailed", "Measured", "Moving", "RecordEnded",
+           "RecordStarted", "Stopped"]
 
 READ_PERIOD = 0.04        # s between joint reads while idle (25 Hz)
+_RECORD_JOBS = ("record", "unrecord")
 
 
 @dataclass(frozen=True)
@@ -79,6 +91,22 @@ class JobFailed:
     text: str
 
 
+@dataclass(frozen=True)
+class RecordStarted:
+    path: str                   # the recording's directory
+
+
+@dataclass(frozen=True)
+class RecordEnded:
+    """A recording closed: asked for, with the port, or early (``error``: why it stopped
+    by itself; ``move_stopped``: it stopped a move, or refused to start one)."""
+    path: str
+    summary: str                # :meth:`armlab.recording.Recording.summary`
+    error: str | None = None
+    with_port: bool = False     # closed because the port closed
+    move_stopped: bool = False
+
+
 class ConnectOptions(TypedDict, total=False):
     """What :meth:`armlab.bus.Arm.connect` takes besides the robot and the URL (a test's
     virtual clock, the simulated bus's pacing and faults)."""
@@ -90,7 +118,8 @@ class ConnectOptions(TypedDict, total=False):
     seed: int
 
 
-Event = Connected | Disconnected | Measured | Moving | Done | Cancelled | Stopped | JobFailed
+Event = (Connected | Disconnected | Measured | Moving | Done | Cancelled | Stopped | JobFailed
+         | RecordStarted | RecordEnded)
 Listener = Callable[[Event], None]
 
 
@@ -112,6 +141,7 @@ class ArmWorker:
         self.connect_options: ConnectOptions = {**(connect_options or {})}
         self._jobs: queue.Queue[_Job] = queue.Queue()
         self._arm: Arm | None = None
+        self._recording: Recording | None = None
         self._closed = threading.Event()
         self._thread = threading.Thread(target=self._run, name="armlab-bus", daemon=True)
         self._thread.start()
@@ -174,15 +204,32 @@ class ArmWorker:
         with the port closed ``fn`` does not run."""
         self._jobs.put(_Job("call", (kind, fn, done)))
 
+    def record(self, path: Path, options: dict[str, Any] | None = None) -> None:
+        """Record the arm to the new directory ``path`` (:meth:`armlab.bus.Arm.record`
+        with ``options``), in turn with the other jobs: :class:`RecordStarted`, or a
+        :class:`JobFailed` of kind "record" saying why not."""
+        self._jobs.put(_Job("record", (path, dict(options or {}))))
+
+    def stop_recording(self) -> None:
+        """Close the recording (:class:`RecordEnded`, with its summary); none: nothing."""
+        self._jobs.put(_Job("unrecord"))
+
     def stop(self) -> None:
         """Stop a running move now and drop the queued jobs; the arm holds."""
-        dropped = []
+        dropped: list[str] = []
+        kept: list[_Job] = []
         while True:
             try:
-                dropped.append(self._jobs.get_nowait().kind)
+                job = self._jobs.get_nowait()
             except queue.Empty:
                 break
+            if job.kind in _RECORD_JOBS:    # a recording's start or end is no move: kept
+                kept.append(job)
+            else:
+                dropped.append(job.kind)
             self._jobs.task_done()
+        for job in kept:
+            self._jobs.put(job)
         if "follow" in dropped:
             self.listener(Cancelled(dropped.count("follow")))
         arm = self._arm
@@ -212,6 +259,7 @@ class ArmWorker:
                 job = self._jobs.get(timeout=self.read_period)
             except queue.Empty:
                 self._read()
+                self._check_recording()
                 continue
             try:
                 if job.kind == "close":
@@ -229,6 +277,7 @@ class ArmWorker:
                 self.listener(JobFailed(_kind(job), f"internal error in {_kind(job)}: "
                                                     f"{exc!r}"))
             finally:
+                self._check_recording()
                 self._jobs.task_done()
 
     def _do(self, job: _Job) -> None:
@@ -240,6 +289,8 @@ class ArmWorker:
                 self._read()
             case "disconnect", _:
                 self._drop_arm(None)
+            case "unrecord", _:
+                self._end_recording()
             case _ if self._arm is None:
                 raise BusError("the port is closed: open it first")
             case "follow", (SampledMotion() as motion,):
@@ -253,6 +304,10 @@ class ArmWorker:
                 self._arm.torque(on)
             case "hold", _:
                 self._arm.stop()
+            case "record", (Path() as path, dict() as options):
+                self._end_recording()
+                self._recording = self._arm.record(path, **options)
+                self.listener(RecordStarted(str(path)))
             case "call", (str(), fn, done) if callable(fn):
                 result = fn(self._arm)
                 if callable(done):
@@ -276,9 +331,31 @@ class ArmWorker:
         arm, self._arm = self._arm, None
         if arm is not None:
             try:
-                arm.close()
+                arm.close()             # closes its recording too
             finally:
                 self.listener(Disconnected(reason))
+                self._end_recording(with_port=True)
+
+    # --- the recording (the worker's thread) ------------------------------------------
+    def _check_recording(self) -> None:
+        """A recording that stopped by itself is closed and reported."""
+        recording = self._recording
+        if recording is not None and (recording.error is not None or recording.closed):
+            self._end_recording()
+
+    def _end_recording(self, with_port: bool = False) -> None:
+        recording, self._recording = self._recording, None
+        if recording is None:
+            return
+        arm = self._arm
+        # the driver lets go of a recording that stopped a move (RecordingStopped)
+        stopped = recording.error is not None and arm is not None and arm.recording is None
+        if arm is not None and arm.recording is recording:
+            arm.recording = None
+        recording.close()
+        error = recording.error
+        self.listener(RecordEnded(str(recording.path), recording.summary(),
+                                  None if error is None else str(error), with_port, stopped))
 
 
 def _kind(job: _Job) -> str:
