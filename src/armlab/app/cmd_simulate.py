@@ -2,7 +2,7 @@
 
 ``armlab simulate ROBOT --to Q... --period S [--from Q...] [--payload KG] [--control
 none|feedforward|computed-torque] [--engine own|mujoco] [--dt S] [--settle S] [--plot F]
-[--json]``
+[--record DIR] [--json]``
 
 The move is planned as ``armlab traj`` plans it (joint values in degrees, mm for a
 prismatic joint; from the arm's home unless ``--from``), then followed on the plant
@@ -11,11 +11,16 @@ The report: each joint commanded against simulated, the largest tracking error a
 error at the end (the sag under the payload), and the peak torque against the servo's
 limit; ``--plot`` draws them over time. ``--engine mujoco`` needs the optional extra
 (``pip install 'armlab[mujoco]'``); without it the command says so in one line, exit 2.
+``--record DIR`` writes the simulated move as a recording (a new rosbag2 directory, MCAP:
+:func:`armlab.app.simulation.record_simulation`) on the simulation's clock; a DIR that
+exists is refused in one line before anything is simulated.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+from dataclasses import replace
 
 from armlab.app.cli import Number, Subcommands, add_command
 from armlab.app.operations import joints_from_user
@@ -26,8 +31,10 @@ from armlab.app.simulation import (
     ENGINES,
     SETTLE,
     Simulation,
+    record_simulation,
     settled,
     simulate_motion,
+    simulation_recording,
     simulation_report,
 )
 from armlab.robot import load_robot
@@ -69,6 +76,10 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--plot", default=None, metavar="FILE",
                    help="plot commanded vs simulated joints, the error and torque/limit "
                    "over time to an image file (.png, .svg)")
+    p.add_argument("--record", default=None, metavar="DIR",
+                   help="write the simulated move as a recording: a new rosbag2 directory "
+                   "(MCAP) with the commanded and simulated joints, /tf and the plan, "
+                   "stamped in simulated time")
 
 
 def _run(args: argparse.Namespace) -> tuple[Simulation, str]:
@@ -83,11 +94,20 @@ def _run(args: argparse.Namespace) -> tuple[Simulation, str]:
     traj = point_to_point(robot, start, goal, period=args.period, profile=args.profile,
                           fit=args.fit)
     motion = settled(model, traj, args.settle)
-    tracking = simulate_motion(model, motion, control=args.control, engine=args.engine,
-                               payload=args.payload, dt=args.dt, supply=args.supply)
+    with contextlib.ExitStack() as stack:
+        recording = None if args.record is None else stack.enter_context(
+            simulation_recording(args.record, robot, motion.start_time))  # DIR refused here
+        tracking = simulate_motion(model, motion, control=args.control, engine=args.engine,
+                                   payload=args.payload, dt=args.dt, supply=args.supply)
+        if recording is not None:
+            record_simulation(recording, traj, motion, tracking)
+    if recording is not None and recording.error is not None:
+        raise recording.error          # the part written is closed and readable
     data = simulation_report(model, tracking, engine=args.engine, control=args.control,
                              payload=args.payload, dt=args.dt, duration=traj.duration,
                              settle=args.settle, plot=args.plot)
+    if recording is not None:
+        data = replace(data, recording=str(recording.path))
     if args.plot:
         from armlab.app.simulation_plot import plot_simulation
         write_with(args.plot, "plot", lambda: plot_simulation(data, args.plot))
@@ -127,4 +147,6 @@ def format_simulation(d: Simulation) -> str:
         lines.append(f"  OVER THE TORQUE LIMIT: {', '.join(over)}")
     if d.plot:
         lines.append(f"  plot written to {d.plot}")
+    if d.recording:
+        lines.append(f"  recording written to {d.recording}")
     return "\n".join(lines)

@@ -7,11 +7,19 @@ servos the control mode drives (:func:`servo_bank`: the catalog's position servo
 torque-only joints for computed torque); :func:`simulation_report` turns the
 :class:`~armlab.control.Tracking` into a :class:`Simulation` in degrees and mm (torques
 in N·m; N for a prismatic joint). No robotics maths lives here.
+
+:func:`record_simulation` writes a simulated move as a recording (``armlab simulate
+--record DIR``) on the simulation's clock (:func:`simulation_recording`: stamps are the
+recording's epoch plus simulated seconds): the plan, the goals given to the servos at
+their times as commanded, and the simulated joints at the report's samples
+(:func:`series_samples`, the very values :class:`Series` has) as measured, with their
+``/tf``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,14 +29,16 @@ from armlab.app.results import OMIT_NONE, finite
 from armlab.control import Tracking, track
 from armlab.errors import InputError
 from armlab.model import Motion, RobotModel, SampledMotion
+from armlab.recording import Recording
+from armlab.robot import Robot
 from armlab.sim import ServoBank, make_plant
 from armlab.sim.engines import ENGINES
 from armlab.trajectory import Trajectory
 from armlab.trajectory.trajectory import sample_count
 
 __all__ = ["CONTROLS", "DT", "ENGINES", "HOLD_STEP", "SERIES_STEP", "SETTLE", "JointTracking",
-           "Series", "Simulation", "servo_bank", "settled", "simulate_motion",
-           "simulation_report"]
+           "Series", "Simulation", "record_simulation", "series_samples", "servo_bank",
+           "settled", "simulate_motion", "simulation_recording", "simulation_report"]
 
 FloatArray = NDArray[np.float64]
 
@@ -141,6 +151,7 @@ class Simulation:
     max_error_mm: float | None = field(default=None, metadata=OMIT_NONE)
     sag_mm: float | None = field(default=None, metadata=OMIT_NONE)
     plot: str | None = field(default=None, metadata=OMIT_NONE)
+    recording: str | None = field(default=None, metadata=OMIT_NONE)   # its directory
 
 
 def _user(model: RobotModel, values: FloatArray) -> FloatArray:
@@ -166,10 +177,16 @@ def _worst(values: list[float], kinds: list[bool], prismatic: bool) -> float | N
     return max(chosen) if chosen else None
 
 
-def _series(model: RobotModel, tr: Tracking, dt: float) -> Series:
-    """Every sample :data:`SERIES_STEP` s apart (samples ``dt`` apart), and the last."""
-    stride = max(1, round(SERIES_STEP / dt))
-    keep = np.unique(np.r_[np.arange(0, tr.t.size, stride), tr.t.size - 1])
+def series_samples(tr: Tracking) -> NDArray[np.intp]:
+    """The indices of ``tr``'s steps a report keeps: every :data:`SERIES_STEP` s (steps
+    ``tr.dt`` apart), and the last."""
+    stride = max(1, round(SERIES_STEP / tr.dt))
+    return np.unique(np.r_[np.arange(0, tr.t.size, stride), tr.t.size - 1])
+
+
+def _series(model: RobotModel, tr: Tracking) -> Series:
+    """The report's samples (:func:`series_samples`) in user units."""
+    keep = series_samples(tr)
 
     def rows(values: FloatArray) -> list[list[float]]:
         return [[float(v) for v in row] for row in values[keep]]
@@ -189,6 +206,36 @@ def simulation_report(model: RobotModel, tr: Tracking, *, engine: str, control: 
     ends = [j.end_error for j in joints]
     return Simulation(
         model.name, engine, control, float(payload), float(dt), float(duration),
-        float(settle), joints, _series(model, tr, dt),
+        float(settle), joints, _series(model, tr),
         _worst(worst, kinds, False), _worst(ends, kinds, False),
         _worst(worst, kinds, True), _worst(ends, kinds, True), plot)
+
+
+def simulation_recording(path: str | Path, robot: Robot, start: float = 0.0,
+                         epoch_ns: int | None = None) -> Recording:
+    """A new recording in ``path`` on the simulation's clock, whose time ``start`` (s) is
+    stamped ``epoch_ns`` (default: the wall clock now); every sample is written at its
+    own simulated time. :class:`~armlab.recording.RecordingError` when ``path`` exists
+    or the disk is nearly full, before anything is simulated."""
+    return Recording(path, robot, clock=lambda: start, epoch_ns=epoch_ns)
+
+
+def record_simulation(recording: Recording, plan: Motion, goals: Motion,
+                      tr: Tracking) -> None:
+    """The simulated move into ``recording`` (:func:`simulation_recording`): ``plan`` on
+    the planned trajectory, each sample of ``goals`` (what the servos were given: the
+    plan, then its goal held) as commanded at its time, and ``tr``'s simulated joints at
+    the report's samples as measured (with their frames), in time order."""
+    model = tr.model
+    p = SampledMotion.of(plan, model)
+    recording.trajectory(float(p.t[0]), p.t - p.t[0], p.q, p.qd)
+    g = SampledMotion.of(goals, model)
+    keep = series_samples(tr)
+    # (time, 0: commanded | 1: measured, index): a goal before the reading at its time
+    events = sorted([(float(t), 0, k) for k, t in enumerate(g.t)]
+                    + [(float(tr.t[k]), 1, int(k)) for k in keep])
+    for t, kind, k in events:
+        if kind == 0:
+            recording.commanded(t, g.q[k])
+        else:
+            recording.measured(t, tr.q[k])
