@@ -21,7 +21,6 @@ from armlab.recording import messages as msg
 from armlab.trajectory import point_to_point
 from armlab_testutils import run_cli
 
-
 GOAL_DEG = [20.0, 10.0, -10.0, 0.0, 15.0, 0.0]
 MOVE = ("simulate", "puma", "--to", *map(str, GOAL_DEG), "--period", "0.6", "--settle",
         "0.2", "--payload", "0.1")

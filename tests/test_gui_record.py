@@ -22,7 +22,6 @@ from bus_testutils import DEADLINE, STARTUP
 from test_gui_session import wait_for
 
 
-
 def mcap_messages(path: Path) -> tuple[Counter[str], dict[str, list[int]], dict[str, int]]:
     """Read the recording's MCAP file with mcap's reader, not armlab's nor rosbags':
     messages per topic (iterated), their log times per topic, and the summary's counts."""
@@ -215,7 +214,7 @@ def test_record_needs_the_port_open_and_a_folder(tmp_path: Path) -> None:
     finally:
         s.close()
     (tmp_path / "file").write_text("")
-    with pytest.raises(InputError, match="--record-dir .*file: not a directory"):
+    with pytest.raises(InputError, match=r"--record-dir .*file: not a directory"):
         Session("puma", connect=False, record_dir=tmp_path / "file")
 
 

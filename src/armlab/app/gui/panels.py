@@ -165,9 +165,9 @@ class Panels:
         self.stop = gui.add_button("STOP", color="red", icon=viser.Icon.HAND_STOP,
                                    hint="stop the arm now; it holds where it is")
         self.record = gui.add_checkbox(
-            "Record", False, hint="record the arm to a new rosbag2 directory (MCAP): goals "
-            "sent, joints read, /tf, plans, diagnostics; off: closed, its summary shown")
-        self.record_state = gui.add_markdown("")
+            "Record", False, hint="record the arm (goals, joints, /tf, plans, diagnostics) to "
+            "a new rosbag2 directory; untick to close it")
+        self.record_state = gui.add_html("")
         self.status = gui.add_markdown("")
         self.message = gui.add_html("")
         self.readout = gui.add_markdown("")
@@ -347,9 +347,14 @@ class Panels:
         path = session.recording
         assign(self.record, path is not None)
         self._enable(self.record, session.connected or path is not None)
+        where = "" if path is None else html.escape(str(path))
         self.record_state.content = (
-            "" if path is None else f"● **recording** to `{path}`"
-            if session.recording_started else f"starting a recording in `{path}` …")
+            "" if path is None else
+            f'<div style="font-size:0.85em;overflow-wrap:anywhere"><span style="color:'
+            f'#dc2626">●</span> <b>recording</b> to <code>{where}</code></div>'
+            if session.recording_started else
+            f'<div style="font-size:0.85em;overflow-wrap:anywhere">starting a recording '
+            f'in <code>{where}</code> …</div>')
 
     def show_target(self, session: Session) -> None:
         inputs = session.inputs

@@ -1,0 +1,81 @@
+"""The Record toggle in a browser (headless Debian Chromium, as tests/test_gui_browser.py
+has it: skipped without it, failed under CI=true): the GUI runs in this process on the
+simulated PUMA, so the test can read the recording it made. Ticking Record in the page
+starts a recording the server names; unticking it closes it and the page shows its
+summary. Screenshots are kept in tests/screenshots."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from armlab.app.gui.session import Session
+from armlab.app.gui.view import GuiApp, serve_gui
+from armlab.bus.sim import VirtualClock
+from armlab.recording import load
+from armlab_testutils import STARTUP
+from test_gui_browser import (
+    COMPILE_TIMEOUT,
+    MOVE_TIMEOUT,
+    PAGE_TIMEOUT,
+    dismiss_notifications,
+    new_page,
+    screenshot,
+)
+from test_gui_browser import browser as browser  # the fixture: Chromium, or a skip
+from test_gui_session import wait_for
+
+pytestmark = pytest.mark.slow   # starts Chromium
+
+
+@pytest.fixture
+def app(tmp_path: Path) -> Iterator[GuiApp]:
+    session = Session("puma", connect_options={"clock": VirtualClock()},
+                      record_dir=tmp_path / "recordings")
+    app = serve_gui(session, port=0, open_browser=False)
+    try:
+        assert session.wait_ready(STARTUP), session.starting
+        yield app
+    finally:
+        app.stop()
+        session.close()
+
+
+def test_the_record_toggle_starts_and_closes_a_recording(browser: Any, app: GuiApp,
+                                                         tmp_path: Path) -> None:
+    from playwright.sync_api import expect
+    s = app.session
+    page = new_page(browser)
+    try:
+        page.goto(app.url)
+        expect(page.get_by_text("this tab controls the arm")).to_be_visible(
+            timeout=PAGE_TIMEOUT)
+        dismiss_notifications(page)
+        record = page.get_by_role("checkbox", name="Record")
+        expect(record).to_be_enabled(timeout=PAGE_TIMEOUT)
+        expect(record).not_to_be_checked()
+        record.check()
+        expect(page.get_by_text("recording to")).to_have_count(2, timeout=COMPILE_TIMEOUT)
+        assert s.recording_started and s.recording is not None
+        path = s.recording
+        assert path.parent == tmp_path / "recordings"
+        s.set_target([300, -100, 200])
+        assert s.calculate() and s.move()
+        message = page.locator(".armlab-message")
+        expect(message).to_contain_text("arrived: ", timeout=MOVE_TIMEOUT)
+        page.mouse.move(650, 600)                    # the toggle's hint out of the way
+        screenshot(page, tmp_path, "gui_recording.png")
+        record.uncheck()
+        expect(message).to_contain_text(f"recorded {path}: ", timeout=COMPILE_TIMEOUT)
+        expect(record).not_to_be_checked()
+        expect(page.get_by_text("recording to")).to_have_count(0)
+        page.mouse.move(650, 600)
+        screenshot(page, tmp_path, "gui_recorded.png")
+        wait_for(lambda: len(s.recorded) == 1)
+        rec = load(path)
+        assert len(rec.trajectories) == 1 and len(rec.commanded) > 0 and len(rec.measured) > 0
+    finally:
+        page.close()
