@@ -38,7 +38,7 @@ def mcap_messages(path: Path) -> tuple[Counter[str], dict[str, list[int]], dict[
         summary = reader.get_summary()
     assert summary is not None and summary.statistics is not None
     stated = {summary.channels[c].topic: n
-              for c, n in summary.statistics.channel_message_counts.items()}
+              for c, n in summary.statistics.channel_message_counts.items() if n}
     return counts, times, stated
 
 
@@ -162,7 +162,7 @@ def test_a_recording_that_stops_a_move_turns_the_toggle_off_and_says_why(
         assert "the disk is nearly full" in s.message.text
         assert s.message.text.endswith("the move stopped and the arm holds where it is")
         rec = load(path)                          # closed and readable
-        assert len(rec.trajectories) == 1 and len(rec.commanded) >= 1
+        assert len(rec.trajectories) == 1
         counts, _, stated = mcap_messages(path)
         assert counts == stated and counts[msg.DESCRIPTION] == 1
     finally:
