@@ -126,6 +126,7 @@ EXPLICIT: list[list[str]] = [
     ["size", "puma", "--trajectory", f"{MISSING}/t.csv"],
     [*SIMULATE, "--plot", f"{MISSING}/track.png"],
     [*SIMULATE, "--plot", "track.gif"],
+    [*SIMULATE, "--record", "."],             # a recording never overwrites a directory
     # a simulation beyond the bounds: more plant steps, or held samples, than a motion holds
     [*SIMULATE, "--dt", "1e-7"],
     [*SIMULATE, "--settle", "1e8"],
@@ -188,7 +189,7 @@ EXPLICIT: list[list[str]] = [
     ["sim-bus", "puma", "--seed", "x"], ["sim-bus", "puma", "--faults", "drop=2"],
     ["sim-bus", "puma", "--faults", "nonsense"], ["sim-bus", "puma", "--tcp", "0", "--pty"],
     ["gui", "--http-port", "abc"], ["gui", "--http-port", "70000"],
-    ["gui", "--http-port", "-1"], ["gui", "--bogus"],
+    ["gui", "--http-port", "-1"], ["gui", "--bogus"], ["gui", "--record-dir", "/dev/null"],
     ["gui", "--foxglove-port", "abc"], ["gui", "--foxglove", "--foxglove-port", "70000"],
     ["foxglove"], ["foxglove", "robotx"], ["foxglove", "puma", "--port", "abc"],
     ["foxglove", "puma", "--port", "70000"], ["foxglove", "puma", "--port", "-1"],
