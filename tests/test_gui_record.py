@@ -4,6 +4,7 @@ own reader (message counts per topic, the log times of the joint states)."""
 
 from __future__ import annotations
 
+import threading
 from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -226,3 +227,20 @@ def test_switching_arms_closes_the_recording_and_says_so(session: Session) -> No
     assert f"the recording closed with the puma's port: recorded {path}" in \
         session.message.text
     assert load(path).robot == "puma"
+
+
+def test_stop_keeps_a_queued_record_toggle(session: Session) -> None:
+    """STOP drops the queued moves, not the recording's start or end queued behind them."""
+    release = threading.Event()
+    assert session.on_arm("test: busy", lambda _: release.wait(DEADLINE))
+    assert session.set_recording(True)            # queued behind the busy job
+    session.stop()
+    release.set()
+    wait_for(lambda: session.recording_started)
+    path = session.recording
+    release.clear()
+    assert session.on_arm("test: busy", lambda _: release.wait(DEADLINE))
+    assert session.set_recording(False)
+    session.stop()
+    release.set()
+    assert ended(session, 0).startswith(f"recorded {path}: ")
