@@ -257,3 +257,20 @@ def test_a_read_that_fails_is_skipped_and_the_bridge_serves_on() -> None:
             assert b.missed > 0 and b.published == len(published) > 0, (b.missed, published)
     finally:
         arm.close()
+
+
+@pytest.mark.slow
+def test_a_trajectory_while_one_runs_is_refused_and_the_first_goes_on(
+        served: Served, sender: Peer) -> None:
+    names = list(served.arm.model.joint_names)
+    start = served.home
+    goal = start + np.array([0.3, 0.0, 0.0, 0.0])
+    long = scaled(6.0)                   # far longer than a message takes to arrive
+    sender.write(_trajectory(names, [(0.0, start), (long, goal)]))
+    sender.expect("sent", STARTUP)       # acknowledged: the bridge has it, and is busy
+    sender.write(_trajectory(names, [(0.0, start), (1.0, start)]))
+    sender.expect("sent", STARTUP)
+    second, first = served.outcome(), served.outcome()
+    assert not second.followed and "a trajectory is being followed" in second.reason
+    assert first.followed, first.reason
+    np.testing.assert_allclose(served.arm.last_goal, goal, atol=1e-12)
