@@ -1,4 +1,4 @@
-"""Layer 8, recording: What an arm did, kept in the formats the robotics world opens.
+"""Layer 8, recording: what an arm did, kept in the formats the robotics world opens.
 
 - :mod:`~armlab.recording.messages`: armlab's data as ROS 2 messages (rosbags'
   typestore), the topics' names and types;
@@ -6,7 +6,9 @@
   written as the arm moves;
 - :mod:`~armlab.recording.reader`: :func:`load`, a recording's joint samples as arrays;
 - :mod:`~armlab.recording.plots`: a recording's figures, commanded against measured
-  (matplotlib, imported only when a figure is asked for).
+  (matplotlib, imported only when a figure is asked for);
+- :mod:`~armlab.recording.ros_trajectory`: an untrusted ``JointTrajectory`` (from a ROS 2
+  peer) checked and sampled into armlab's motion.
 """
 
 from armlab.recording.errors import RecordingError, ReplayMismatchError
