@@ -20,7 +20,7 @@ from urllib.parse import urlsplit
 
 from armlab.app.cli import Number, Subcommands, add_command, on_ctrl_c
 from armlab.bus import Arm
-from armlab.bus.watching import watch
+from armlab.bus.watching import check_rate, watch
 from armlab.errors import InputError
 from armlab.recording.writer import check_destination
 from armlab.robot import load_robot
@@ -49,7 +49,7 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--robot", default=None, metavar="ROBOT",
                    help="the arm's model (default: the name in a sim://ROBOT URL)")
     p.add_argument("--rate", type=Number("Hz", "positive"), default=25.0, metavar="HZ",
-                   help="joint readings per second (default 25)")
+                   help="joint readings per second (default 25, at most 100)")
     p.add_argument("--duration", type=Number("s", "positive"), default=None, metavar="S",
                    help="stop after S seconds (default: at Ctrl-C)")
     p.add_argument("--baud", type=int, default=None, help="baud rate (default 1000000)")
@@ -70,6 +70,7 @@ def record(directory: Path, url: str, robot_name: str | None = None, rate: float
            stop: threading.Event | None = None) -> RecordReport:
     """Watch the arm on ``url`` into the new recording ``directory`` (module docstring)."""
     robot = load_robot(robot_of(url, robot_name))
+    rate = check_rate(rate, "--rate")
     check_destination(directory)              # before anything is opened
     stop = threading.Event() if stop is None else stop
     with (Arm.connect(robot, url, baud=baud) as arm, on_ctrl_c(stop.set),

@@ -75,7 +75,7 @@ def register(sub: Subcommands) -> None:
                    help="the arm's bus (default: sim://ROBOT, the simulated arm)")
     p.add_argument("--baud", type=Count(1), default=None, help="baud rate (default 1000000)")
     p.add_argument("--rate", type=Number("Hz", "positive"), default=25.0, metavar="HZ",
-                   help="joint states per second (default 25, 0.1 to 200)")
+                   help="joint states per second (default 25, at most 100)")
     p.add_argument("--duration", type=Number("s", "positive"), default=None, metavar="S",
                    help="serve S seconds, then end (default: until Ctrl-C)")
     p = add_command(sub, "ros2-control", _control)
@@ -118,12 +118,13 @@ def _control(args: argparse.Namespace) -> tuple[Ros2Control, str]:
 
 
 def _bridge(args: argparse.Namespace) -> tuple[BridgeReport, str]:
-    from armlab.app.ros2_bridge import DISCOVERY_RANGE, Ros2Bridge, check_rate, import_rclpy
+    from armlab.app.ros2_bridge import DISCOVERY_RANGE, Ros2Bridge, import_rclpy
     from armlab.bus import Arm
+    from armlab.bus.watching import check_rate
     from armlab.recording.messages import DESCRIPTION, JOINT_STATES
 
     import_rclpy()                       # the extra's absence costs no connection
-    rate = check_rate(args.rate)
+    rate = check_rate(args.rate, "--rate")
     robot = load_robot(args.robot)
     bus = args.bus or f"sim://{robot.name}"
     with Arm.connect(robot, args.bus, baud=args.baud) as arm, \

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from armlab import checks
-from armlab.bus.watching import Watched
+from armlab.bus.watching import MAX_RATE, Watched, check_rate
 from armlab.bus.watching import watch as watch_arm
 from armlab.errors import InputError
 from armlab.recording import messages as msg
@@ -61,8 +61,6 @@ SUBPROTOCOL = "foxglove.sdk.v1"
 HOST = "127.0.0.1"
 #: Foxglove's usual port for a live connection
 DEFAULT_PORT = 8765
-#: Hz, the fastest :func:`watch` reads the arm (a bus read of every servo takes ms)
-MAX_RATE = 100.0
 _TOPICS = (msg.JOINT_STATES, msg.TF, msg.DESCRIPTION)
 
 
@@ -82,11 +80,6 @@ def check_port(port: object, option: str = "port") -> int:
     if value > 65535:
         raise InputError(f"{option} takes 0..65535 (0: any free port); got {value}")
     return value
-
-
-def check_rate(rate: object, option: str = "rate") -> float:
-    """A reading rate: a real number in (0, :data:`MAX_RATE`] Hz."""
-    return checks.real(option, rate, positive=True, hi=MAX_RATE, unit="Hz")
 
 
 class LiveView:

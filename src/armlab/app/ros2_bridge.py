@@ -42,13 +42,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from armlab.bus import Arm, FollowReport
-from armlab.bus.watching import watch
+from armlab.bus.watching import check_rate, watch
 from armlab.errors import ArmlabError, InputError
 from armlab.recording import messages
 from armlab.recording.ros_trajectory import trajectory_motion
 
-__all__ = ["DISCOVERY_RANGE", "ROS2_EXTRA", "Outcome", "Ros2Bridge", "check_rate",
-           "import_rclpy", "trajectory_topic"]
+__all__ = ["DISCOVERY_RANGE", "ROS2_EXTRA", "Outcome", "Ros2Bridge", "import_rclpy",
+           "trajectory_topic"]
 
 FloatArray = NDArray[np.float64]
 
@@ -73,13 +73,6 @@ def import_rclpy() -> Any:
         raise InputError(f"the ROS 2 bridge needs rclpy and the ROS 2 message packages "
                          f"({exc}): {ROS2_EXTRA}") from None
     return rclpy
-
-
-def check_rate(rate: float) -> float:
-    """``rate`` (Hz) of the joint states: 0.1 to 200 Hz, else an InputError."""
-    if not (isinstance(rate, (int, float)) and 0.1 <= rate <= 200.0):
-        raise InputError(f"rate must be between 0.1 and 200 Hz; got {rate!r}")
-    return float(rate)
 
 
 def trajectory_topic(robot: str) -> str:

@@ -28,11 +28,20 @@ from armlab.bus.errors import BusTimeoutError, PacketError, ServoError
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
 
-__all__ = ["Watched", "watch"]
+__all__ = ["MAX_RATE", "Watched", "check_rate", "watch"]
 
 FloatArray = NDArray[np.float64]
 
 _SLACK = 1e-9      # s: a grid time that rounding puts a hair past the end still counts
+
+#: readings a second at most (Hz): a Protocol 1.0 arm's six READs take a few ms each
+MAX_RATE = 100.0
+
+
+def check_rate(rate: object, option: str = "rate") -> float:
+    """A reading rate (Hz) for :func:`watch`'s callers: a real number in
+    (0, :data:`MAX_RATE`]; else an InputError naming ``option``."""
+    return checks.real(option, rate, positive=True, hi=MAX_RATE, unit="Hz")
 
 
 @dataclass(frozen=True)
