@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import inspect
 import re
+import tempfile
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -54,6 +55,11 @@ def _home(arm: Arm) -> np.ndarray:
     return arm.model.home
 
 
+def _new_dir() -> Path:
+    """A directory name no recording has taken (under a fresh temporary folder)."""
+    return Path(tempfile.mkdtemp()) / "bag"
+
+
 def _still(arm: Arm) -> Any:
     here = arm.joints()
     return point_to_point(arm.robot, here, here, 0.2, profile="quintic")
@@ -64,6 +70,9 @@ CASES: dict[tuple[str, str], tuple[Callable[[Arm, Any], object], set[str]]] = {
     ("check_goals", "q"): (lambda a, v: a.check_goals(v), set()),
     ("check_goals", "first_sample"): (lambda a, v: a.check_goals(_home(a), first_sample=v),
                                       {"None", "huge int"}),
+    ("check_axis", "q"): (lambda a, v: a.check_axis(v), set()),
+    ("record", "path"): (lambda a, v: a.record(v), {"str"}),       # "10" names a directory
+    ("record", "options"): (lambda a, v: a.record(_new_dir(), reserve=v), set()),
     ("follow", "trajectory"): (lambda a, v: a.follow(v), set()),
     ("follow", "settle"): (lambda a, v: a.follow(_still(a), settle=v), set()),
     ("follow", "tolerance"): (lambda a, v: a.follow(_still(a), tolerance=v), {"None"}),

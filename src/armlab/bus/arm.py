@@ -186,10 +186,12 @@ class Arm:
             first_sample = checks.count("first_sample", first_sample)
         return self.goals.check(q, first_sample=first_sample, name="q")
 
-    def check_axis(self, q: FloatArray) -> None:
-        """Samples ``q (N, n)`` that move the board's prismatic axis need a link that
-        drives it (not the legacy board): else :class:`~armlab.bus.errors.UnsupportedError`
-        naming the joint, and nothing sent. :meth:`follow` checks this itself."""
+    def check_axis(self, q: ArrayLike) -> None:
+        """Samples ``q (N, n)`` (checked as :meth:`check_goals` does) that move the board's
+        prismatic axis need a link that drives it (not the legacy board): else
+        :class:`~armlab.bus.errors.UnsupportedError` naming the joint, and nothing sent.
+        :meth:`follow` checks this itself."""
+        q = self.goals.check(q, name="q")
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
             self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)

@@ -21,12 +21,15 @@ recording that has stopped.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from armlab import checks
 from armlab.bus.diagnostics import arm_status, diagnostic_entry
 from armlab.bus.errors import BusError, UnsupportedError
 from armlab.bus.link import Feature
+from armlab.errors import InputError
 from armlab.recording import Recording
 
 if TYPE_CHECKING:
@@ -43,14 +46,34 @@ MEASURE_PERIOD = 0.04
 def start(arm: Arm, path: str | Path, **options: Any) -> Recording:
     """A new recording of ``arm`` in ``path`` (:class:`~armlab.recording.Recording`'s
     ``options``), attached: the driver writes to it until it closes."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise InputError(f"path must name a new directory (a str or a Path); got "
+                         f"{checks.quote(path)}")
     if arm.recording is not None and not arm.recording.closed:
-        from armlab.errors import InputError
         raise InputError(f"{arm.model.name}: already recording to {arm.recording.path}; "
                          "close that recording first")
-    recording = Recording(path, arm.robot, clock=arm.clock.now, **options)
+    recording = Recording(path, arm.robot, clock=arm.clock.now, **_options(options))
     arm.recording = recording
     record_diagnostics(arm)
     return recording
+
+
+def _options(options: dict[str, Any]) -> dict[str, Any]:
+    """The recording's options checked: ``epoch_ns`` (ns, a whole number), ``reserve``
+    (bytes, a whole number), ``free_space`` (a function of the path)."""
+    unknown = sorted(set(options) - {"epoch_ns", "reserve", "free_space"})
+    if unknown:
+        raise InputError(f"record options: unknown {', '.join(unknown)} (epoch_ns, reserve, "
+                         "free_space)")
+    out = dict(options)
+    for name in ("epoch_ns", "reserve"):
+        if name in out:
+            out[name] = checks.count(f"record options: {name}", out[name])
+            if out[name] >= 2**63:
+                raise InputError(f"record options: {name} = {out[name]} is too large")
+    if "free_space" in out:
+        out["free_space"] = checks.callback("record options: free_space", out["free_space"])
+    return out
 
 
 def record_diagnostics(arm: Arm) -> None:
