@@ -250,17 +250,20 @@ class _Feed:
         self._ready.set()
 
     def close(self) -> None:
-        self._closed = True
-        self._ready.set()
+        with self._lock:
+            self._closed = True
+            self._ready.set()
         self._thread.join()
 
     def _run(self) -> None:
         while True:
             self._ready.wait()
-            if self._closed:
-                return
+            # the flag is read under the lock, after the clear: a close that comes while
+            # a reading is published sets the event again, so the next wait sees it
             with self._lock:
                 self._ready.clear()
+                if self._closed:
+                    return
                 robot, q, self._robot, self._q = self._robot, self._q, None, None
             if robot is not None:
                 self._view.set_robot(robot)
