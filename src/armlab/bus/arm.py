@@ -191,7 +191,10 @@ class Arm:
         prismatic axis need a link that drives it (not the legacy board): else
         :class:`~armlab.bus.errors.UnsupportedError` naming the joint, and nothing sent.
         :meth:`follow` checks this itself."""
-        q = self.goals.check(q, name="q")
+        self._check_axis(self.goals.check(q, name="q"))
+
+    def _check_axis(self, q: FloatArray) -> None:
+        """:meth:`check_axis` of samples already checked (:meth:`follow`'s)."""
         bj = self.map.board_joint
         if bj is not None and not self.drives_axis and np.ptp(q[:, bj]) > 0:
             self.can.require(Feature.PRISMATIC_AXIS, self.model.joints[bj].name)
@@ -327,7 +330,7 @@ class Arm:
         if refusal is not None:
             raise refusal
         q = self.goals.check(samples.q, first_sample=0, name="the trajectory")
-        self.check_axis(q)
+        self._check_axis(q)               # checked once above, not again
         tol = None if tolerance is None else np.full(self.model.n, tolerance)
         if self.recording is not None and self.recording.error is not None:
             raise self._recording_stopped("the move was not started")
