@@ -271,12 +271,13 @@ class _Template:
 
 
 class Level:
-    """``diagnostic_msgs/msg/DiagnosticStatus`` levels."""
+    """``diagnostic_msgs/msg/DiagnosticStatus`` levels, as its definition gives them."""
 
-    OK = 0
-    WARN = 1
-    ERROR = 2
-    STALE = 3
+    _STATUS: Any = _T["diagnostic_msgs/msg/DiagnosticStatus"]
+    OK: int = _STATUS.OK
+    WARN: int = _STATUS.WARN
+    ERROR: int = _STATUS.ERROR
+    STALE: int = _STATUS.STALE
 
 
 @dataclass(frozen=True)
