@@ -38,7 +38,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -71,10 +71,12 @@ from armlab.bus.scheduler import MAX_MISSED, Deadlines, FollowReport, Watch
 from armlab.bus.settling import rest_units
 from armlab.errors import InputError
 from armlab.model import Motion, RobotModel, SampledMotion
-from armlab.recording import Recording
 from armlab.robot import Robot, load_robot
 from armlab.trajectory import point_to_point
 from armlab.units import format_joint
+
+if TYPE_CHECKING:         # the recording layer (rosbags) loads only when one is made
+    from armlab.recording import Recording
 
 __all__ = ["SETTLED_READINGS", "SETTLED_TIME", "Arm", "FollowReport"]
 

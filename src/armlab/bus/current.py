@@ -39,10 +39,10 @@ from armlab.bus.scheduler import Deadlines, FollowReport, TickStats
 from armlab.control.torque import computed_torque_fast, equal_pd_gains, pd_gravity_fast
 from armlab.dynamics import G
 from armlab.errors import InputError
-from armlab.recording import Recording
 
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
+    from armlab.recording import Recording
     from armlab.trajectory import Trajectory
 
 __all__ = ["WATCHDOG_UNIT", "CurrentControl", "CurrentRun"]

@@ -40,10 +40,10 @@ from armlab.bus.errors import BusTimeoutError, PacketError, ServoError, Unsuppor
 from armlab.bus.link import Feature, Link
 from armlab.bus.protocol import ErrorBit
 from armlab.errors import InputError
-from armlab.recording.messages import DiagnosticEntry, Level
 
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
+    from armlab.recording.messages import DiagnosticEntry
 
 __all__ = ["STATUS_REGISTERS", "Cleared", "ServoStatus", "arm_status", "bus_status",
            "clear_error", "device_table", "devices_status", "diagnostic_entry", "read_status",
@@ -182,6 +182,7 @@ def diagnostic_entry(status: ServoStatus, name: str) -> DiagnosticEntry:
     joint it drives, or "board"), hardware id ``dynamixel:<ID>``, level ERROR with any
     error bit or no reply, else OK; voltage (V), temperature (°C), load (fraction of the
     stall torque) and the error bits as values."""
+    from armlab.recording.messages import DiagnosticEntry, Level  # only while recording
     values = {"model": status.model, "errors": ", ".join(status.errors) or "none"}
     for key, value in (("voltage", status.voltage), ("temperature", status.temperature),
                        ("load", status.load), ("torque_enable", status.torque_enabled)):

@@ -30,10 +30,10 @@ from armlab.bus.diagnostics import arm_status, diagnostic_entry
 from armlab.bus.errors import BusError, UnsupportedError
 from armlab.bus.link import Feature
 from armlab.errors import InputError
-from armlab.recording import Recording
 
 if TYPE_CHECKING:
     from armlab.bus.arm import Arm
+    from armlab.recording import Recording
 
 __all__ = ["MEASURE_PERIOD", "record_diagnostics", "start"]
 
@@ -52,6 +52,7 @@ def start(arm: Arm, path: str | Path, **options: Any) -> Recording:
     if arm.recording is not None and not arm.recording.closed:
         raise InputError(f"{arm.model.name}: already recording to {arm.recording.path}; "
                          "close that recording first")
+    from armlab.recording import Recording  # rosbags: loaded when first recorded
     recording = Recording(path, arm.robot, clock=arm.clock.now, **_options(options))
     arm.recording = recording
     record_diagnostics(arm)
