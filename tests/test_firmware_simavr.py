@@ -193,7 +193,13 @@ def test_the_legacy_jumper_runs_the_byte_protocol_and_the_joints_move(simavr_bui
             goal = np.array([0.3, -0.2, 0.020, 0.1])      # l5 stays (the old protocol)
             report = arm.move_to(goal, 0.8, settle=DEADLINE)
             assert report.arrived, report.summary()
+        # arrived is a reading within the servos' tolerance and not swinging through it;
+        # the first joint (0.3 kg·m² on the soft compliance ramp) may still ring about
+        # its goal by 2 units for a second after it (the CI box read it 2 units out), so
+        # the servos are looked at once the simulated arm has come to rest
         sim: Any = servos
+        rest = poll(lambda: sim.joint_positions() if sim.physics.resting() else None,
+                    lambda q: q is not None, "the SCARA coming to rest after its move")
         unit = np.radians(300 / 1024)
-        assert np.allclose(sim.joint_positions()[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * unit)
+        assert np.allclose(rest[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * unit)
         assert board.close() == 0, board.stderr
