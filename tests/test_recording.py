@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from ruamel.yaml import YAML
 
@@ -142,6 +143,36 @@ def test_load_gives_a_notebook_the_samples_as_arrays(tmp_path: Path) -> None:
     (plan,) = data.trajectories
     assert plan.q.shape == (50, 6) and plan.t[-1] == pytest.approx(0.49)
     assert data.urdf == robot.to_urdf(visuals=True)     # shapes: a viewer draws the arm
+
+
+def foreign_plan(path: Path, names: list[str], times: list[float], q: Any) -> Path:
+    """A bag written by rosbags alone: the PUMA's joints in its metadata and one plan
+    naming ``names``, its points at ``times``."""
+    robot = load_robot("puma")
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_custom_data("armlab.joints", ",".join(j.name for j in robot.joints))
+    with writer:
+        conn = writer.add_connection(msg.TRAJECTORY, msg.TOPICS[msg.TRAJECTORY],
+                                     typestore=msg.TYPESTORE)
+        writer.write(conn, EPOCH, msg.serialize(msg.joint_trajectory(EPOCH, names, times, q)))
+    return path
+
+
+def test_a_plan_is_read_in_the_recordings_joint_order_and_checked(tmp_path: Path) -> None:
+    names = [f"theta{i}" for i in range(1, 7)]
+    q = np.arange(12.0).reshape(2, 6) / 10
+    path = foreign_plan(tmp_path / "shuffled", names[::-1], [0.0, 0.5], q)
+    (plan,) = load(path).trajectories
+    np.testing.assert_array_equal(plan.q, q[:, ::-1])          # columns put in order
+    assert plan.t.tolist() == [0.0, 0.5] and plan.qd.shape == (2, 0)
+    path = foreign_plan(tmp_path / "other", ["a", "b"], [0.0, 0.5], q[:, :2])
+    with pytest.raises(RecordingError, match=r"other: /planned_trajectory: joint_names "
+                                             r"must be the recording's joints"):
+        load(path)
+    path = foreign_plan(tmp_path / "backwards", names, [0.5, 0.5], q)
+    with pytest.raises(RecordingError, match=r"backwards: /planned_trajectory: "
+                                             r"time_from_start must increase; point 1"):
+        load(path)
 
 
 def test_a_directory_that_exists_is_refused_and_left_alone(tmp_path: Path) -> None:

@@ -19,8 +19,10 @@ import numpy as np
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader, ReaderError
 
+from armlab.errors import InputError
 from armlab.recording import messages as msg
 from armlab.recording.errors import RecordingError
+from armlab.recording.ros_trajectory import point_positions
 
 __all__ = ["Planned", "Recorded", "Samples", "load"]
 
@@ -159,15 +161,13 @@ def _samples(path: Path, topic: str, items: list[tuple[int, Any]], joints: tuple
 
 
 def _planned(path: Path, m: Any, joints: tuple[str, ...]) -> Planned:
-    if tuple(m.joint_names) != joints:
-        raise RecordingError(f"{path}: {msg.TRAJECTORY} names joints {list(m.joint_names)}, "
-                             f"not the recording's {list(joints)}")
-    t = np.array([msg.stamp_ns(p.time_from_start) / 1e9 for p in m.points])
-    q = np.array([p.positions for p in m.points], dtype=float).reshape(len(t), len(joints))
-    with_qd = all(len(p.velocities) == len(joints) for p in m.points) and m.points
-    qd = (np.array([p.velocities for p in m.points], dtype=float) if with_qd
-          else np.zeros((len(t), 0)))
-    return Planned(stamp_ns=msg.stamp_ns(m.header.stamp), t=t, q=q, qd=qd)
+    try:
+        t, q, qd = point_positions(m, joints, owner="the recording",
+                                   source=f"{path}: {msg.TRAJECTORY}")
+    except InputError as exc:
+        raise RecordingError(str(exc)) from None
+    return Planned(stamp_ns=msg.stamp_ns(m.header.stamp), t=t, q=q,
+                   qd=np.zeros((len(t), 0)) if qd is None else qd)
 
 
 def _entries(m: Any) -> list[msg.DiagnosticEntry]:

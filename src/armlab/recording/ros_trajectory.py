@@ -44,10 +44,11 @@ DEFAULT_DT = 0.01
 MAX_POINTS = 360_000
 
 
-def _order(message: Any, model: RobotModel, source: str) -> list[int]:
-    """Column of each model joint in the message's points."""
+def _order(message: Any, wanted: Sequence[str], owner: str, source: str) -> list[int]:
+    """Column of each of ``wanted``'s joints (``owner``'s, in its order) in the
+    message's points."""
     names = [str(name) for name in message.joint_names]
-    wanted = list(model.joint_names)
+    wanted = list(wanted)
     twice = sorted({name for name in names if names.count(name) > 1})
     missing = [name for name in wanted if name not in names]
     extra = [name for name in names if name not in wanted]
@@ -55,8 +56,8 @@ def _order(message: Any, model: RobotModel, source: str) -> list[int]:
         found = ", ".join(names) if names else "none"
         problems = ([f"named twice: {', '.join(twice)}"] if twice else []) + \
             ([f"missing: {', '.join(missing)}"] if missing else []) + \
-            ([f"not {model.name}'s: {', '.join(extra)}"] if extra else [])
-        raise InputError(f"{source}: joint_names must be {model.name}'s joints "
+            ([f"not {owner}'s: {', '.join(extra)}"] if extra else [])
+        raise InputError(f"{source}: joint_names must be {owner}'s joints "
                          f"({', '.join(wanted)}) in any order; got {found} "
                          f"({'; '.join(problems)})")
     return [names.index(name) for name in wanted]
@@ -95,20 +96,20 @@ def _columns(points: Sequence[Any], field: str, n: int, order: list[int], source
     return values[:, order]
 
 
-def point_positions(message: Any, model: RobotModel, *, source: str = "the trajectory"
+def point_positions(message: Any, joints: Sequence[str], *, owner: str,
+                    source: str = "the trajectory"
                     ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """The message's points checked (module docstring): ``t (N,)`` s,
-    ``q (N, n)`` and ``qd (N, n)`` or None, SI, columns in the model's joint order."""
-    order = _order(message, model, source)
+    """The message's points checked (module docstring) against ``joints``, ``owner``'s
+    joint names (a model's, a recording's): ``t (N,)`` s, ``q (N, n)`` and
+    ``qd (N, n)`` or None, SI, columns in ``joints``' order."""
+    order = _order(message, joints, owner, source)
     points = list(message.points)
     if not points:
         raise InputError(f"{source}: the trajectory has no points")
-    if len(points) > MAX_POINTS:
-        raise InputError(f"{source}: {len(points)} points; at most {MAX_POINTS}")
     t = _times(points, source)
-    q = _columns(points, "positions", model.n, order, source, optional=False)
+    q = _columns(points, "positions", len(order), order, source, optional=False)
     assert q is not None
-    qd = _columns(points, "velocities", model.n, order, source, optional=True)
+    qd = _columns(points, "velocities", len(order), order, source, optional=True)
     return t, q, qd
 
 
@@ -116,7 +117,9 @@ def trajectory_motion(message: Any, model: RobotModel, *, dt: float = DEFAULT_DT
                       source: str = "the trajectory") -> SampledMotion:
     """The motion of ``model`` that ``message`` (a JointTrajectory) describes, sampled
     every ``dt`` s (module docstring); ``source`` names the message in errors."""
-    t, q, qd = point_positions(message, model, source=source)
+    if len(message.points) > MAX_POINTS:
+        raise InputError(f"{source}: {len(message.points)} points; at most {MAX_POINTS}")
+    t, q, qd = point_positions(message, model.joint_names, owner=model.name, source=source)
     if len(t) == 1:
         zero = np.zeros_like(q)
         return sampled_motion(model, t, q, zero, zero, source=source)
