@@ -211,7 +211,7 @@ EXPLICIT: list[list[str]] = [
     ["replay"], ["replay", "bag-never-made"], ["replay", "."], ["replay", MISSING],
     ["replay", "/etc/hostname"], ["replay", ".", "--robot", "robotx"],
     ["replay", ".", "--baud", "x"], ["replay", ".", "--bus", "nosuch://x"],
-    ["replay", ".", "--record"], ["replay", ".", "--bogus"],
+    ["replay", ".", "--record"], ["replay", ".", "--bogus"], ["replay", ".", "--speed", "x"],
     ["plot"], ["plot", "bag-never-made"], ["plot", "."], ["plot", ".", "-o", "x.jpg"],
     ["plot", ".", "-o", f"{MISSING}/p.png"], ["plot", ".", "--joints"],
     ["plot", "/etc/hostname"],

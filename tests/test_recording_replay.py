@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from armlab import load_robot
-from armlab.app.replay import replay, replay_plan
+from armlab import SpeedLimitError, load_robot
+from armlab.app.replay import MAX_SPEED, replay, replay_plan
 from armlab.bus import (
     Arm,
     Decoder,
@@ -35,6 +35,7 @@ from armlab.bus import (
 )
 from armlab.bus.conversions import JointMap
 from armlab.bus.sim import VirtualClock
+from armlab.errors import InputError
 from armlab.recording import Recording, RecordingError, ReplayMismatchError, load
 from armlab_testutils import run_cli, shipped_model_text
 from bus_testutils import DEADLINE, STARTUP, Tcp, serve_tcp
@@ -99,6 +100,54 @@ def test_a_replay_streams_the_recorded_goals_at_their_times(recorded: Path,
     kept = stamps[plan.rows]
     np.testing.assert_array_equal(again.commanded.stamp_ns[k:k + n] - start, kept - kept[0])
     np.testing.assert_array_equal(again.commanded.q[k:k + n], source.commanded.q[plan.rows])
+
+
+def test_a_half_speed_replay_streams_the_goals_at_twice_their_intervals(
+        recorded: Path, tmp_path: Path) -> None:
+    source = load(recorded)
+    plan = replay_plan(source, load_robot("puma"), speed=0.5)
+    full = replay_plan(source, load_robot("puma"))
+    assert plan.motion.duration == pytest.approx(2 * full.motion.duration, rel=1e-12)
+    said: list[str] = []
+    with connect() as arm:
+        arm.link.simulator.set_joint_positions(arm.model.pose("rest"))   # elsewhere first
+        arm.record(tmp_path / "slow", epoch_ns=EPOCH)
+        _, stream = replay(arm, plan, say=said.append)
+    assert stream.arrived and stream.sent == len(plan.rows)
+    assert said[1].endswith(f" s (0.5× the recorded pace) from {recorded}")
+    again = load(tmp_path / "slow")
+    start = again.trajectories[-1].stamp_ns
+    k = int(np.searchsorted(again.commanded.stamp_ns, start))
+    kept = source.commanded.stamp_ns[plan.rows]
+    np.testing.assert_allclose(again.commanded.stamp_ns[k:k + len(kept)] - start,
+                               2 * (kept - kept[0]), rtol=0, atol=2)     # ns: rounding
+    np.testing.assert_array_equal(again.commanded.q[k:k + len(kept)],
+                                  source.commanded.q[plan.rows])
+    # a stop's time is the recording's: 1 s into the half-speed replay is 0.5 s in
+    assert plan.recording_time(1.0) == pytest.approx(source.commanded.t[plan.rows[0]] + 0.5)
+
+
+def test_a_replay_faster_than_a_servo_is_refused_naming_the_joint(recorded: Path) -> None:
+    """Faster than recorded, the speed between two streamed goals (the driver's) stays
+    within each servo's no-load speed: the fastest factor that does is found from the
+    recorded goals and the data sheets, independently of the replay."""
+    source, robot = load(recorded), load_robot("puma")
+    rows = replay_plan(source, robot).rows
+    t, q = source.commanded.t[rows], source.commanded.q[rows]
+    step = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+    no_load = np.array([j.servo.model.rating_at(robot.model.servo_supply).no_load_speed
+                        for j in robot.model.joints])
+    ratio = step.max(axis=0) / no_load          # joints 4 and 6 stay still: 0
+    fastest = float(1 / ratio.max())
+    assert 1 < fastest < MAX_SPEED                                  # the case occurs
+    replay_plan(source, robot, speed=0.99 * fastest)                # within every servo
+    j = int(np.argmax(ratio))
+    with pytest.raises(SpeedLimitError, match=rf"theta{j + 1} .*speed") as caught:
+        replay_plan(source, robot, speed=1.02 * fastest)
+    assert caught.value.joint == f"theta{j + 1}"
+    for bad in (0, -1, float("nan"), MAX_SPEED * 2, "2"):
+        with pytest.raises(InputError, match="the replay speed"):
+            replay_plan(source, robot, speed=bad)      # type: ignore[arg-type]
 
 
 def test_a_recording_of_another_robot_is_refused_naming_both_joint_lists(
@@ -234,6 +283,9 @@ def test_armlab_replay_refuses_bad_recordings_in_one_line_sending_nothing(
         "goal theta2 = 90.286° at sample 5 (t = 0.050 s) is 0.286° outside": [
             str(tmp_path / "far")],
         "no commanded joint samples": [str(tmp_path / "watched")],
+        "the replay speed (times the recorded pace) must be positive; got 0": [
+            str(recorded), "--speed", "0"],
+        "theta": [str(recorded), "--speed", "9.5"],
     }
     for said, argv in cases.items():
         assert said in refused(capsys, *argv, "--bus", tcp_puma.url)

@@ -1,7 +1,9 @@
 """``armlab replay DIR`` (drive an arm with a recording) and ``armlab plot DIR``.
 
-``replay DIR [--bus URL] [--robot ROBOT] [--record DIR2]``: the recording's commanded
-joint samples streamed to the arm at their recorded times (:mod:`armlab.app.replay`:
+``replay DIR [--bus URL] [--robot ROBOT] [--speed FACTOR] [--record DIR2]``: the
+recording's commanded joint samples streamed to the arm at their recorded times (or
+FACTOR times as fast: 0.5 is half speed; faster than recorded, every joint within its
+servo's speed) (:mod:`armlab.app.replay`:
 what is replayed, and the checks, all made before anything is sent). ROBOT defaults to
 the recording's (``armlab.robot`` in its metadata), the bus to its simulated arm,
 ``sim://ROBOT``. The arm first moves to the first sample with a planned move, and says
@@ -27,7 +29,14 @@ from pathlib import Path
 
 from armlab.app.cli import Count, Subcommands, add_command, on_ctrl_c
 from armlab.app.output import check_writable, write_with
-from armlab.app.replay import ReplayReport, check_plan, replay, replay_plan, replay_report
+from armlab.app.replay import (
+    MAX_SPEED,
+    ReplayReport,
+    check_plan,
+    replay,
+    replay_plan,
+    replay_report,
+)
 from armlab.app.text import format_joints
 from armlab.bus import Arm, MoveStopped
 from armlab.bus.transport import latency_warning
@@ -48,6 +57,9 @@ def register(sub: Subcommands) -> None:
     p.add_argument("--robot", default=None, metavar="ROBOT",
                    help="the arm (default: the recording's robot); its joints must be "
                    "the recording's")
+    p.add_argument("--speed", type=float, default=1.0, metavar="FACTOR",
+                   help="the pace, times the recorded one (default 1; 0.5: half as fast; "
+                   f"at most {MAX_SPEED:g}, each joint within its servo's speed)")
     p.add_argument("--record", type=Path, default=None, metavar="DIR2",
                    help="record the replay to DIR2, a new rosbag2 directory (MCAP)")
     p = add_command(sub, "plot", _plot)
@@ -74,14 +86,16 @@ def _robot(recorded: Recorded, name: str | None) -> Robot:
 
 
 def replay_recording(path: str | Path, url: str | None = None, robot: str | None = None, *,
-                     baud: int | None = None, record: str | Path | None = None,
+                     baud: int | None = None, speed: float = 1.0,
+                     record: str | Path | None = None,
                      say: Callable[[str], None] | None = None) -> ReplayReport:
-    """Replay the recording in ``path`` on ``url`` (default: the simulated arm); the
-    recording and the robot are checked before the bus opens, the samples against the
-    arm's limits before anything is sent. ``record``: record the replay there."""
+    """Replay the recording in ``path`` on ``url`` (default: the simulated arm) at
+    ``speed`` times its pace; the recording, the robot and the pace are checked before
+    the bus opens, the samples against the arm's limits before anything is sent.
+    ``record``: record the replay there."""
     recorded = load(path)
     arm_robot = _robot(recorded, robot)
-    plan = replay_plan(recorded, arm_robot)
+    plan = replay_plan(recorded, arm_robot, speed)
     tell = say or (lambda line: None)
     if recorded.robot and arm_robot.name != recorded.robot:
         tell(f"note: a recording of {recorded.robot} replayed on {arm_robot.name} "
@@ -119,7 +133,7 @@ def _stopped(arm: Arm, path: Path, exc: MoveStopped) -> MoveStopped:
 def _replay(args: argparse.Namespace) -> tuple[ReplayReport, str]:
     out = sys.stderr if args.json else sys.stdout
     data = replay_recording(args.dir, args.bus, args.robot, baud=args.baud,
-                            record=args.record,
+                            speed=args.speed, record=args.record,
                             say=lambda line: print(line, file=out, flush=True))
     return data, f"replayed {data.path} on {data.bus}: {data.summary}"
 

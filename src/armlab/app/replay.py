@@ -6,7 +6,12 @@ samples of each move, the settling re-sends and the holds, at their recorded tim
 driver sends some goals at one stamp (a move's last sample and the settling's first
 re-send); the replay keeps the last of each stamp, the goal the servos were left with,
 so its times increase strictly. The pauses between moves are kept: the arm holds its
-last goal through them as the recorded arm did. The pace is the recording's.
+last goal through them as the recorded arm did. The pace is the recording's, or
+``speed`` times it (0.5: half as fast, every interval twice as long; at most
+:data:`MAX_SPEED`). Faster than recorded, every joint's speed between two goals must stay
+within its servo's no-load speed (:func:`armlab.trajectory.limits.check_samples`, a
+:class:`~armlab.trajectory.errors.SpeedLimitError` naming the joint and the recorded time); at the
+recorded pace or slower, no joint is asked to go faster than the recorded arm was driven.
 
 :func:`replay_plan` checks the recording against the robot before anything else: its
 joints must be the robot's, names and count (else
@@ -29,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from armlab import units
+from armlab import checks, units
 from armlab.app.results import OMIT_NONE
 from armlab.app.text import format_joints
 from armlab.bus import Arm, FollowReport, GoalEnvelopeError, GoalLimitError, MoveStopped
@@ -37,8 +42,13 @@ from armlab.model import SampledMotion, sampled_motion
 from armlab.recording import Recorded, RecordingError, ReplayMismatchError, Samples
 from armlab.recording.messages import COMMANDED
 from armlab.robot import Robot
+from armlab.trajectory.limits import check_samples, motion_limits
 
-__all__ = ["ReplayPlan", "ReplayReport", "check_plan", "replay", "replay_plan", "replay_report"]
+__all__ = ["MAX_SPEED", "ReplayPlan", "ReplayReport", "check_plan", "replay", "replay_plan",
+           "replay_report"]
+
+#: the fastest replay, times the recorded pace
+MAX_SPEED = 10.0
 
 IntArray = NDArray[np.int64]
 
@@ -48,17 +58,19 @@ class ReplayPlan:
     """What a replay streams. ``motion``: the robot's motion of the replayed samples
     (``t`` s since the recording's start, strictly increasing; ``q`` SI; ``qd``, ``qdd``
     their finite differences); ``rows (M,)``: each sample's row in ``commanded``, the
-    recording's commanded samples, all of which are checked against the limits."""
+    recording's commanded samples, all of which are checked against the limits;
+    ``speed``: the replay's pace, times the recording's."""
 
     path: Path
     recorded_robot: str
     commanded: Samples
     motion: SampledMotion
     rows: IntArray
+    speed: float = 1.0
 
     def recording_time(self, follow_time: float) -> float:
         """The recording's time (s since its start) of a time from the replay's start."""
-        return float(self.motion.t[0]) + follow_time
+        return float(self.commanded.t[self.rows[0]]) + follow_time * self.speed
 
     def row(self, sample: int) -> int:
         """The row in :attr:`commanded` of replayed sample ``sample`` (past the end: the
@@ -78,6 +90,7 @@ class ReplayReport:
     replayed: int
     duration_s: float
     first: list[float]
+    speed: float
     approach: str
     arrived: bool
     sent: int
@@ -87,10 +100,14 @@ class ReplayReport:
     recording: str | None = field(default=None, metadata=OMIT_NONE)
 
 
-def replay_plan(recorded: Recorded, robot: Robot) -> ReplayPlan:
-    """The replay of ``recorded`` on ``robot`` (module docstring); raises
-    :class:`~armlab.recording.ReplayMismatchError` for another robot's recording and
-    :class:`~armlab.recording.RecordingError` for one without commanded samples."""
+def replay_plan(recorded: Recorded, robot: Robot, speed: float = 1.0) -> ReplayPlan:
+    """The replay of ``recorded`` on ``robot`` at ``speed`` times the recorded pace
+    (module docstring); raises :class:`~armlab.recording.ReplayMismatchError` for
+    another robot's recording, :class:`~armlab.recording.RecordingError` for one without
+    commanded samples and :class:`~armlab.trajectory.errors.SpeedLimitError` for a replay faster
+    than a joint's servo."""
+    speed = checks.real("the replay speed (times the recorded pace)", speed, positive=True,
+                        hi=MAX_SPEED)
     model = robot.model
     if recorded.joints != model.joint_names:
         made_on = recorded.robot or "an unnamed robot"
@@ -106,11 +123,18 @@ def replay_plan(recorded: Recorded, robot: Robot) -> ReplayPlan:
             "not driven); nothing was sent")
     last_of_stamp = np.append(np.diff(commanded.stamp_ns) > 0, True)
     rows = np.flatnonzero(last_of_stamp).astype(np.int64)
-    t, q = commanded.t[rows], commanded.q[rows]
+    t0 = commanded.t[rows[0]]
+    t, q = t0 + (commanded.t[rows] - t0) / speed, commanded.q[rows]
     qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
     qdd = np.gradient(qd, t, axis=0) if len(t) > 1 else np.zeros_like(q)
-    motion = sampled_motion(model, t, q, qd, qdd, source=f"{recorded.path} {COMMANDED}")
-    return ReplayPlan(recorded.path, recorded.robot, commanded, motion, rows)
+    source = f"{recorded.path} {COMMANDED}"
+    motion = sampled_motion(model, t, q, qd, qdd, source=source)
+    if speed > 1.0:
+        # the speeds between consecutive goals, as the driver streams them
+        step = np.diff(q, axis=0, prepend=q[:1]) / np.diff(t, prepend=t[0] - 1.0)[:, None]
+        check_samples(sampled_motion(model, commanded.t[rows], q, step, np.zeros_like(q),
+                                     source=source), motion_limits(model))
+    return ReplayPlan(recorded.path, recorded.robot, commanded, motion, rows, speed)
 
 
 def check_plan(arm: Arm, plan: ReplayPlan) -> None:
@@ -147,7 +171,8 @@ def replay(arm: Arm, plan: ReplayPlan, *,
     except MoveStopped as exc:
         raise MoveStopped(robot=exc.robot, sample=0, time=float(m.t[0]), held=exc.held,
                           reason="on request before the first sample") from None
-    tell(f"replaying {len(m.t)} samples over {m.duration:.3f} s from {plan.path}")
+    pace = "" if plan.speed == 1.0 else f" ({plan.speed:g}× the recorded pace)"
+    tell(f"replaying {len(m.t)} samples over {m.duration:.3f} s{pace} from {plan.path}")
     try:
         stream = arm.follow(m)
     except MoveStopped as exc:
@@ -162,5 +187,6 @@ def replay_report(plan: ReplayPlan, arm: Arm, approach: FollowReport, stream: Fo
     first = units.joints_to_user(plan.motion.q[0], arm.model.prismatic)
     return ReplayReport(
         str(plan.path), arm.model.name, arm.link.url, len(plan.commanded), len(plan.rows),
-        plan.motion.duration, [float(v) for v in first], approach.summary(), stream.arrived,
+        plan.motion.duration, [float(v) for v in first], plan.speed, approach.summary(),
+        stream.arrived,
         stream.sent, stream.ticks.skipped, stream.ticks.late, stream.summary(), recording)
