@@ -234,3 +234,19 @@ def test_a_recorded_current_mode_move_keeps_its_reference_and_every_cycles_readi
     for samples, want in ((data.commanded.q, run.q_ref), (data.measured.q, run.q)):
         assert any(np.array_equal(samples[i:i + cycles], want)
                    for i in range(len(samples) - cycles + 1))
+    # the torques: asked, the goal currents sent times N·m per unit (the XM430-W350's
+    # 2.69 mA unit, its data sheet's 4.1 N·m stall torque over 2.3 A at 12 V, every
+    # servo mounted forward); read, the present currents; position mode records none
+    unit = 2.69e-3 * 4.1 / 2.3
+    asked = ~np.isnan(data.commanded.effort).any(axis=1)
+    assert asked.sum() == cycles and np.isnan(data.commanded.qd).all()
+    np.testing.assert_allclose(data.commanded.effort[asked], run.current * unit, rtol=1e-12)
+    np.testing.assert_allclose(data.commanded.effort[asked], run.tau, atol=unit)  # unclipped
+    assert run.clipped == 0
+    read = ~np.isnan(data.measured.effort).any(axis=1)
+    assert read.sum() == cycles and np.isfinite(data.measured.qd[read]).all()
+    assert np.isnan(data.measured.qd[~read]).all()
+    # the simulated current loop is ideal: each read finds the current sent the cycle before
+    np.testing.assert_array_equal(data.measured.effort[read][1:],
+                                  data.commanded.effort[asked][:-1])
+    assert np.abs(data.measured.qd[read]).max() > 0.1        # rad/s: the arm moved

@@ -111,3 +111,15 @@ def test_the_fast_paths_write_the_same_bytes_as_rosbags_serialiser(name: str) ->
     states = msg.JointStates(names)
     for ns, q_k in zip(stamps, q, strict=True):
         assert states.cdr(ns, q_k) == msg.serialize(msg.joint_state(ns, names, q_k))
+    # with velocities and efforts (current control's readings), and efforts alone
+    full = msg.JointStates(names, velocity=True, effort=True)
+    torques = msg.JointStates(names, effort=True)
+    qd, tau = rng.normal(size=(2, 20, robot.n))
+    for ns, q_k, v, e in zip(stamps, q, qd, tau, strict=True):
+        assert full.cdr(ns, q_k, v, e) == msg.serialize(msg.joint_state(ns, names, q_k, v, e))
+        assert torques.cdr(ns, q_k, effort=e) == msg.serialize(
+            msg.joint_state(ns, names, q_k, effort=e))
+    with pytest.raises(ValueError, match="velocity given to a builder made without it"):
+        torques.cdr(stamps[0], q[0], velocity=qd[0], effort=tau[0])
+    with pytest.raises(ValueError, match="effort given to a builder made without it"):
+        states.cdr(stamps[0], q[0], effort=tau[0])

@@ -254,9 +254,10 @@ class CurrentControl:
             for k in ticks:
                 if self.arm.clock.now() - self._sent > self.watchdog_units * WATCHDOG_UNIT:
                     self._check_watchdogs()     # late past the watchdog: they have stopped
-                q[k], qd = self._state()
-                if recording is not None:       # the reference as commanded, the state read
-                    self._record(recording, q_ref[k], q[k], k, t.size)
+                q[k], qd, felt = self._state()
+                if recording is not None:       # the group read as measured
+                    self._check_recording(recording, k, t.size)
+                    recording.measured(self.arm.clock.now(), q[k], qd, felt)
                 self._check_limits(q[k])
                 tau[k] = (pd_gravity_fast(self.arm.model, q[k], qd, q_ref[k], qd_ref[k], kp,
                                           kd, self.payload, G) if gravity_only else
@@ -265,6 +266,9 @@ class CurrentControl:
                 raw, hit = self._currents(tau[k])
                 clipped += hit
                 cur[k] = raw
+                if recording is not None:       # the reference and the torques as commanded
+                    recording.commanded(self.arm.clock.now(), q_ref[k],
+                                        effort=self._torques(raw))
                 self._send(raw)
         except RecordingStopped:
             raise
@@ -273,32 +277,39 @@ class CurrentControl:
         return CurrentRun(t=t, q_ref=q_ref, q=q, tau=tau, current=cur, clipped=clipped,
                           ticks=ticks.stats)
 
-    def _record(self, recording: Recording, q_ref: FloatArray, q: FloatArray, k: int,
-                cycles: int) -> None:
-        """Cycle ``k``'s reference and reading into the arm's recording; a recording that
-        stopped early stops the run (the servos then hold in position mode)."""
+    def _check_recording(self, recording: Recording, k: int, cycles: int) -> None:
+        """A recording that stopped early stops the run at cycle ``k``, before its goal
+        currents go out (the servos then hold in position mode)."""
         if recording.error is not None:
             raise self.arm._recording_stopped(
                 f"current control stopped at cycle {k + 1} of {cycles} and the arm holds "
                 "in position mode")
-        now = self.arm.clock.now()
-        recording.measured(now, q)
-        recording.commanded(now, q_ref)
 
-    def _state(self) -> tuple[FloatArray, FloatArray]:
-        """Present joints and joint velocities ``(n,)``: one group read."""
+    def _torques(self, raw: FloatArray) -> FloatArray:
+        """Joint torques ``(n,)`` (N·m; NaN on a joint without a servo) of currents
+        ``raw`` (register units, servo order)."""
+        tau = np.full(self.arm.model.n, np.nan)
+        tau[list(self.arm.map.servo_joints)] = raw * self.unit
+        return tau
+
+    def _state(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Present joints, joint velocities and the joint torques of the present
+        currents ``(n,)``: one group read."""
         link = self.arm.link
         read = link.fast_sync_read if self.arm.group_read == "FAST_SYNC_READ" else link.sync_read
         data = read(STATE_ADDRESS, STATE_SIZE, self.ids)
         m = self.arm.map
         q, qd = np.zeros(self.arm.model.n), np.zeros(self.arm.model.n)
-        for sid, b, j in zip(self.ids, m.bindings, m.servo_joints, strict=True):
+        raw = np.zeros(len(self.ids))
+        for i, (sid, b, j) in enumerate(zip(self.ids, m.bindings, m.servo_joints,
+                                            strict=True)):
             table = self._table(sid)
             pos = table.register("present_position").decode(data[sid][6:10])
             vel = table.register("present_velocity").decode(data[sid][2:6])
+            raw[i] = table.register("present_current").decode(data[sid][0:2])
             q[j] = b.joint_value(pos)
             qd[j] = b.direction * vel * table.speed_unit
-        return q, qd
+        return q, qd, self._torques(raw)
 
     def _check_watchdogs(self) -> None:
         """A servo whose bus watchdog expired (the register reads 255) ignores every goal

@@ -201,22 +201,41 @@ def _fill_tf(message: Any, values: Sequence[Any]) -> None:
 
 class JointStates:
     """Joint states of fixed ``names`` as bytes: :meth:`cdr` writes the stamp and the
-    positions into the message's bytes in place (the recorder's fast path, equal to
-    ``serialize(joint_state(ns, names, q))``, tested)."""
+    positions (with ``velocity``, also the velocities; with ``effort``, the efforts) into
+    the message's bytes in place (the recorder's fast path, equal to
+    ``serialize(joint_state(ns, names, q, ...))``, tested)."""
 
-    def __init__(self, names: Sequence[str]):
-        self._n = len(names)
-        self._template = _Template(joint_state(0, names, np.zeros(self._n)), _fill_state,
-                                   "iI" + "d" * self._n)
+    def __init__(self, names: Sequence[str], *, velocity: bool = False,
+                 effort: bool = False):
+        n = self._n = len(names)
+        self._fields = ("position", *(("velocity",) if velocity else ()),
+                        *(("effort",) if effort else ()))
+        zero = np.zeros(n)
+        self._template = _Template(
+            joint_state(0, names, zero, zero if velocity else None, zero if effort else None),
+            lambda m, values: _fill_state(m, values, self._fields, n),
+            "iI" + "d" * (n * len(self._fields)))
 
-    def cdr(self, ns: int, position: ArrayLike) -> bytes:
+    def cdr(self, ns: int, position: ArrayLike, velocity: ArrayLike | None = None,
+            effort: ArrayLike | None = None) -> bytes:
+        """The message at ``ns``; ``velocity`` and ``effort`` are given exactly when this
+        builder was made with them."""
         sec, nanosec = divmod(int(ns), _NS)
-        return self._template.fill([sec, nanosec, *np.asarray(position, dtype=float).tolist()])
+        values = [sec, nanosec, *np.asarray(position, dtype=float).tolist()]
+        for name, row in (("velocity", velocity), ("effort", effort)):
+            if (row is not None) != (name in self._fields):
+                raise ValueError(f"JointStates: {name} given to a builder made without it"
+                                 if row is not None else
+                                 f"JointStates: no {name} for a builder made with it")
+            if row is not None:
+                values += np.asarray(row, dtype=float).tolist()
+        return self._template.fill(values)
 
 
-def _fill_state(message: Any, values: Sequence[Any]) -> None:
+def _fill_state(message: Any, values: Sequence[Any], fields: Sequence[str], n: int) -> None:
     message.header.stamp.sec, message.header.stamp.nanosec = values[0], values[1]
-    message.position = np.array(values[2:], dtype=np.float64)
+    for k, name in enumerate(fields):
+        setattr(message, name, np.array(values[2 + k * n:2 + (k + 1) * n], dtype=np.float64))
 
 
 class _Template:

@@ -33,11 +33,16 @@ IntArray = NDArray[np.int64]
 @dataclass(frozen=True)
 class Samples:
     """Joint samples: ``stamp_ns (N,)`` int64 ns since the epoch, ``t (N,)`` s since the
-    recording's start, ``q (N, n)`` rad/m (NaN: a joint not read)."""
+    recording's start, ``q (N, n)`` rad/m (NaN: a joint not read); ``qd`` and
+    ``effort (N, n)``, rad/s (m/s) and N·m (N), where a message carries them (current
+    control records the torques asked and the velocities and torques read), NaN in the
+    rows of those that do not (position control records positions only)."""
 
     stamp_ns: IntArray
     t: FloatArray
     q: FloatArray
+    qd: FloatArray
+    effort: FloatArray
 
     def __len__(self) -> int:
         return len(self.t)
@@ -149,15 +154,23 @@ def _samples(path: Path, topic: str, items: list[tuple[int, Any]], joints: tuple
              start: int) -> Samples:
     n = len(joints)
     stamp = np.empty(len(items), dtype=np.int64)
-    q = np.empty((len(items), n))
+    q, qd, effort = (np.full((len(items), n), np.nan) for _ in range(3))
     for k, (_, m) in enumerate(items):
         if tuple(m.name) != joints or len(m.position) != n:
             raise RecordingError(f"{path}: {topic} message {k} names joints {list(m.name)}, "
                                  f"not the recording's {list(joints)}")
         stamp[k] = msg.stamp_ns(m.header.stamp)
         q[k] = m.position
+        for field, rows in (("velocity", qd), ("effort", effort)):
+            values = getattr(m, field)
+            if len(values) == n:
+                rows[k] = values
+            elif len(values):
+                raise RecordingError(f"{path}: {topic} message {k} has {len(values)} "
+                                     f"{field} values for {n} joints")
     order = np.argsort(stamp, kind="stable")
-    return Samples(stamp_ns=stamp[order], t=(stamp[order] - start) / 1e9, q=q[order])
+    return Samples(stamp_ns=stamp[order], t=(stamp[order] - start) / 1e9, q=q[order],
+                   qd=qd[order], effort=effort[order])
 
 
 def _planned(path: Path, m: Any, joints: tuple[str, ...]) -> Planned:

@@ -101,8 +101,8 @@ class Recording:
         msg.warm()
         self._tf = msg.TfBuilder(robot)
         self._pending_tf: list[tuple[int, FloatArray]] = []
-        self._states = {topic: msg.JointStates(self.names)
-                        for topic in (msg.COMMANDED, msg.JOINT_STATES)}
+        # joint-state builders by the fields they carry beyond the positions
+        self._states = {(False, False): msg.JointStates(self.names)}
         self._writer, self._conn = self._open()
         self._write(msg.DESCRIPTION, self.stamp(),
                     msg.serialize(msg.robot_description(robot.to_urdf(visuals=True))))
@@ -147,21 +147,33 @@ class Recording:
         return self.epoch_ns + round((now - self._t0) * 1e9)
 
     # --- what the driver records ------------------------------------------------------
-    def commanded(self, t: float, q: ArrayLike) -> None:
-        """The goals ``q (n,)`` (rad, m) sent at clock time ``t``."""
+    def commanded(self, t: float, q: ArrayLike, effort: ArrayLike | None = None) -> None:
+        """The goals ``q (n,)`` (rad, m) sent at clock time ``t``; ``effort (n,)``: the
+        torques (N·m, N) asked of the joints with them (current control)."""
         ns = self.stamp(t)
-        self._write(msg.COMMANDED, ns, self._states[msg.COMMANDED].cdr(ns, q))
+        self._write(msg.COMMANDED, ns, self._state_bytes(ns, q, None, effort))
 
-    def measured(self, t: float, q: ArrayLike) -> None:
-        """The joints ``q (n,)`` read at clock time ``t`` (NaN: a joint not read), and
-        the frames there (skipped when a joint is unread)."""
+    def measured(self, t: float, q: ArrayLike, velocity: ArrayLike | None = None,
+                 effort: ArrayLike | None = None) -> None:
+        """The joints ``q (n,)`` read at clock time ``t`` (NaN: a joint not read), with
+        their ``velocity`` and ``effort (n,)`` where those were read too (current
+        control), and the frames there (skipped when a joint is unread)."""
         ns = self.stamp(t)
         q_arr = np.asarray(q, dtype=np.float64)
-        self._write(msg.JOINT_STATES, ns, self._states[msg.JOINT_STATES].cdr(ns, q_arr))
+        self._write(msg.JOINT_STATES, ns, self._state_bytes(ns, q_arr, velocity, effort))
         if not np.isnan(q_arr).any():
             self._pending_tf.append((ns, q_arr.copy()))
             if len(self._pending_tf) >= TF_BATCH:
                 self._flush_tf()
+
+    def _state_bytes(self, ns: int, q: ArrayLike, velocity: ArrayLike | None,
+                     effort: ArrayLike | None) -> bytes:
+        key = (velocity is not None, effort is not None)
+        builder = self._states.get(key)
+        if builder is None:
+            builder = self._states[key] = msg.JointStates(self.names, velocity=key[0],
+                                                          effort=key[1])
+        return builder.cdr(ns, q, velocity, effort)
 
     def _flush_tf(self) -> None:
         """Write the frames of the readings waiting (one batch: the FK and the rotations
