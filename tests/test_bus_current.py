@@ -12,6 +12,7 @@ from armlab.bus import Arm, BusTimeoutError, CurrentControl, CurrentControlError
 from armlab.bus.sim import VirtualClock
 from armlab.errors import InputError
 from armlab.trajectory import point_to_point
+from recording_testutils import read_back
 
 POSE = np.radians([0, 30, -30, 0, 20, 0])       # shoulder and elbow loaded
 GOAL = np.radians([20, 10, -10, 20, 40, 20])
@@ -220,12 +221,11 @@ def test_a_recorded_current_mode_move_keeps_its_reference_and_every_cycles_readi
         arm: Arm, tmp_path: object) -> None:
     from pathlib import Path
 
-    from armlab.recording import load
     path = Path(str(tmp_path)) / "bag"
     with arm.record(path), CurrentControl(arm) as cc:
         plan = point_to_point(arm.robot, arm.joints(), GOAL, 1.5, profile="quintic", dt=0.01)
         run = cc.track(plan)
-    data = load(path)
+    data = read_back(path)
     (planned,) = data.trajectories
     np.testing.assert_array_equal(planned.q, run.q_ref)
     # each cycle: the reference as the commanded joints, the group read as the measured

@@ -6,7 +6,6 @@ stamped at their simulated times; the commanded ones the goals the servos were g
 from __future__ import annotations
 
 import json
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -16,30 +15,14 @@ from armlab import load_robot, units
 from armlab.app import cmd_simulate
 from armlab.app.simulation import settled
 from armlab.model import SampledMotion
-from armlab.recording import load
 from armlab.recording import messages as msg
 from armlab.trajectory import point_to_point
 from armlab_testutils import run_cli
+from recording_testutils import mcap_read, read_back
 
 GOAL_DEG = [20.0, 10.0, -10.0, 0.0, 15.0, 0.0]
 MOVE = ("simulate", "puma", "--to", *map(str, GOAL_DEG), "--period", "0.6", "--settle",
         "0.2", "--payload", "0.1")
-
-
-def mcap_read(path: Path) -> tuple[Counter[str], dict[str, list[int]]]:
-    """Messages per topic and their log times, read with mcap's reader (not armlab's
-    nor rosbags')."""
-    mcap = pytest.importorskip("mcap.reader", reason="mcap reads the bags independently")
-    (file,) = path.glob("*.mcap")
-    counts: Counter[str] = Counter()
-    times: dict[str, list[int]] = {}
-    with file.open("rb") as f:
-        reader = mcap.make_reader(f)
-        for schema, channel, message in reader.iter_messages():
-            counts[channel.topic] += 1
-            times.setdefault(channel.topic, []).append(message.log_time)
-            assert schema is not None and schema.name == msg.TOPICS[channel.topic]
-    return counts, times
 
 
 @pytest.mark.slow   # simulates a 0.8 s move on the plant
@@ -51,7 +34,7 @@ def test_the_recorded_simulation_is_what_the_command_returns(
     data = json.loads(stdout)
     assert data["recording"] == str(out)
     series = data["series"]
-    rec = load(out)
+    rec = read_back(out)
     robot = load_robot("puma")
     assert rec.robot == "puma" and rec.joints == tuple(j.name for j in robot.joints)
 
@@ -73,7 +56,8 @@ def test_the_recorded_simulation_is_what_the_command_returns(
     np.testing.assert_array_equal(planned.q, plan.q)
     assert planned.stamp_ns == rec.start_ns
 
-    counts, times = mcap_read(out)
+    bag = mcap_read(out)
+    counts, times = bag.counts, bag.times
     assert counts == {msg.DESCRIPTION: 1, msg.TRAJECTORY: 1,
                       msg.COMMANDED: len(goals.t), msg.JOINT_STATES: len(series["t"]),
                       msg.TF: len(series["t"])}

@@ -5,7 +5,6 @@ own reader (message counts per topic, the log times of the joint states)."""
 from __future__ import annotations
 
 import threading
-from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -16,31 +15,11 @@ import pytest
 from armlab.app.gui.session import Session
 from armlab.bus.sim import VirtualClock
 from armlab.errors import InputError
-from armlab.recording import load
 from armlab.recording import messages as msg
 from armlab.recording import writer as recording_writer
 from bus_testutils import DEADLINE, STARTUP
+from recording_testutils import mcap_read, read_back
 from test_gui_session import wait_for
-
-
-def mcap_messages(path: Path) -> tuple[Counter[str], dict[str, list[int]], dict[str, int]]:
-    """Read the recording's MCAP file with mcap's reader, not armlab's nor rosbags':
-    messages per topic (iterated), their log times per topic, and the summary's counts."""
-    mcap = pytest.importorskip("mcap.reader", reason="mcap reads the bags independently")
-    files = list(path.glob("*.mcap"))
-    assert len(files) == 1, files
-    counts: Counter[str] = Counter()
-    times: dict[str, list[int]] = {}
-    with files[0].open("rb") as f:
-        reader = mcap.make_reader(f)
-        for _, channel, message in reader.iter_messages():
-            counts[channel.topic] += 1
-            times.setdefault(channel.topic, []).append(message.log_time)
-        summary = reader.get_summary()
-    assert summary is not None and summary.statistics is not None
-    stated = {summary.channels[c].topic: n
-              for c, n in summary.statistics.channel_message_counts.items() if n}
-    return counts, times, stated
 
 
 def started(session: Session) -> Path:
@@ -91,7 +70,7 @@ def test_record_on_a_move_then_off_writes_what_the_arm_did(session: Session,
     assert summary.startswith(f"recorded {path}: ")
     assert session.message.text == summary and session.message.kind == "info"
 
-    rec = load(path)
+    rec = read_back(path)
     assert rec.robot == "puma"
     assert rec.joints == tuple(j.name for j in session.robot.joints)
     # every planned sample was sent, then the goal held while the arm settled
@@ -111,7 +90,8 @@ def test_record_on_a_move_then_off_writes_what_the_arm_did(session: Session,
     assert np.all(np.abs(rec.measured.q[-1] - plan_q[-1]) <= tolerance)
     assert rec.urdf.startswith("<?xml") and 'name="puma"' in rec.urdf
 
-    counts, times, stated = mcap_messages(path)
+    bag = mcap_read(path)
+    counts, times, stated = bag.counts, bag.times, bag.stated
     assert counts == stated
     assert counts[msg.COMMANDED] == len(rec.commanded)
     assert counts[msg.JOINT_STATES] == len(rec.measured)
@@ -130,7 +110,7 @@ def test_each_recording_gets_a_new_directory(session: Session) -> None:
     session.set_recording(False)
     ended(session, 1)
     assert first != second and first.parent == second.parent
-    assert load(first).robot == load(second).robot == "puma"
+    assert read_back(first).robot == read_back(second).robot == "puma"
 
 
 def _full_after(full: Callable[[], bool]) -> dict[str, Any]:
@@ -162,9 +142,10 @@ def test_a_recording_that_stops_a_move_turns_the_toggle_off_and_says_why(
         assert s.message.text.startswith(f"recording stopped early: {summary}")
         assert "the disk is nearly full" in s.message.text
         assert s.message.text.endswith("the move stopped and the arm holds where it is")
-        rec = load(path)                          # closed and readable
+        rec = read_back(path)                          # closed and readable
         assert len(rec.trajectories) == 1
-        counts, _, stated = mcap_messages(path)
+        bag = mcap_read(path)
+        counts, stated = bag.counts, bag.stated
         assert counts == stated and counts[msg.DESCRIPTION] == 1
     finally:
         s.close()
@@ -185,7 +166,7 @@ def test_a_recording_that_stops_while_the_arm_is_idle_turns_the_toggle_off(
         assert s.recording is None and s.message.kind == "error"
         assert s.message.text.startswith("recording stopped early: ")
         assert "the move stopped" not in s.message.text
-        assert load(path).robot == "puma"
+        assert read_back(path).robot == "puma"
     finally:
         s.close()
 
@@ -196,14 +177,14 @@ def test_closing_the_port_or_the_gui_closes_the_recording(session: Session) -> N
     summary = ended(session, 0)
     wait_for(lambda: session.recording is None)
     assert session.message.text == f"the recording closed with the port: {summary}"
-    assert load(path).measured.q.shape[1] == 6
+    assert read_back(path).measured.q.shape[1] == 6
     session.open_port()
     wait_for(lambda: session.connected, STARTUP)
     second = started(session)
     session.close()                               # as the GUI stopping does
     assert len(session.recorded) == 2
     assert session.recorded[-1].startswith(f"recorded {second}: ")
-    assert len(load(second).measured) >= 1
+    assert len(read_back(second).measured) >= 1
 
 
 def test_record_needs_the_port_open_and_a_folder(tmp_path: Path) -> None:
@@ -226,7 +207,7 @@ def test_switching_arms_closes_the_recording_and_says_so(session: Session) -> No
     assert len(session.recorded) == 1
     assert f"the recording closed with the puma's port: recorded {path}" in \
         session.message.text
-    assert load(path).robot == "puma"
+    assert read_back(path).robot == "puma"
 
 
 def test_stop_keeps_a_queued_record_toggle(session: Session) -> None:

@@ -15,8 +15,8 @@ import pytest
 from armlab.app.gui.session import Session
 from armlab.app.gui.view import GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
-from armlab.recording import load
 from armlab_testutils import STARTUP
+from recording_testutils import read_back
 from test_gui_browser import (
     COMPILE_TIMEOUT,
     MOVE_TIMEOUT,
@@ -75,7 +75,7 @@ def test_the_record_toggle_starts_and_closes_a_recording(browser: Any, app: GuiA
         page.mouse.move(650, 600)
         screenshot(page, tmp_path, "gui_recorded.png")
         wait_for(lambda: len(s.recorded) == 1)
-        rec = load(path)
+        rec = read_back(path)
         assert len(rec.trajectories) == 1 and len(rec.commanded) > 0 and len(rec.measured) > 0
     finally:
         page.close()

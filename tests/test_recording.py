@@ -25,22 +25,11 @@ from armlab.bus.sim import VirtualClock
 from armlab.bus.watching import watch
 from armlab.recording import Recording, RecordingError, load
 from armlab.recording import messages as msg
+from recording_testutils import mcap_read, read_back
 from test_bus_arm import Spy
-
-mcap_reader = pytest.importorskip("mcap.reader", reason="mcap (test extra) reads the bags")
 
 EPOCH = 1_765_000_000_123_456_789
 TYPES = get_typestore(Stores.ROS2_KILTED)     # a typestore of our own, not armlab's
-
-
-def mcap_messages(path: Path) -> list[tuple[str, str, str, int, int, bytes]]:
-    """(topic, schema name, schema encoding, log time, publish time, data) of every
-    message of the bag's one MCAP file, in file order, through mcap's reader."""
-    (file,) = path.glob("*.mcap")
-    with file.open("rb") as stream:
-        reader = mcap_reader.make_reader(stream)
-        return [(c.topic, s.name, s.encoding, m.log_time, m.publish_time, m.data)
-                for s, c, m in reader.iter_messages(log_time_order=False)]
 
 
 def metadata(path: Path) -> dict[str, Any]:
@@ -77,7 +66,7 @@ def test_mcaps_own_reader_finds_every_message_with_its_exact_stamp(tmp_path: Pat
     path = tmp_path / "bag"
     rec, _ = written(path)
     rec.close()
-    found = mcap_messages(path)
+    found = mcap_read(path).messages
     counts = Counter(topic for topic, *_ in found)
     assert counts == {msg.DESCRIPTION: 1, msg.COMMANDED: 50, msg.JOINT_STATES: 25,
                       msg.TF: 25, msg.TRAJECTORY: 1}
@@ -109,7 +98,7 @@ def test_the_urdf_is_latched_and_the_metadata_is_what_ros2_bag_info_reads(
     info = metadata(path)
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
     assert info["relative_file_paths"] == [f.name for f in path.glob("*.mcap")]
-    found = mcap_messages(path)
+    found = mcap_read(path).messages
     logs = [log for *_, log, _, _ in found]
     assert info["message_count"] == len(found) == 102
     assert info["starting_time"]["nanoseconds_since_epoch"] == min(logs) == EPOCH
@@ -133,7 +122,7 @@ def test_load_gives_a_notebook_the_samples_as_arrays(tmp_path: Path) -> None:
     path = tmp_path / "bag"
     rec, robot = written(path)
     rec.close()
-    data = load(path)
+    data = read_back(path)
     assert data.robot == "puma" and data.joints == tuple(j.name for j in robot.joints)
     assert data.commanded.q.shape == (50, 6) and data.measured.q.shape == (25, 6)
     assert data.commanded.stamp_ns.dtype == np.int64
@@ -162,7 +151,7 @@ def test_a_plan_is_read_in_the_recordings_joint_order_and_checked(tmp_path: Path
     names = [f"theta{i}" for i in range(1, 7)]
     q = np.arange(12.0).reshape(2, 6) / 10
     path = foreign_plan(tmp_path / "shuffled", names[::-1], [0.0, 0.5], q)
-    (plan,) = load(path).trajectories
+    (plan,) = read_back(path).trajectories
     np.testing.assert_array_equal(plan.q, q[:, ::-1])          # columns put in order
     assert plan.t.tolist() == [0.0, 0.5] and plan.qd.shape == (2, 0)
     path = foreign_plan(tmp_path / "other", ["a", "b"], [0.0, 0.5], q[:, :2])
@@ -203,9 +192,9 @@ def test_a_disk_that_fills_stops_the_recording_and_leaves_it_readable(tmp_path: 
            "stopped" in str(rec.error)
     rec.commanded(0.0, payload)                   # ignored once stopped: no exception
     counted = rec.counts[msg.COMMANDED]
-    found = mcap_messages(path)
+    found = mcap_read(path).messages
     assert sum(topic == msg.COMMANDED for topic, *_ in found) == counted >= 9000
-    assert len(load(path).commanded) == counted
+    assert len(read_back(path).commanded) == counted
 
 
 def test_no_recording_starts_on_a_disk_already_full(tmp_path: Path) -> None:
@@ -225,7 +214,7 @@ def test_a_write_that_fails_stops_the_recording_and_keeps_what_was_written(
     rec.commanded(101.0, load_robot("puma").home)
     assert "cannot write: No space left on device; the recording stopped" in str(rec.error)
     assert rec.closed
-    assert len(load(path).commanded) == 50
+    assert len(read_back(path).commanded) == 50
 
 
 # --- the driver's recording -----------------------------------------------------------
@@ -247,7 +236,7 @@ def test_a_recorded_move_keeps_every_goal_sent_and_the_arm_read(name: str,
             final = arm.joints()
         first = arm.map.servo_ids[0]       # every send writes a goal to each servo
         sent = None if spy is None else sum(sid == first for sid, _ in spy.goals(arm))
-    data = load(path)
+    data = read_back(path)
     (plan,) = data.trajectories
     assert plan.q.shape == (report.samples, arm.model.n)
     # the first report.samples commanded samples are the plan, in order, then settling
@@ -293,7 +282,7 @@ def test_a_recording_that_stops_mid_move_stops_the_move_and_the_arm_holds(
         held = arm.last_goal
         assert held is not None and abs(held[0] - goal[0]) > 0.3   # stopped well short
         arm.move_to(arm.holding(), 0.1)       # the arm still moves, unrecorded
-    assert rec.closed and len(load(path).commanded) >= 39
+    assert rec.closed and len(read_back(path).commanded) >= 39
 
 
 def test_watching_reads_and_never_writes(tmp_path: Path) -> None:
@@ -307,7 +296,7 @@ def test_watching_reads_and_never_writes(tmp_path: Path) -> None:
         assert [code for _, code, _ in spy.packets if code in writes] == []
         assert spy.packets            # it did read
     assert watched.readings == 51 and watched.missed == 0
-    data = load(tmp_path / "bag")
+    data = read_back(tmp_path / "bag")
     assert len(data.measured) == 51 and len(data.commanded) == 0
     np.testing.assert_allclose(np.diff(data.measured.stamp_ns), 40_000_000, atol=1)
     assert len(data.diagnostics) == 4     # when the recording starts, then at 0, 1 and 2 s
@@ -337,6 +326,6 @@ def test_move_record_writes_a_recording(tmp_path: Path) -> None:
     done = run_cli("move", "scara", "--to", "20", "0", "50", "0", "--record", str(path))
     assert done.returncode == 0, done.stderr
     assert f"armlab: recorded {path}:" in done.stderr
-    data = load(path)
+    data = read_back(path)
     assert data.robot == "scara" and len(data.commanded) > 10
     assert np.degrees(data.commanded.q[-1, 0]) == pytest.approx(20.0)

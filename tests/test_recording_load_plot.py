@@ -18,6 +18,7 @@ from armlab import load_robot
 from armlab.errors import InputError
 from armlab.recording import Recorded, Recording, RecordingError, load
 from armlab_testutils import run_cli
+from recording_testutils import read_back
 
 EPOCH = 1_765_000_000_123_456_789          # ns; not a round number, so no digit hides
 T_COMMANDED = [0.0, 0.010, 0.020, 0.020, 0.5, 1.25]        # s on the arm's clock
@@ -64,7 +65,7 @@ def stamps(times: list[float]) -> np.ndarray:
 def test_load_gives_a_notebook_arrays_in_si_with_exact_stamps(
         written: tuple[Path, dict[str, np.ndarray]]) -> None:
     path, q = written
-    r = load(path)
+    r = read_back(path)
     assert (r.robot, r.joints, r.n) == ("scara", ("theta1", "theta2", "l5", "theta3"), 4)
     assert r.prismatic == (False, False, True, False)       # l5 is a length, from the URDF
     assert r.start_ns == EPOCH                               # the URDF, at the start
@@ -97,7 +98,7 @@ def test_load_refuses_what_is_no_closed_recording(tmp_path: Path) -> None:
             load(tmp_path / "open")
     finally:
         rec.close()
-    assert len(load(tmp_path / "open").commanded) == 1       # closed: readable
+    assert len(read_back(tmp_path / "open").commanded) == 1       # closed: readable
 
 
 # --------------------------------------------------------------------------------------
@@ -115,7 +116,7 @@ def test_the_figure_draws_each_joint_commanded_against_measured_in_user_units(
     pytest.importorskip("matplotlib", reason="the plots need matplotlib")
     from armlab.recording.plots import recording_figure
     path, q = written
-    r = load(path)
+    r = read_back(path)
     fig = recording_figure(r)
     axes = fig.axes
     assert [ax.get_ylabel() for ax in axes] == ["theta1 (deg)", "theta2 (deg)", "l5 (mm)",
@@ -134,7 +135,7 @@ def test_the_figure_shows_the_joints_asked_for_and_names_an_unknown_one(
         written: tuple[Path, dict[str, np.ndarray]]) -> None:
     pytest.importorskip("matplotlib", reason="the plots need matplotlib")
     from armlab.recording.plots import recording_figure
-    r = load(written[0])
+    r = read_back(written[0])
     fig = recording_figure(r, joints=["l5", "theta1"])
     assert [ax.get_ylabel() for ax in fig.axes] == ["l5 (mm)", "theta1 (deg)"]
     np.testing.assert_allclose(lines_of(fig.axes[0])["commanded"][1],
@@ -148,7 +149,7 @@ def test_an_empty_recording_has_nothing_to_plot(tmp_path: Path) -> None:
     pytest.importorskip("matplotlib", reason="the plots need matplotlib")
     from armlab.recording.plots import recording_figure
     Recording(tmp_path / "empty", load_robot("puma"), clock=TurnedClock()).close()
-    r: Recorded = load(tmp_path / "empty")
+    r: Recorded = read_back(tmp_path / "empty")
     with pytest.raises(RecordingError, match="no joint samples to plot"):
         recording_figure(r)
 

@@ -36,9 +36,10 @@ from armlab.bus import (
 from armlab.bus.conversions import JointMap
 from armlab.bus.sim import VirtualClock
 from armlab.errors import InputError
-from armlab.recording import Recording, RecordingError, ReplayMismatchError, load
+from armlab.recording import Recording, RecordingError, ReplayMismatchError
 from armlab_testutils import run_cli, shipped_model_text
 from bus_testutils import DEADLINE, STARTUP, Tcp, serve_tcp
+from recording_testutils import read_back
 
 EPOCH = 1_765_000_000_000_000_000
 WRITES = (Instruction.WRITE, Instruction.REG_WRITE, Instruction.SYNC_WRITE)
@@ -79,7 +80,7 @@ def test_a_replay_streams_the_recorded_goals_at_their_times(recorded: Path,
                                                             tmp_path: Path) -> None:
     """The replay moves to the first sample (saying so), then sends every recorded goal,
     one per stamp (the last where the driver sent two at one time), at its time."""
-    source = load(recorded)
+    source = read_back(recorded)
     plan = replay_plan(source, load_robot("puma"))
     stamps = source.commanded.stamp_ns
     repeated = int(np.sum(np.diff(stamps) == 0))
@@ -93,7 +94,7 @@ def test_a_replay_streams_the_recorded_goals_at_their_times(recorded: Path,
     assert said[1] == f"replaying {len(plan.rows)} samples over {plan.motion.duration:.3f} s " \
                       f"from {recorded}"
     assert approach.arrived and stream.arrived and stream.sent == len(plan.rows)
-    again = load(tmp_path / "again")
+    again = read_back(tmp_path / "again")
     start = again.trajectories[-1].stamp_ns       # the replayed stream's plan, then its goals
     k = int(np.searchsorted(again.commanded.stamp_ns, start))
     n = len(plan.rows)
@@ -104,7 +105,7 @@ def test_a_replay_streams_the_recorded_goals_at_their_times(recorded: Path,
 
 def test_a_half_speed_replay_streams_the_goals_at_twice_their_intervals(
         recorded: Path, tmp_path: Path) -> None:
-    source = load(recorded)
+    source = read_back(recorded)
     plan = replay_plan(source, load_robot("puma"), speed=0.5)
     full = replay_plan(source, load_robot("puma"))
     assert plan.motion.duration == pytest.approx(2 * full.motion.duration, rel=1e-12)
@@ -115,7 +116,7 @@ def test_a_half_speed_replay_streams_the_goals_at_twice_their_intervals(
         _, stream = replay(arm, plan, say=said.append)
     assert stream.arrived and stream.sent == len(plan.rows)
     assert said[1].endswith(f" s (0.5× the recorded pace) from {recorded}")
-    again = load(tmp_path / "slow")
+    again = read_back(tmp_path / "slow")
     start = again.trajectories[-1].stamp_ns
     k = int(np.searchsorted(again.commanded.stamp_ns, start))
     kept = source.commanded.stamp_ns[plan.rows]
@@ -131,7 +132,7 @@ def test_a_replay_faster_than_a_servo_is_refused_naming_the_joint(recorded: Path
     """Faster than recorded, the speed between two streamed goals (the driver's) stays
     within each servo's no-load speed: the fastest factor that does is found from the
     recorded goals and the data sheets, independently of the replay."""
-    source, robot = load(recorded), load_robot("puma")
+    source, robot = read_back(recorded), load_robot("puma")
     rows = replay_plan(source, robot).rows
     t, q = source.commanded.t[rows], source.commanded.q[rows]
     step = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
@@ -152,7 +153,7 @@ def test_a_replay_faster_than_a_servo_is_refused_naming_the_joint(recorded: Path
 
 def test_a_recording_of_another_robot_is_refused_naming_both_joint_lists(
         recorded: Path) -> None:
-    source = load(recorded)
+    source = read_back(recorded)
     with pytest.raises(ReplayMismatchError) as info:
         replay_plan(source, load_robot("scara"))
     assert str(info.value) == (
@@ -181,7 +182,7 @@ def outside_limits(path: Path) -> tuple[int, float]:
 def test_a_sample_outside_the_limits_names_joint_sample_and_time_and_sends_nothing(
         tmp_path: Path) -> None:
     row, t = outside_limits(tmp_path / "far")
-    plan = replay_plan(load(tmp_path / "far"), load_robot("puma"))
+    plan = replay_plan(read_back(tmp_path / "far"), load_robot("puma"))
     with connect() as arm:
         writes = Writes(arm)
         with pytest.raises(GoalLimitError) as info:
@@ -204,7 +205,7 @@ def test_a_replay_that_moves_the_axis_behind_the_legacy_board_sends_nothing(
             q = robot.home.copy()
             q[2] += 0.002 * k                     # l5 moves from its home value
             rec.commanded(0.01 * k, q)
-    plan = replay_plan(load(tmp_path / "axis"), robot)
+    plan = replay_plan(read_back(tmp_path / "axis"), robot)
     with Arm.connect("scara", "legacy+sim://scara", clock=VirtualClock()) as arm:
         sent: list[bytes] = []                    # the board's own protocol: every byte
         transport = arm.link.transport
@@ -221,13 +222,13 @@ def test_a_recording_without_commanded_samples_is_refused(tmp_path: Path) -> Non
         rec.measured(0.0, robot.home)
     with pytest.raises(RecordingError, match=r"no commanded joint samples "
                        r"\(/joint_states/commanded\) to replay, 1 measured ones only"):
-        replay_plan(load(tmp_path / "watched"), robot)
+        replay_plan(read_back(tmp_path / "watched"), robot)
 
 
 def test_a_stop_request_holds_the_arm_and_names_the_recordings_sample(recorded: Path) -> None:
     """Stopped at the replay's 20th sample: the error gives that sample's row in
     ``load(DIR).commanded`` and its recorded time, and the arm holds."""
-    plan = replay_plan(load(recorded), load_robot("puma"))
+    plan = replay_plan(read_back(recorded), load_robot("puma"))
     with connect() as arm:
         streamed: list[np.ndarray] = []
         send = arm._send
@@ -310,7 +311,7 @@ def test_a_model_files_recording_asks_for_the_file(capsys: pytest.CaptureFixture
     err = refused(capsys, str(tmp_path / "lab"))
     assert f"{tmp_path / 'lab'}: recorded on lab_arm: no robot 'lab_arm'" in err
     assert err.endswith("give its model file with --robot FILE\n"), err
-    assert len(replay_plan(load(tmp_path / "lab"), robot).rows) == 1
+    assert len(replay_plan(read_back(tmp_path / "lab"), robot).rows) == 1
 
 
 @pytest.mark.slow
@@ -323,7 +324,7 @@ def test_armlab_replay_drives_the_arm_and_records_the_replay(
     assert code == 0, err
     assert err.startswith(f"armlab: recorded {again}: ") and err.count("\n") == 1, err
     lines = out.splitlines()
-    plan = replay_plan(load(recorded), load_robot("puma"))
+    plan = replay_plan(read_back(recorded), load_robot("puma"))
     assert lines[0].startswith("moving to the first sample: theta1 0.0°")
     assert lines[1].startswith(f"replaying {len(plan.rows)} samples over ")
     assert lines[2].startswith(f"replayed {recorded} on {tcp_puma.url}: ")
@@ -332,7 +333,7 @@ def test_armlab_replay_drives_the_arm_and_records_the_replay(
     sent, samples, skipped = map(int, re.search(
         r"(\d+) of (\d+) samples sent .*, (\d+) skipped", lines[2]).groups())
     assert samples == len(plan.rows) and sent + skipped == samples and sent > 0
-    replay_of = load(again)
+    replay_of = read_back(again)
     start = replay_of.trajectories[-1].stamp_ns
     streamed = replay_of.commanded.q[replay_of.commanded.stamp_ns >= start]
     wanted = {tuple(q) for q in plan.motion.q}
