@@ -9,6 +9,8 @@ Traffic goes to 127.0.0.1 only; no host name is resolved.
 from __future__ import annotations
 
 import queue
+import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -121,3 +123,34 @@ def test_the_cli_says_once_that_the_bus_is_not_connected(tmp_path: Path) -> None
     status = said[-1].strip()
     assert status == f"armlab gui: puma, not connected: {_reason(missing)}; Ctrl-C stops"
     assert sum(str(missing) in line for line in said) == 1, said
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_the_port_is_still_opening_stops_the_gui() -> None:
+    """A bus that answers nothing (a loopback listener that never replies) keeps the
+    port opening while the GUI already serves: Ctrl-C then stops it all, the servers and
+    the opening, with the result line and exit 0."""
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        bus = f"socket://127.0.0.1:{silent.getsockname()[1]}"
+        proc = _gui("--http-port", "0", "--bus", bus)
+        assert proc.stdout is not None and proc.stderr is not None
+        out, err = _lines(proc.stdout), _lines(proc.stderr)
+        try:
+            assert _next(out, "URL").startswith("http://127.0.0.1:")
+            accepted, _ = silent.accept()           # the port is opening, unanswered
+            with accepted:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=DEADLINE)
+                except subprocess.TimeoutExpired:
+                    pytest.fail(f"armlab gui did not stop on Ctrl-C in {DEADLINE:.0f} s")
+            said = []
+            while not said or said[-1] != "":
+                said.append(_next(err, "line"))
+        finally:
+            stop_process(proc)
+    assert proc.returncode == 0, said
+    assert _next(out, "result line").strip() == "armlab gui: stopped"
+    assert not any("Traceback" in line for line in said), said

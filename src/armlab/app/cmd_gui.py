@@ -99,16 +99,19 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         session.close()
         _close(view)
         raise
-    print(app.url, flush=True)
     unfollow = None
-    if view is not None:
-        from armlab.app.foxglove import follow_session
-        unfollow = follow_session(view, session)
-        print(view.url, flush=True)
-        print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr, flush=True)
-    print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
-          flush=True)
+    # from here every way out stops the servers and closes the session: a Ctrl-C comes
+    # at any moment, also while the port is still opening (the status line waits for it)
     try:
+        print(app.url, flush=True)
+        if view is not None:
+            from armlab.app.foxglove import follow_session
+            unfollow = follow_session(view, session)
+            print(view.url, flush=True)
+            print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr,
+                  flush=True)
+        print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
+              flush=True)
         stop.wait()
     except KeyboardInterrupt:
         pass
