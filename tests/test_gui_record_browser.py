@@ -79,3 +79,41 @@ def test_the_record_toggle_starts_and_closes_a_recording(browser: Any, app: GuiA
         assert len(rec.trajectories) == 1 and len(rec.commanded) > 0 and len(rec.measured) > 0
     finally:
         page.close()
+
+
+def test_the_replay_tab_lists_a_recording_and_replays_it(browser: Any, app: GuiApp,
+                                                        tmp_path: Path) -> None:
+    """A recording made with the toggle (through the session here) is listed in the
+    Replay tab; choosing it and pressing Replay at half speed drives the arm again."""
+    from playwright.sync_api import expect
+    s = app.session
+    assert s.set_recording(True)
+    wait_for(lambda: s.recording_started)
+    path = s.recording
+    assert path is not None
+    s.set_target([300, -100, 200])
+    assert s.calculate() and s.move()
+    wait_for(lambda: not s.moving)
+    assert s.set_recording(False)
+    wait_for(lambda: len(s.recorded) == 1)
+    page = new_page(browser)
+    try:
+        page.goto(app.url)
+        expect(page.get_by_text("this tab controls the arm")).to_be_visible(
+            timeout=PAGE_TIMEOUT)
+        dismiss_notifications(page)
+        page.get_by_role("tab", name="Replay").click()
+        recording = page.get_by_label("Recording", exact=True)
+        expect(recording).to_have_value(path.name, timeout=PAGE_TIMEOUT)
+        speed = page.get_by_label("Speed (×)", exact=True)
+        speed.fill("0.5")
+        speed.press("Enter")
+        wait_for(lambda: app.bench[-1].speed.value == 0.5)   # type: ignore[attr-defined]
+        page.get_by_role("button", name="Replay", exact=True).click()
+        message = page.locator(".armlab-message")
+        expect(message).to_contain_text(f"replayed {path.name}: ", timeout=MOVE_TIMEOUT)
+        expect(page.get_by_text("at 0.5× the recorded pace")).to_be_visible()
+        page.mouse.move(650, 600)
+        screenshot(page, tmp_path, "gui_replayed.png")
+    finally:
+        page.close()

@@ -44,13 +44,14 @@ from armlab.recording.messages import COMMANDED
 from armlab.robot import Robot
 from armlab.trajectory.limits import check_samples, motion_limits
 
-__all__ = ["MAX_SPEED", "ReplayPlan", "ReplayReport", "check_plan", "replay", "replay_plan",
-           "replay_report"]
+__all__ = ["MAX_SPEED", "ReplayPlan", "ReplayReport", "check_plan", "recordings", "replay",
+           "replay_plan", "replay_report"]
 
 #: the fastest replay, times the recorded pace
 MAX_SPEED = 10.0
 
 IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,31 +155,47 @@ def check_plan(arm: Arm, plan: ReplayPlan) -> None:
                                 ) from None
 
 
-def replay(arm: Arm, plan: ReplayPlan, *,
-           say: Callable[[str], None] | None = None) -> tuple[FollowReport, FollowReport]:
+def replay(arm: Arm, plan: ReplayPlan, *, say: Callable[[str], None] | None = None,
+           on_measure: Callable[[FloatArray], None] | None = None
+           ) -> tuple[FollowReport, FollowReport]:
     """Replay ``plan`` on ``arm``: every sample checked first (:func:`check_plan`;
     nothing is sent when one fails), then a planned move to the first sample and the
-    samples at their times. ``say`` hears each step as a line. Returns the approach's
-    and the replay's reports. A stop request (:meth:`~armlab.bus.Arm.request_stop`)
-    stops either, the arm holds, and :class:`~armlab.bus.MoveStopped` gives the
-    recording's row and time where it stopped (row 0 during the approach)."""
+    samples at their times. ``say`` hears each step as a line; ``on_measure(q)`` the
+    joints read as the arm moves (the driver's, :meth:`~armlab.bus.Arm.follow`). Returns
+    the approach's and the replay's reports. A stop request
+    (:meth:`~armlab.bus.Arm.request_stop`) stops either, the arm holds, and
+    :class:`~armlab.bus.MoveStopped` gives the recording's row and time where it stopped
+    (row 0 during the approach)."""
     check_plan(arm, plan)
     tell = say or (lambda line: None)
     m = plan.motion
     tell(f"moving to the first sample: {format_joints(arm.model.joints, m.q[0])}")
     try:
-        approach = arm.move_to(m.q[0])
+        approach = arm.move_to(m.q[0], on_measure=on_measure)
     except MoveStopped as exc:
         raise MoveStopped(robot=exc.robot, sample=0, time=float(m.t[0]), held=exc.held,
                           reason="on request before the first sample") from None
     pace = "" if plan.speed == 1.0 else f" ({plan.speed:g}× the recorded pace)"
     tell(f"replaying {len(m.t)} samples over {m.duration:.3f} s{pace} from {plan.path}")
     try:
-        stream = arm.follow(m)
+        stream = arm.follow(m, on_measure=on_measure)
     except MoveStopped as exc:
         raise MoveStopped(robot=exc.robot, sample=plan.row(exc.sample),
                           time=plan.recording_time(exc.time), held=exc.held) from None
     return approach, stream
+
+
+def recordings(folder: Path) -> list[str]:
+    """The names of the closed recordings in ``folder`` (each a rosbag2 directory with
+    its ``metadata.yaml``, written when a recording closes), newest first; none when the
+    folder does not exist."""
+    try:
+        found = [p for p in folder.iterdir()
+                 if p.is_dir() and not p.is_symlink() and (p / "metadata.yaml").is_file()]
+    except OSError:
+        return []
+    return [p.name for p in sorted(found, key=lambda p: (p.stat().st_mtime, p.name),
+                                   reverse=True)]
 
 
 def replay_report(plan: ReplayPlan, arm: Arm, approach: FollowReport, stream: FollowReport,

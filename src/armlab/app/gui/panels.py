@@ -131,7 +131,7 @@ class Panels:
         self.rebuild_plots(session)
 
     def bench_tab(self, title: str, icon: viser.IconName) -> viser.GuiTabHandle:
-        """A new tab of the bench panel (jog, teach, programs, diagnostics), the panel
+        """A new tab of the bench panel (diagnostics, programs, teach, jog, replay), the panel
         docked below the controls on the right."""
         if self.bench_panel is None:
             self.bench_panel = self.server.gui.add_panel()

@@ -20,7 +20,8 @@ with ``what`` one of ``"robot"``, ``"target"``, ``"solutions"``, ``"commanded"``
 ``"project"`` (the arm's poses and programs, :attr:`Session.project`, saved), ``"ready"``
 (:attr:`Session.ready` changed), ``"busy"`` (:attr:`Session.busy_with` changed),
 ``"sent"`` (:attr:`Session.sent`, the goal of the last motion sent to the arm),
-``"recording"`` (:attr:`Session.recording`, the Record toggle);
+``"recording"`` (:attr:`Session.recording`, the Record toggle), ``"recorded"`` (a
+recording closed: its summary joined :attr:`Session.recorded`);
 listeners run on the caller's thread, on the bus worker's or on the session's publisher.
 
 The simulated arm is physical (servos on the arm's dynamics): :meth:`Session.set_payload`
@@ -419,7 +420,7 @@ class Session:
 
     def say(self, text: str, kind: str = "info") -> None:
         """Show ``text`` as the session's message (``kind``: info, warning or error): what
-        a bench tool (jog, teach, programs, diagnostics) tells the user."""
+        a bench tool (diagnostics, programs, teach, jog, replay) tells the user."""
         with self._lock:
             self._say(text, kind)
 
@@ -1005,6 +1006,7 @@ class Session:
     def _record_ended(self, ended: RecordEnded) -> None:
         """A recording closed (under the lock): its summary said and kept."""
         self.recorded.append(ended.summary)
+        self._changed("recorded")
         if str(self.recording) == ended.path:
             self.recording, self.recording_started = None, False
             self._changed("recording")

@@ -54,6 +54,7 @@ from armlab.app.gui.panels import (
     solution_option,
 )
 from armlab.app.gui.program import ProgramTab
+from armlab.app.gui.replaying import ReplayTab
 from armlab.app.gui.scene import ArmScene
 from armlab.app.gui.server import LOG, GuiServer, open_server
 from armlab.app.gui.session import PAYLOAD_RANGE, Session
@@ -74,7 +75,7 @@ READOUT_PERIOD = 0.2          # s between joint-table refreshes from measured jo
 
 
 class BenchTab(Protocol):
-    """A bench tool's tab (jog, teach, programs, diagnostics), built in its own module:
+    """A bench tool's tab (diagnostics, programs, teach, jog, replay), in its own module:
     ``Tab(app, tab)`` adds its controls inside ``tab`` (a tab of the bench panel),
     wiring them through :meth:`GuiApp.guard`; the app then calls :meth:`on_session`
     with what the session says changed (its lock held, values assigned quietly) and
@@ -89,7 +90,7 @@ class BenchTab(Protocol):
 
 
 #: the bench tools' tabs, in the order shown
-BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab, TeachTab, JogTab)
+BENCH: tuple[type[BenchTab], ...] = (DiagnosticsTab, ProgramTab, TeachTab, JogTab, ReplayTab)
 
 
 class _Event(Protocol):
