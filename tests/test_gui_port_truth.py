@@ -77,8 +77,14 @@ def test_a_session_that_opens_its_port_has_no_error() -> None:
         session.close()
 
 
-def _gui(*argv: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "armlab", "gui", "--no-browser", *argv],
+#: ``python -m armlab`` started with SIGINT ignored, as a script's background job is
+IGNORING_SIGINT = ("-c", "import runpy, signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                   "runpy.run_module('armlab', run_name='__main__', alter_sys=True)")
+
+
+def _gui(*argv: str, sigint_ignored: bool = False) -> subprocess.Popen[str]:
+    start = IGNORING_SIGINT if sigint_ignored else ("-m", "armlab")
+    return subprocess.Popen([sys.executable, *start, "gui", "--no-browser", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -126,15 +132,18 @@ def test_the_cli_says_once_that_the_bus_is_not_connected(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-def test_ctrl_c_while_the_port_is_still_opening_stops_the_gui() -> None:
+@pytest.mark.parametrize("sigint_ignored", [False, True], ids=["default", "sigint-ignored"])
+def test_ctrl_c_while_the_port_is_still_opening_stops_the_gui(sigint_ignored: bool) -> None:
     """A bus that answers nothing (a loopback listener that never replies) keeps the
     port opening while the GUI already serves: Ctrl-C then stops it all, the servers and
-    the opening, with the result line and exit 0."""
+    the opening, with the result line and exit 0; also when the program started with
+    SIGINT ignored (a background job of a script), where Python raises no
+    KeyboardInterrupt."""
     with socket.socket() as silent:
         silent.bind(("127.0.0.1", 0))
         silent.listen()
         bus = f"socket://127.0.0.1:{silent.getsockname()[1]}"
-        proc = _gui("--http-port", "0", "--bus", bus)
+        proc = _gui("--http-port", "0", "--bus", bus, sigint_ignored=sigint_ignored)
         assert proc.stdout is not None and proc.stderr is not None
         out, err = _lines(proc.stdout), _lines(proc.stderr)
         try:

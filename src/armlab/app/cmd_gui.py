@@ -18,10 +18,11 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from armlab.app.cli import Count, Subcommands, add_command
+from armlab.app.cli import Count, Subcommands, add_command, on_ctrl_c
 from armlab.app.results import OMIT_NONE
 
 if TYPE_CHECKING:
@@ -34,6 +35,7 @@ __all__ = ["Served", "register"]
 #: s the start waits for the port to open (or fail) before it says which: a simulated
 #: arm opens in well under a second, a serial device fails at once
 OPEN_WAIT = 30.0
+STOP_POLL = 0.05       # s between looks at a Ctrl-C while the port opens
 
 
 @dataclass(frozen=True)
@@ -100,19 +102,22 @@ def _run(args: argparse.Namespace) -> tuple[Served, str]:
         _close(view)
         raise
     unfollow = None
-    # from here every way out stops the servers and closes the session: a Ctrl-C comes
-    # at any moment, also while the port is still opening (the status line waits for it)
+    # from here every way out stops the servers and closes the session; Ctrl-C sets
+    # ``stop`` (a handler of our own: a program started with SIGINT ignored, as a
+    # background job of a script is, stops too), also while the port is still opening
     try:
-        print(app.url, flush=True)
-        if view is not None:
-            from armlab.app.foxglove import follow_session
-            unfollow = follow_session(view, session)
-            print(view.url, flush=True)
-            print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr,
-                  flush=True)
-        print(f"armlab gui: {_port_line(session, args.bus)}; Ctrl-C stops", file=sys.stderr,
-              flush=True)
-        stop.wait()
+        with on_ctrl_c(stop.set):
+            print(app.url, flush=True)
+            if view is not None:
+                from armlab.app.foxglove import follow_session
+                unfollow = follow_session(view, session)
+                print(view.url, flush=True)
+                print(f"armlab gui: Foxglove live view on {view.url}", file=sys.stderr,
+                      flush=True)
+            line = _port_line(session, args.bus, stop)
+            if not stop.is_set():
+                print(f"armlab gui: {line}; Ctrl-C stops", file=sys.stderr, flush=True)
+            stop.wait()
     except KeyboardInterrupt:
         pass
     finally:
@@ -139,12 +144,15 @@ def _close(view: LiveView | None) -> None:
         view.close()
 
 
-def _port_line(session: Session, bus: str | None) -> str:
-    """What the port is, once its opening is over: connected, or not and why (the
-    session's own message, the one line the GUI shows too)."""
+def _port_line(session: Session, bus: str | None, stop: threading.Event) -> str:
+    """What the port is, once its opening is over (at most :data:`OPEN_WAIT` s, and not
+    past ``stop``): connected, or not and why (the session's own message, the one line
+    the GUI shows too)."""
     url = bus or f"sim://{session.robot.name}"
-    if not session.settled.wait(OPEN_WAIT):
-        return f"{session.robot.name}, still opening {url}"
+    deadline = time.monotonic() + OPEN_WAIT
+    while not session.settled.wait(STOP_POLL):
+        if stop.is_set() or time.monotonic() >= deadline:
+            return f"{session.robot.name}, still opening {url}"
     if session.port_error is not None:
         return f"{session.robot.name}, not connected: {session.port_error}"
     return f"{session.robot.name} on {session.connected_url or url}"
