@@ -142,6 +142,7 @@ class JogTab:
 
     def rebuild(self) -> None:
         """The joints' rows and the keys of the session's (new) robot."""
+        self.app.forget(*self._rows)
         for row in self._rows:
             row.remove()
         with self.tab, self.joints:

@@ -303,6 +303,11 @@ class Panels:
                 self.gripper, self.payload, self.move, *self.joints, self.apply_fk,
                 self.show_workspace, self.show_frames, self.record]
 
+    def forget(self, handle: object) -> None:
+        """Drop what the panels keep of ``handle`` (about to be removed; keyed by
+        ``id()``, which a later control may reuse)."""
+        self._wanted.pop(id(handle), None)
+
     def _enable(self, handle: Any, wanted: bool) -> None:
         """``handle`` enabled when ``wanted`` and the session is ready."""
         self._wanted[id(handle)] = wanted

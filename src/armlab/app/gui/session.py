@@ -349,8 +349,12 @@ class Session:
         if ready == self._was_ready:
             return
         self._was_ready = ready
-        (self._ready_event.set if ready else self._ready_event.clear)()
+        # the listeners first: whoever waits for ready finds the view showing it
+        if not ready:
+            self._ready_event.clear()
         self._changed("ready")
+        if ready:
+            self._ready_event.set()
         if ready and self._pending and not self._draining:
             self._draining = True
             self._start_thread(self._drain, "armlab-queued")

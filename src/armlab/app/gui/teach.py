@@ -170,6 +170,7 @@ class TeachTab:
 
     def rebuild(self) -> None:
         """A checkbox per joint of the session's robot; its poses."""
+        self.app.forget(*self.boxes)
         for box in self.boxes:
             box.remove()
         s = self.session

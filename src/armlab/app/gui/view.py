@@ -213,7 +213,9 @@ class GuiApp:
                 self.refused += 1
                 self._refuse(event)
                 return
-            starting = not self.session.ready
+            # starting while the session is, or while the view still shows it (the
+            # session's readiness flips before its listeners have enabled the controls)
+            starting = not self.session.ready or self.panels.starting is not None
             if getattr(target, "disabled", False) and not starting:   # viser delivers
                 self._refuse_disabled(event)                           # their clicks too
                 return
@@ -322,6 +324,14 @@ class GuiApp:
     def number(self, handle: viser.GuiInputHandle[Any]) -> float:
         """A typed field's last valid value (user units)."""
         return self._number(handle)
+
+    def forget(self, *handles: object) -> None:
+        """Drop what the view keeps of ``handles`` (about to be removed): its records are
+        keyed by ``id()``, which a control made later may reuse."""
+        for handle in handles:
+            for record in (self._accepted, self._checks, self._fields, self._field_errors):
+                record.pop(id(handle), None)
+            self.panels.forget(handle)
 
     def accepts(self, handle: object, check: widgets.Check) -> None:
         """What ``handle`` may send (:mod:`.widgets`), checked before its action runs;
@@ -626,6 +636,7 @@ class GuiApp:
             if robot is not self._drawn:
                 self.scene.rebuild(s.link_shapes())
                 self._drawn, self._cloud_robot = robot, None
+            self.forget(*p.joints)
             p.rebuild_joints(s)
             for handle, joint, (lo, hi) in zip(p.joints, s.robot.joints, p.joint_ranges(s),
                                                strict=True):
