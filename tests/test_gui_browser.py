@@ -216,6 +216,15 @@ RECORD_ALERTS = """() => {
 }"""
 
 
+def open_gui(page: Any, url: str) -> None:
+    """``page`` on the GUI at ``url``, once the tab controls the arm (the first tab to
+    connect does), viser's notes dismissed."""
+    from playwright.sync_api import expect
+    page.goto(url)
+    expect(page.get_by_text("this tab controls the arm")).to_be_visible(timeout=PAGE_TIMEOUT)
+    dismiss_notifications(page)
+
+
 def dismiss_notifications(page: Any) -> None:
     """viser's "software WebGL rendering" note: true here, and not the GUI's to show."""
     for close in page.locator(".mantine-Notification-root button").all():

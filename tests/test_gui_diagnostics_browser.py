@@ -23,8 +23,8 @@ from test_gui_browser import (
     COMPILE_TIMEOUT,
     PAGE_TIMEOUT,
     browser,
-    dismiss_notifications,
     new_page,
+    open_gui,
     screenshot,
 )
 
@@ -63,10 +63,7 @@ def test_the_diagnostics_panel_shows_an_overloads_error_bit_after_one_is_injecte
     session, app = gui
     page = new_page(browser)
     try:
-        page.goto(app.url)
-        expect(page.get_by_text("this tab controls the arm")).to_be_visible(
-            timeout=PAGE_TIMEOUT)
-        dismiss_notifications(page)
+        open_gui(page, app.url)
         page.get_by_role("tab", name="Diagnostics").click()
         table = page.locator("table.armlab-diagnostics")
         expect(table).to_be_visible(timeout=PAGE_TIMEOUT)

@@ -20,11 +20,10 @@ from armlab.app.gui.view import GuiApp, serve_gui
 from armlab.app.jogging import Jog
 from armlab_testutils import DEADLINE, STARTUP, scaled
 from test_gui_browser import (
-    PAGE_TIMEOUT,
     browser,  # noqa: F401  (a fixture)
-    dismiss_notifications,
     field,
     new_page,
+    open_gui,
     screenshot,
 )
 
@@ -50,9 +49,7 @@ def page(browser: Any, gui: tuple[Session, GuiApp]) -> Iterator[Any]:  # noqa: F
     from playwright.sync_api import expect
     session, app = gui
     page = new_page(browser)
-    page.goto(app.url)
-    expect(page.get_by_text("this tab controls the arm")).to_be_visible(timeout=PAGE_TIMEOUT)
-    dismiss_notifications(page)
+    open_gui(page, app.url)
     page.get_by_role("tab", name="Jog").click()
     step = field(page, "Step (° or mm)")
     step.fill("")                               # an empty step says so beside the field

@@ -24,11 +24,10 @@ from armlab.bus import Arm
 from armlab_testutils import DEADLINE, STARTUP
 from test_gui_browser import (
     COMPILE_TIMEOUT,
-    PAGE_TIMEOUT,
     browser,
-    dismiss_notifications,
     keep_screenshot,
     new_page,
+    open_gui,
 )
 
 __all__ = ["browser"]           # the module-scoped fixture, shared
@@ -91,9 +90,7 @@ def test_a_program_runs_and_pauses(browser: Any, gui: GuiApp, tmp_path: Path) ->
     from playwright.sync_api import expect
     session = gui.session
     page = new_page(browser)
-    page.goto(gui.url)
-    expect(page.get_by_text("this tab controls the arm")).to_be_visible(timeout=PAGE_TIMEOUT)
-    dismiss_notifications(page)
+    open_gui(page, gui.url)
     page.get_by_role("tab", name="Programs").click()
     expect(page.get_by_text("1 · move to far")).to_be_visible()
     expect(page.get_by_text("3 · move to home")).to_be_visible()

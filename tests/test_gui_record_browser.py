@@ -21,8 +21,8 @@ from test_gui_browser import (
     COMPILE_TIMEOUT,
     MOVE_TIMEOUT,
     PAGE_TIMEOUT,
-    dismiss_notifications,
     new_page,
+    open_gui,
     screenshot,
 )
 from test_gui_browser import browser as browser  # the fixture: Chromium, or a skip
@@ -50,10 +50,7 @@ def test_the_record_toggle_starts_and_closes_a_recording(browser: Any, app: GuiA
     s = app.session
     page = new_page(browser)
     try:
-        page.goto(app.url)
-        expect(page.get_by_text("this tab controls the arm")).to_be_visible(
-            timeout=PAGE_TIMEOUT)
-        dismiss_notifications(page)
+        open_gui(page, app.url)
         record = page.get_by_role("checkbox", name="Record")
         expect(record).to_be_enabled(timeout=PAGE_TIMEOUT)
         expect(record).not_to_be_checked()
@@ -98,10 +95,7 @@ def test_the_replay_tab_lists_a_recording_and_replays_it(browser: Any, app: GuiA
     wait_for(lambda: len(s.recorded) == 1)
     page = new_page(browser)
     try:
-        page.goto(app.url)
-        expect(page.get_by_text("this tab controls the arm")).to_be_visible(
-            timeout=PAGE_TIMEOUT)
-        dismiss_notifications(page)
+        open_gui(page, app.url)
         page.get_by_role("tab", name="Replay").click()
         recording = page.get_by_label("Recording", exact=True)
         expect(recording).to_have_value(path.name, timeout=PAGE_TIMEOUT)
