@@ -38,9 +38,11 @@ from armlab import checks, units
 from armlab.app.results import OMIT_NONE
 from armlab.app.text import format_joints
 from armlab.bus import Arm, FollowReport, GoalEnvelopeError, GoalLimitError, MoveStopped
+from armlab.bus.goals import step_speeds
 from armlab.model import SampledMotion, sampled_motion
 from armlab.recording import Recorded, RecordingError, ReplayMismatchError, Samples
 from armlab.recording.messages import COMMANDED
+from armlab.recording.reader import is_closed
 from armlab.robot import Robot
 from armlab.trajectory.limits import check_samples, motion_limits
 
@@ -132,9 +134,8 @@ def replay_plan(recorded: Recorded, robot: Robot, speed: float = 1.0) -> ReplayP
     motion = sampled_motion(model, t, q, qd, qdd, source=source)
     if speed > 1.0:
         # the speeds between consecutive goals, as the driver streams them
-        step = np.diff(q, axis=0, prepend=q[:1]) / np.diff(t, prepend=t[0] - 1.0)[:, None]
-        check_samples(sampled_motion(model, commanded.t[rows], q, step, np.zeros_like(q),
-                                     source=source), motion_limits(model))
+        check_samples(sampled_motion(model, commanded.t[rows], q, step_speeds(t, q),
+                                     np.zeros_like(q), source=source), motion_limits(model))
     return ReplayPlan(recorded.path, recorded.robot, commanded, motion, rows, speed)
 
 
@@ -186,12 +187,11 @@ def replay(arm: Arm, plan: ReplayPlan, *, say: Callable[[str], None] | None = No
 
 
 def recordings(folder: Path) -> list[str]:
-    """The names of the closed recordings in ``folder`` (each a rosbag2 directory with
-    its ``metadata.yaml``, written when a recording closes), newest first; none when the
-    folder does not exist."""
+    """The names of the closed recordings in ``folder``
+    (:func:`armlab.recording.reader.is_closed`; no symbolic links), newest first; none
+    when the folder does not exist."""
     try:
-        found = [p for p in folder.iterdir()
-                 if p.is_dir() and not p.is_symlink() and (p / "metadata.yaml").is_file()]
+        found = [p for p in folder.iterdir() if not p.is_symlink() and is_closed(p)]
     except OSError:
         return []
     return [p.name for p in sorted(found, key=lambda p: (p.stat().st_mtime, p.name),
@@ -205,5 +205,5 @@ def replay_report(plan: ReplayPlan, arm: Arm, approach: FollowReport, stream: Fo
     return ReplayReport(
         str(plan.path), arm.model.name, arm.link.url, len(plan.commanded), len(plan.rows),
         plan.motion.duration, [float(v) for v in first], plan.speed, approach.summary(),
-        stream.arrived,
-        stream.sent, stream.ticks.skipped, stream.ticks.late, stream.summary(), recording)
+        stream.arrived, stream.sent, stream.ticks.skipped, stream.ticks.late,
+        stream.summary(), recording)

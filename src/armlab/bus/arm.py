@@ -62,7 +62,7 @@ from armlab.bus.errors import (
     RecordingStopped,
     ServoError,
 )
-from armlab.bus.goals import Goals
+from armlab.bus.goals import Goals, step_speeds
 from armlab.bus.link import Feature, Link
 from armlab.bus.opening import open_bus
 from armlab.bus.protocol2 import ALERT, ErrorStatus
@@ -339,8 +339,7 @@ class Arm:
         if not from_here:
             self._check_start(q[0], tol)
         t = samples.t - samples.t[0]
-        dt = np.diff(samples.t, prepend=samples.t[0] - 1.0)
-        speed = np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
+        speed = step_speeds(samples.t, q)
         measure = None if on_measure is None else (lambda: on_measure(self.joints()))
         if self.recording is not None:
             self.recording.trajectory(self.clock.now(), t, q, samples.qd)

@@ -254,10 +254,11 @@ class CurrentControl:
             for k in ticks:
                 if self.arm.clock.now() - self._sent > self.watchdog_units * WATCHDOG_UNIT:
                     self._check_watchdogs()     # late past the watchdog: they have stopped
-                q[k], qd, felt = self._state()
+                q[k], qd, present = self._state(currents=recording is not None)
                 if recording is not None:       # the group read as measured
                     self._check_recording(recording, k, t.size)
-                    recording.measured(self.arm.clock.now(), q[k], qd, felt)
+                    recording.measured(self.arm.clock.now(), q[k], qd,
+                                       self._torques(present))
                 self._check_limits(q[k])
                 tau[k] = (pd_gravity_fast(self.arm.model, q[k], qd, q_ref[k], qd_ref[k], kp,
                                           kd, self.payload, G) if gravity_only else
@@ -292,9 +293,10 @@ class CurrentControl:
         tau[list(self.arm.map.servo_joints)] = raw * self.unit
         return tau
 
-    def _state(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Present joints, joint velocities and the joint torques of the present
-        currents ``(n,)``: one group read."""
+    def _state(self, currents: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Present joints and joint velocities ``(n,)`` from one group read; with
+        ``currents``, the present currents too (register units, servo order; else
+        zeros: a recording's, not the torque law's)."""
         link = self.arm.link
         read = link.fast_sync_read if self.arm.group_read == "FAST_SYNC_READ" else link.sync_read
         data = read(STATE_ADDRESS, STATE_SIZE, self.ids)
@@ -306,10 +308,11 @@ class CurrentControl:
             table = self._table(sid)
             pos = table.register("present_position").decode(data[sid][6:10])
             vel = table.register("present_velocity").decode(data[sid][2:6])
-            raw[i] = table.register("present_current").decode(data[sid][0:2])
+            if currents:
+                raw[i] = table.register("present_current").decode(data[sid][0:2])
             q[j] = b.joint_value(pos)
             qd[j] = b.direction * vel * table.speed_unit
-        return q, qd, self._torques(raw)
+        return q, qd, raw
 
     def _check_watchdogs(self) -> None:
         """A servo whose bus watchdog expired (the register reads 255) ignores every goal

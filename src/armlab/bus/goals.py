@@ -32,7 +32,7 @@ from armlab.errors import InputError
 from armlab.kinematics.envelope import envelope_violation
 from armlab.model import RobotModel
 
-__all__ = ["Goals"]
+__all__ = ["Goals", "step_speeds"]
 
 FloatArray = NDArray[np.float64]
 
@@ -151,6 +151,14 @@ class Goals:
             j = int(np.argmax(bad))
             raise InputError(f"{self.model.name}: the speed of {self.model.limits.names[j]} "
                              f"is {speed[j]}; nothing was sent")
+
+
+def step_speeds(t: FloatArray, q: FloatArray) -> FloatArray:
+    """The speed ``(N, n)`` each goal of samples ``q (N, n)`` at times ``t (N,)`` is sent
+    at: the distance from the goal before over the time since it (the first: 0, it is
+    where the arm starts)."""
+    dt = np.diff(t, prepend=t[0] - 1.0)
+    return np.abs(np.diff(q, axis=0, prepend=q[:1])) / dt[:, None]
 
 
 def _pair(a: int, b: int) -> bytes:

@@ -24,7 +24,7 @@ from armlab.recording import messages as msg
 from armlab.recording.errors import RecordingError
 from armlab.recording.ros_trajectory import point_positions
 
-__all__ = ["Planned", "Recorded", "Samples", "load"]
+__all__ = ["Planned", "Recorded", "Samples", "is_closed", "load"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -93,13 +93,19 @@ class Recorded:
         return tuple(kinds[name] == "prismatic" for name in self.joints)
 
 
+def is_closed(path: Path) -> bool:
+    """``path`` is a closed recording: a rosbag2 directory with its ``metadata.yaml``
+    (written when a recording closes)."""
+    return path.is_dir() and (path / "metadata.yaml").is_file()
+
+
 def load(path: str | Path) -> Recorded:
     """Read the recording in directory ``path``; :class:`RecordingError` naming the path
     when it is no rosbag2 directory, cannot be read or mixes joint lists."""
     path = Path(path)
     if not path.is_dir():
         raise RecordingError(f"{path}: no such recording directory")
-    if not (path / "metadata.yaml").is_file():
+    if not is_closed(path):
         raise RecordingError(f"{path}: no metadata.yaml: not a rosbag2 directory, or a "
                              "recording that was never closed")
     try:

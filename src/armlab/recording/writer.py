@@ -101,8 +101,10 @@ class Recording:
         msg.warm()
         self._tf = msg.TfBuilder(robot)
         self._pending_tf: list[tuple[int, FloatArray]] = []
-        # joint-state builders by the fields they carry beyond the positions
-        self._states = {(False, False): msg.JointStates(self.names)}
+        # joint-state builders by the fields they carry beyond the positions (velocity,
+        # effort), all made now (0.2 ms), none inside a tick
+        self._states = {(v, e): msg.JointStates(self.names, velocity=v, effort=e)
+                        for v in (False, True) for e in (False, True)}
         self._writer, self._conn = self._open()
         self._write(msg.DESCRIPTION, self.stamp(),
                     msg.serialize(msg.robot_description(robot.to_urdf(visuals=True))))
@@ -168,11 +170,7 @@ class Recording:
 
     def _state_bytes(self, ns: int, q: ArrayLike, velocity: ArrayLike | None,
                      effort: ArrayLike | None) -> bytes:
-        key = (velocity is not None, effort is not None)
-        builder = self._states.get(key)
-        if builder is None:
-            builder = self._states[key] = msg.JointStates(self.names, velocity=key[0],
-                                                          effort=key[1])
+        builder = self._states[velocity is not None, effort is not None]
         return builder.cdr(ns, q, velocity, effort)
 
     def _flush_tf(self) -> None:
