@@ -427,6 +427,48 @@ def test_scara_prismatic_axis_moves_with_the_servos() -> None:
         assert report.arrived, report.summary()
         assert report.duration >= (0.150 - 0.020) / 0.05
         assert abs(arm.link.simulator.joint_positions()[2] - 0.150) < 1e-3
+        # arrived within 1 mm: the board says so too, though its PI loop, closed on
+        # the sensor's 0.3 mm noise, never stops dithering at more than a speed unit
+        assert arm.link.read_value(BOARD_ID, 46, 1) == 0
+
+
+def test_a_device_left_behind_within_its_tolerance_does_not_crawl_after_arriving() -> None:
+    """The stream's last samples barely move, so their speeds round to the slowest units
+    (0.1 mm/s each on the board's axis). When the goals that took the axis through its
+    last 0.3 mm are lost, it stops short and those last samples send it on at that crawl
+    (the ideal board: it moves at the speed it is sent from where it is); it is within
+    its 1 mm arrival tolerance, so the move arrives at once, and the goal sent again then
+    must bring it in, not over seconds with the board's moving flag up."""
+    with connect("scara", "ideal") as arm:
+        arm.torque(True)
+        goal = np.array([0.3, -0.5, 0.080, 0.2])
+        last = round(goal[2] / BOARD_LENGTH_UNIT)
+        transport = arm.link.transport
+        original, decoder = transport.write, Decoder()
+        lost, crawl = [], []
+
+        def write(data: bytes) -> None:
+            for p in decoder.feed(data):
+                if p.code != Instruction.SYNC_WRITE or crawl:
+                    continue
+                k = 2 + 5 * p.params[2::5].index(BOARD_ID)
+                to, speed = (p.params[k + 1] | p.params[k + 2] << 8,
+                             p.params[k + 3] | p.params[k + 4] << 8)
+                if to == last and speed <= 3:
+                    crawl.append(speed)          # the tail, and the loss is over
+                elif to >= last - 3:
+                    lost.append(to)
+                    return
+            original(data)
+
+        transport.write = write  # type: ignore[method-assign]
+        report = arm.move_to(goal, 0.8, fit=True)    # quintic: the tail barely moves
+        transport.write = original  # type: ignore[method-assign]
+        assert lost and crawl and report.arrived, report.summary()
+        sim = arm.link.simulator
+        sim.clock.sleep_until(sim.clock.now() + 0.5)
+        assert arm.link.read_value(BOARD_ID, 46, 1) == 0          # the board's moving flag
+        assert sim.joint_positions()[2] == pytest.approx(goal[2], abs=1e-9)
 
 
 def test_wrong_servo_model_is_reported() -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -207,7 +208,13 @@ def moves_and_arrives(board: FirmwareBoard, recorder: Recorder) -> None:
         assert report.arrived, report.summary()
         poll(lambda: arm.link.read_value(BOARD_ID, MOVING, 1), lambda v: v == 0,
              "the board's moving flag")            # the PI loop settles within ±1 mm
-        assert abs(arm.joints()[2] - 0.080) <= 1e-3
+        # one SRF05 reading carries 0.3 mm of noise and the loop dithers about its goal:
+        # the mean of ten readings, 25 ms apart (the sensor's period is 20 ms)
+        lengths: list[float] = []
+        while len(lengths) < 10:
+            lengths.append(arm.joints()[2])
+            time.sleep(0.025)
+        assert abs(np.mean(lengths) - 0.080) <= 1e-3, lengths
     # on the physics a servo may still swing in to its rest (CI: 2 units past, just then)
     q = poll(recorder.sim.joint_positions, lambda q: np.allclose(
         q[[0, 1, 3]], goal[[0, 1, 3]], atol=1.5 * AX_UNIT), "the servos at rest")

@@ -86,6 +86,8 @@ FloatArray = NDArray[np.float64]
 #: settling reads (50 ms apart) that span it
 SETTLED_TIME = 0.25
 SETTLED_READINGS = 5
+#: s between the settling reads, each after the goal is sent again
+RESEND_PERIOD = SETTLED_TIME / SETTLED_READINGS
 
 
 class Arm:
@@ -456,8 +458,9 @@ class Arm:
 
     def _settle(self, goal: FloatArray, settle: float, tol: FloatArray | None, samples: int,
                 start: float) -> tuple[FloatArray, bool]:
-        """Wait for the arm to arrive at ``goal``; re-send it (a streamed packet may have
-        been lost) every 50 ms while it has not.
+        """Wait for the arm to arrive at ``goal``; send it again at once and every
+        :data:`RESEND_PERIOD` (50 ms) while it has not (a streamed packet may have been
+        lost).
 
         Arrived: every joint within ``tol`` of the goal and still (two readings 50 ms
         apart within a unit: a swinging joint passes through its goal), or, with the
@@ -469,21 +472,29 @@ class Arm:
         SCARA's first joint, 0.3 kg·m² on 9 N·m/rad, at about 0.9 Hz), and two readings
         50 ms apart at the end of a swing agree."""
         deadline = self.clock.now() + settle
-        hold = np.zeros(self.model.n)
         near, sag = (self.tolerance, self.sag_tolerance) if tol is None else (tol, tol)
         still = self._servo_tolerance(slope=False) - 0.5 * self._resolution()
+        # The goal goes out again first, however near the arm reads: the stream's last
+        # samples carry speeds that round to the slowest (they barely move), and a device
+        # behind its own profile (a packet lost or late, the board's clock slower than
+        # ours) would crawl the rest at that speed, moving for seconds after "arrived"
+        # (0.1 mm/s on the board's axis). So no re-send is slower than its joint's
+        # arrival tolerance per period.
+        floor = self.tolerance / RESEND_PERIOD
         final = self._joints_retrying()
         recent = [final]
         while True:
-            if _arrived(final, recent, goal, near, sag, still):
+            arrived = _arrived(final, recent, goal, near, sag, still)
+            if not arrived or len(recent) == 1:      # the first, however near it reads
+                self._raise_if_stopped(samples, self.clock.now() - start)
+                # an unread joint (the legacy board's axis: NaN) is re-sent at the floor
+                gap = np.nan_to_num(np.abs(goal - final), nan=0.0)
+                self._send(goal, np.maximum(gap / RESEND_PERIOD, floor))
+            if arrived:
                 return final, True
             if self.clock.now() >= deadline:
                 return final, False
-            self._raise_if_stopped(samples, self.clock.now() - start)
-            # an unread joint (the legacy board's axis: NaN) is re-sent where it is held
-            gap = np.nan_to_num(np.abs(goal - final), nan=0.0)
-            self._send(goal, np.maximum(gap / 0.05, hold))
-            self.clock.sleep_until(self.clock.now() + 0.05)
+            self.clock.sleep_until(self.clock.now() + RESEND_PERIOD)
             final = self._joints_retrying()
             recent = [*recent, final][-(SETTLED_READINGS + 1):]
 

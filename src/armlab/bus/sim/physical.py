@@ -20,8 +20,9 @@ joint of one :class:`~.physics.ArmPhysics`:
 
 The board's prismatic axis is the plant's board-axis joint: the micromotor through the
 L293D with the PI loop on the SRF05 reading every 20 ms; ``prismatic_present`` and
-``echo_time`` are that loop's readings. The gripper slews to the commanded pulse at the
-HS-82MG's speed instead of jumping there.
+``echo_time`` are that loop's readings. Its ``moving`` is the firmware's: 1 while the
+speed-capped setpoint has not reached the goal or the axis is more than 1 mm from it.
+The gripper slews to the commanded pulse at the HS-82MG's speed instead of jumping there.
 """
 
 from __future__ import annotations
@@ -266,7 +267,7 @@ class PhysicalBoard(Board):
         law = self._law
         regs, state = self._physics.bank.regs[self.index], self._physics.bank.state[self.index]
         error = regs[law.R_GOAL] - self._physics.q[self.index]
-        return bool(abs(self._physics.qd[self.index]) >= self.table.speed_unit
-                    or state[law.S_SETPOINT] != regs[law.R_GOAL]
-                    or abs(error) > AXIS_MARGIN)
+        # the firmware's rule: no speed test, since the PI loop dithers on the sensor's
+        # noise at more than a speed unit for as long as it holds
+        return bool(state[law.S_SETPOINT] != regs[law.R_GOAL] or abs(error) > AXIS_MARGIN)
 
