@@ -4,6 +4,7 @@ wall time): reading joints, moves, streaming, limits, errors, faults."""
 from __future__ import annotations
 
 import types
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -39,18 +40,27 @@ def connect(name: str, servo: str = "physics", **options: object) -> Arm:
     return Arm.connect(name, f"sim://{name}?servo={servo}", clock=VirtualClock(), **options)
 
 
-class Spy:
-    """Every packet the driver writes, decoded."""
+Packet = tuple[int, int, bytes]      # (device id, instruction, parameters)
 
-    def __init__(self, arm: Arm):
-        self.packets: list[tuple[int, int, bytes]] = []
+
+class Spy:
+    """Every packet the driver writes, decoded; those ``drop`` says are lost never reach
+    the bus (:attr:`dropped`)."""
+
+    def __init__(self, arm: Arm, drop: Callable[[Packet], bool] = lambda _: False):
+        self.packets: list[Packet] = []
+        self.dropped: list[Packet] = []
         transport = arm.link.transport
         original = transport.write
         decoder = Decoder()
 
         def write(data: bytes) -> None:
-            self.packets += [(p.id, p.code, p.params) for p in decoder.feed(data)]
-            original(data)
+            packets = [(p.id, p.code, p.params) for p in decoder.feed(data)]
+            self.packets += packets
+            lost = [p for p in packets if drop(p)]
+            self.dropped += lost
+            if not lost:
+                original(data)
 
         transport.write = write  # type: ignore[method-assign]
 
@@ -443,28 +453,21 @@ def test_a_device_left_behind_within_its_tolerance_does_not_crawl_after_arriving
         arm.torque(True)
         goal = np.array([0.3, -0.5, 0.080, 0.2])
         last = round(goal[2] / BOARD_LENGTH_UNIT)
-        transport = arm.link.transport
-        original, decoder = transport.write, Decoder()
-        lost, crawl = [], []
+        crawl: list[int] = []
 
-        def write(data: bytes) -> None:
-            for p in decoder.feed(data):
-                if p.code != Instruction.SYNC_WRITE or crawl:
-                    continue
-                k = 2 + 5 * p.params[2::5].index(BOARD_ID)
-                to, speed = (p.params[k + 1] | p.params[k + 2] << 8,
-                             p.params[k + 3] | p.params[k + 4] << 8)
-                if to == last and speed <= 3:
-                    crawl.append(speed)          # the tail, and the loss is over
-                elif to >= last - 3:
-                    lost.append(to)
-                    return
-            original(data)
+        def lost(packet: Packet) -> bool:
+            _, code, params = packet
+            if code != Instruction.SYNC_WRITE or crawl:
+                return False
+            k = 2 + 5 * params[2::5].index(BOARD_ID)
+            to, speed = params[k + 1] | params[k + 2] << 8, params[k + 3] | params[k + 4] << 8
+            if to == last and speed <= 3:
+                crawl.append(speed)          # the tail, and the loss is over
+            return not crawl and to >= last - 3
 
-        transport.write = write  # type: ignore[method-assign]
+        spy = Spy(arm, drop=lost)
         report = arm.move_to(goal, 0.8, fit=True)    # quintic: the tail barely moves
-        transport.write = original  # type: ignore[method-assign]
-        assert lost and crawl and report.arrived, report.summary()
+        assert spy.dropped and crawl and report.arrived, report.summary()
         sim = arm.link.simulator
         sim.clock.sleep_until(sim.clock.now() + 0.5)
         assert arm.link.read_value(BOARD_ID, 46, 1) == 0          # the board's moving flag

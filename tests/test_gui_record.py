@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from armlab.app.gui.session import Session
+from armlab.app.gui.view import GuiApp, serve_gui
 from armlab.bus.sim import VirtualClock
 from armlab.errors import InputError
 from armlab.recording import messages as msg
@@ -20,6 +22,25 @@ from armlab.recording import writer as recording_writer
 from bus_testutils import DEADLINE, STARTUP
 from recording_testutils import mcap_read, read_back
 from test_gui_session import wait_for
+
+
+def puma_session(tmp_path: Path, **options: Any) -> Session:
+    """The simulated PUMA on a virtual clock, its recordings in ``tmp_path/recordings``."""
+    return Session("puma", connect_options={"clock": VirtualClock()},
+                   record_dir=tmp_path / "recordings", **options)
+
+
+@contextmanager
+def served(tmp_path: Path) -> Iterator[GuiApp]:
+    """The GUI on :func:`puma_session` once it is ready; stopped and closed after."""
+    session = puma_session(tmp_path)
+    app = serve_gui(session, port=0, open_browser=False)
+    try:
+        assert session.wait_ready(STARTUP), session.starting
+        yield app
+    finally:
+        app.stop()
+        session.close()
 
 
 def started(session: Session) -> Path:
@@ -39,8 +60,7 @@ def ended(session: Session, before: int) -> str:
 
 @pytest.fixture
 def session(tmp_path: Path) -> Iterator[Session]:
-    s = Session("puma", connect_options={"clock": VirtualClock()},
-                record_dir=tmp_path / "recordings")
+    s = puma_session(tmp_path)
     wait_for(lambda: s.connected, STARTUP)
     yield s
     s.close()
@@ -128,8 +148,7 @@ def test_a_recording_that_stops_a_move_turns_the_toggle_off_and_says_why(
         rec = holder.get("recording")
         return rec is not None and rec.counts[msg.TRAJECTORY] > 0
 
-    s = Session("puma", connect_options={"clock": VirtualClock()},
-                record_dir=tmp_path / "recordings", record_options=_full_after(full))
+    s = puma_session(tmp_path, record_options=_full_after(full))
     try:
         wait_for(lambda: s.connected, STARTUP)
         path = started(s)
@@ -155,9 +174,7 @@ def test_a_recording_that_stops_while_the_arm_is_idle_turns_the_toggle_off(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(recording_writer, "CHECK_BYTES", 1)
     fill = {"now": False}
-    s = Session("puma", connect_options={"clock": VirtualClock()},
-                record_dir=tmp_path / "recordings",
-                record_options=_full_after(lambda: fill["now"]))
+    s = puma_session(tmp_path, record_options=_full_after(lambda: fill["now"]))
     try:
         wait_for(lambda: s.connected, STARTUP)
         path = started(s)

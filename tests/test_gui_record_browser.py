@@ -12,10 +12,7 @@ from typing import Any
 
 import pytest
 
-from armlab.app.gui.session import Session
-from armlab.app.gui.view import GuiApp, serve_gui
-from armlab.bus.sim import VirtualClock
-from armlab_testutils import STARTUP
+from armlab.app.gui.view import GuiApp
 from recording_testutils import read_back
 from test_gui_browser import (
     COMPILE_TIMEOUT,
@@ -26,6 +23,7 @@ from test_gui_browser import (
     screenshot,
 )
 from test_gui_browser import browser as browser  # the fixture: Chromium, or a skip
+from test_gui_record import served
 from test_gui_session import wait_for
 
 pytestmark = pytest.mark.slow   # starts Chromium
@@ -33,15 +31,8 @@ pytestmark = pytest.mark.slow   # starts Chromium
 
 @pytest.fixture
 def app(tmp_path: Path) -> Iterator[GuiApp]:
-    session = Session("puma", connect_options={"clock": VirtualClock()},
-                      record_dir=tmp_path / "recordings")
-    app = serve_gui(session, port=0, open_browser=False)
-    try:
-        assert session.wait_ready(STARTUP), session.starting
+    with served(tmp_path) as app:
         yield app
-    finally:
-        app.stop()
-        session.close()
 
 
 def test_the_record_toggle_starts_and_closes_a_recording(browser: Any, app: GuiApp,

@@ -16,29 +16,19 @@ from armlab import load_robot
 from armlab.app.gui import replaying
 from armlab.app.gui.panels import assign
 from armlab.app.gui.replaying import NO_RECORDINGS, ReplayTab
-from armlab.app.gui.session import Session
-from armlab.app.gui.view import serve_gui
 from armlab.app.replay import replay_plan
-from armlab.bus.sim import VirtualClock
 from armlab.recording import Recording
-from bus_testutils import DEADLINE, STARTUP
+from bus_testutils import DEADLINE
 from recording_testutils import read_back
-from test_gui_record import _move, ended, started
+from test_gui_record import _move, ended, served, started
 from test_gui_security import controlling_tab, wait_for
 from test_gui_session import wait_for as wait_until
 
 
 @pytest.fixture
 def tab(tmp_path: Path) -> Iterator[ReplayTab]:
-    session = Session("puma", connect_options={"clock": VirtualClock()},
-                      record_dir=tmp_path / "recordings")
-    app = serve_gui(session, port=0, open_browser=False)
-    try:
-        wait_until(lambda: session.connected, STARTUP)
+    with served(tmp_path) as app:
         yield next(t for t in app.bench if isinstance(t, ReplayTab))
-    finally:
-        app.stop()
-        session.close()
 
 
 def _choose(tab: ReplayTab, name: str, speed: float = 1.0) -> None:

@@ -472,15 +472,16 @@ class Arm:
         SCARA's first joint, 0.3 kg·m² on 9 N·m/rad, at about 0.9 Hz), and two readings
         50 ms apart at the end of a swing agree."""
         deadline = self.clock.now() + settle
-        near, sag = (self.tolerance, self.sag_tolerance) if tol is None else (tol, tol)
-        still = self._servo_tolerance(slope=False) - 0.5 * self._resolution()
+        own = self.tolerance
+        near, sag = (own, self.sag_tolerance) if tol is None else (tol, tol)
+        still = own - 0.5 * self._resolution()
         # The goal goes out again first, however near the arm reads: the stream's last
         # samples carry speeds that round to the slowest (they barely move), and a device
         # behind its own profile (a packet lost or late, the board's clock slower than
         # ours) would crawl the rest at that speed, moving for seconds after "arrived"
         # (0.1 mm/s on the board's axis). So no re-send is slower than its joint's
         # arrival tolerance per period.
-        floor = self.tolerance / RESEND_PERIOD
+        floor = own / RESEND_PERIOD
         final = self._joints_retrying()
         recent = [final]
         while True:
